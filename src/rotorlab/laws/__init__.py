@@ -1,5 +1,6 @@
 """Runtime laws with explicit state: ``init() -> s``, ``step(s, ...) -> (out, s')``, pure."""
 
+from rotorlab.laws.allocation import Allocated, RotorPriorityAllocation
 from rotorlab.laws.base import Controller, Estimator
 from rotorlab.laws.kalman import KalmanFilter, KalmanState, SteadyStateKalman
 from rotorlab.laws.median_filter import MedianFilter, MedianState
@@ -8,6 +9,7 @@ from rotorlab.laws.observer import EstimatorState, Observer
 from rotorlab.laws.output_feedback import OutputFeedback, OutputFeedbackState
 from rotorlab.laws.pid import PID, PIDState
 from rotorlab.laws.qp_solvers import DAQPSolver, OSQPSolver, QPResult
+from rotorlab.laws.scheduled import ScheduledStateFeedback
 from rotorlab.laws.state_feedback import (
     ANTI_WINDUP,
     IntegralState,
@@ -20,6 +22,7 @@ __all__ = [
     "ANTI_WINDUP",
     "MPC",
     "PID",
+    "Allocated",
     "Controller",
     "DAQPSolver",
     "Estimator",
@@ -38,6 +41,8 @@ __all__ = [
     "OutputFeedbackState",
     "PIDState",
     "QPResult",
+    "RotorPriorityAllocation",
+    "ScheduledStateFeedback",
     "StateFeedback",
     "SteadyStateKalman",
     "TiltCorrection",

@@ -23,7 +23,7 @@ Units: m, s, m/s, m/s².
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -32,7 +32,7 @@ from scipy.optimize import minimize
 from rotorlab._arrays import frozen
 from rotorlab.errors import DomainError, ParameterError
 
-__all__ = ["PlannedPath", "plan_time_optimal", "rest_to_rest_accel"]
+__all__ = ["PlannedPath", "plan_smoothed", "plan_time_optimal", "rest_to_rest_accel"]
 
 _E3 = np.array([0.0, 0.0, 1.0])
 
@@ -74,9 +74,12 @@ class PlannedPath:
     u_max : float
         The specific-thrust bound used (m/s²).
     miss_distance : (S,) ndarray
-        ``|p(t_i) - c_i|`` (m) at each segment end (<= the radius).
+        ``|p(t_i) - c_i|`` (m) at each segment end (<= the radius); for a plan made by
+        :func:`plan_smoothed`, that of the smoothed path ``p_w(t_i)``.
     success : bool
         The optimizer's flag; ``message`` its text.
+    smoothing : float
+        The smoothing half-width (s) the plan was made for (0: the raw path).
     """
 
     segment_times: np.ndarray
@@ -90,6 +93,9 @@ class PlannedPath:
     miss_distance: np.ndarray
     success: bool
     message: str
+    smoothing: float = 0.0
+    _I1: np.ndarray = field(init=False, repr=False)
+    _I2: np.ndarray = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         for name in (
@@ -104,6 +110,16 @@ class PlannedPath:
             object.__setattr__(self, name, frozen(np.array(getattr(self, name), dtype=float)))
         if self.accel.shape[0] + 1 != self.t_knots.shape[0]:
             raise ParameterError("PlannedPath: accel needs one row per interval.")
+        # first and second antiderivatives of the position at the knots (zero at t = 0),
+        # exact for piecewise-constant acceleration (for ``smoothed``)
+        pk, vk, a = self.p_knots, self.v_knots, self.accel
+        h = np.diff(self.t_knots)[:, None]
+        dI1 = pk[:-1] * h + vk[:-1] * h**2 / 2 + a * h**3 / 6
+        I1 = np.vstack([np.zeros(3), np.cumsum(dI1, axis=0)])
+        dI2 = I1[:-1] * h + pk[:-1] * h**2 / 2 + vk[:-1] * h**3 / 6 + a * h**4 / 24
+        I2 = np.vstack([np.zeros(3), np.cumsum(dI2, axis=0)])
+        object.__setattr__(self, "_I1", frozen(I1))
+        object.__setattr__(self, "_I2", frozen(I2))
 
     @property
     def segment_end_times(self) -> np.ndarray:
@@ -127,6 +143,53 @@ class PlannedPath:
         v = np.where(after, 0.0, v)
         a = np.where(after, 0.0, a)
         return p, v, a
+
+    def _moments(self, t: np.ndarray) -> tuple[np.ndarray, ...]:
+        """``(I2, I1, p, v, a)`` at ``t`` of the path extended at constant velocity.
+
+        Before 0 the path coasts backwards from the start at its start velocity, after
+        ``total_time`` it coasts on at its final velocity (zero acceleration on both
+        sides, so position and velocity stay continuous); ``I1`` and ``I2`` are the
+        first and second antiderivatives of the position, zero at t = 0.
+        """
+        tk, pk, vk, a = self.t_knots, self.p_knots, self.v_knots, self.accel
+        I1k, I2k = self._I1, self._I2
+        T = self.total_time
+        # base point and acceleration of the piece containing t (coast pieces: a = 0)
+        k = np.clip(np.searchsorted(tk, t, side="right") - 1, 0, len(a) - 1)
+        before, after = t < 0.0, t > T
+        k_end = len(a)  # index of the last knot
+        kb = np.where(before, 0, np.where(after, k_end, k))
+        ab = np.where((before | after)[..., None], 0.0, a[k])
+        tau = (t - tk[kb])[..., None]
+        p0, v0, i1, i2 = pk[kb], vk[kb], I1k[kb], I2k[kb]
+        v = v0 + ab * tau
+        p = p0 + v0 * tau + ab * tau**2 / 2
+        I1 = i1 + p0 * tau + v0 * tau**2 / 2 + ab * tau**3 / 6
+        I2 = i2 + i1 * tau + p0 * tau**2 / 2 + v0 * tau**3 / 6 + ab * tau**4 / 24
+        return I2, I1, p, v, ab
+
+    def smoothed(self, t: ArrayLike, window: float) -> tuple[np.ndarray, ...]:
+        """The path averaged with a triangular kernel of half-width ``window`` (s).
+
+        Returns position, velocity, acceleration, jerk and snap, each ``(*t.shape, 3)``,
+        of ``p_w = p * k_w`` with ``k_w(s) = (window - |s|) / window²`` (the convolution
+        of two boxes of width ``window``), computed exactly from central second
+        differences of the path and its antiderivatives: ``p_w = Δ² I2 / w²``,
+        ``v_w = Δ² I1 / w²``, ``a_w = Δ² p / w²``, ``j_w = Δ² v / w²``,
+        ``s_w = Δ² a / w²`` with ``Δ² f = f(t + w) - 2 f(t) + f(t - w)``. The smoothed
+        acceleration is continuous and piecewise quadratic, its jerk continuous and its
+        snap bounded: a flatness reference with continuous attitude and body rates and
+        bounded torque. The path is extended at constant velocity beyond its ends
+        (see ``_moments``). ``window`` must be > 0.
+        """
+        w = float(window)
+        if not w > 0.0:
+            raise ParameterError(f"window must be > 0 s, got {window!r}.")
+        ts = np.asarray(t, dtype=float)
+        lo, mid, hi = self._moments(ts - w), self._moments(ts), self._moments(ts + w)
+        out = tuple((h_ - 2.0 * m_ + l_) / (w * w) for l_, m_, h_ in zip(lo, mid, hi, strict=True))
+        return out
 
 
 def plan_time_optimal(
@@ -442,3 +505,42 @@ def plan_time_optimal(
         success=bool(res.success),
         message=str(res.message),
     )
+
+
+def plan_smoothed(
+    start: ArrayLike,
+    checkpoints: ArrayLike,
+    radii: ArrayLike,
+    *,
+    window: float,
+    iterations: int = 2,
+    **options: object,
+) -> PlannedPath:
+    """A :func:`plan_time_optimal` path whose *smoothed* version passes the checkpoints.
+
+    A reference smoothed by :meth:`PlannedPath.smoothed` (half-width ``window`` s) cuts
+    the corners of the bang-bang plan: at a checkpoint where the acceleration reverses,
+    ``p_w(t_i)`` lies ``≈ Δa w² / 12`` inside the turn, 5-9 cm on the default course at
+    w = 0.2-0.35 s, most of a 10 cm checkpoint radius. This plans through shifted
+    targets ``c_i + (p(t_i) - p_w(t_i))``, the displacement of the previous plan's
+    smoothing, ``iterations`` times (the displacement changes little from one plan to
+    the next; one iteration brings the misses of the default course to the radius), so
+    that ``p_w(t_i)`` lands within ``radii`` of ``c_i``. ``options`` go to
+    :func:`plan_time_optimal` (``u_max`` required). The result's ``miss_distance`` is
+    ``|p_w(t_i) - c_i|`` and ``smoothing`` is ``window``.
+    """
+    w = float(window)
+    if not (math.isfinite(w) and w >= 0.0):
+        raise ParameterError(f"window must be >= 0 s, got {window!r}.")
+    if isinstance(iterations, bool) or not isinstance(iterations, int) or iterations < 0:
+        raise ParameterError(f"iterations must be an integer >= 0, got {iterations!r}.")
+    cps = np.atleast_2d(np.asarray(checkpoints, dtype=float))
+    plan = plan_time_optimal(start, cps, radii, **options)  # type: ignore[arg-type]
+    if w == 0.0:
+        return plan
+    for _ in range(iterations):
+        te = plan.segment_end_times
+        shift = plan.sample(te)[0] - plan.smoothed(te, w)[0]
+        plan = plan_time_optimal(start, cps + shift, radii, **options)  # type: ignore[arg-type]
+    pw = plan.smoothed(plan.segment_end_times, w)[0]
+    return replace(plan, miss_distance=np.linalg.norm(pw - cps, axis=1), smoothing=w)

@@ -42,13 +42,20 @@ from numpy.typing import ArrayLike
 from rotorlab._arrays import frozen
 from rotorlab.design import kalman, lqi, lqr, tracking_gains
 from rotorlab.errors import DomainError, InvalidOptionError, ParameterError
-from rotorlab.laws import IntegralStateFeedback, OutputFeedback, StateFeedback
+from rotorlab.laws import (
+    Allocated,
+    IntegralStateFeedback,
+    OutputFeedback,
+    RotorPriorityAllocation,
+    ScheduledStateFeedback,
+    StateFeedback,
+)
 from rotorlab.laws.observer import EstimatorState
 from rotorlab.linear import StateSpace, discretize, with_input_disturbance
 from rotorlab.modeling import linearize, operating_point
 from rotorlab.models import Quadrotor6DOF
 from rotorlab.scenarios.course import Course, course_from_dict
-from rotorlab.scenarios.planner import PlannedPath, plan_time_optimal
+from rotorlab.scenarios.planner import PlannedPath, plan_smoothed
 from rotorlab.scenarios.registry import ScenarioOption, check_options, register
 from rotorlab.sim import Event
 
@@ -90,16 +97,10 @@ _SECTIONS = {
     "control": {"dt_s", "discretization", "anti_windup"},
     "weights": set(REFERENCES),
     "kalman": {"sigma2_pos", "sigma2_ang", "sigma2_state", "sigma2_bias"},
-    "planner": {
-        "intervals",
-        "thrust_margin",
-        "plan_radius_m",
-        "max_tilt_deg",
-        "min_thrust_g",
-        "smoothing_s",
-        "end_speed_mps",
-    },
+    "planner": {"intervals", "plan_radius_m", "end_speed_mps"},
 }
+_PLAN_LIMITS = ("thrust_margin", "max_tilt_deg", "min_thrust_g", "smoothing_s", "lead_in_s")
+_CONTROLLER_TABLES = ("lqr", "lqi")
 
 
 def _num(where: str, value: Any, *, positive: bool = False, nonneg: bool = False) -> float:
@@ -113,6 +114,34 @@ def _num(where: str, value: Any, *, positive: bool = False, nonneg: bool = False
 
 
 @dataclass(frozen=True)
+class PlanSettings:
+    """One controller's planned trajectory (``[planner.lqr]``, ``[planner.lqi]``).
+
+    ``thrust_margin``: the plan's specific thrust is at most this fraction of
+    ``4 F_max / m`` (nominal mass), in (0, 1]; ``max_tilt_deg``: thrust direction within
+    this angle (deg) of vertical; ``min_thrust_g``: vertical thrust at least this
+    fraction of the weight (no free fall); ``smoothing_s``: half-width (s) of the
+    triangular kernel the reference is smoothed with (:meth:`PlannedPath.smoothed`;
+    0: the raw plan); ``lead_in_s``: the plan clock starts at ``-lead_in_s``, so the
+    smoothed reference leaves hover on a ramp instead of a step in attitude.
+    """
+
+    thrust_margin: float
+    max_tilt_deg: float
+    min_thrust_g: float
+    smoothing_s: float
+    lead_in_s: float
+
+    def __post_init__(self) -> None:
+        if not 0.0 < self.thrust_margin <= 1.0:
+            raise ParameterError(f"thrust_margin must be in (0, 1], got {self.thrust_margin:g}.")
+        if not 0.0 < self.max_tilt_deg < 90.0:
+            raise ParameterError(f"max_tilt_deg must be in (0, 90), got {self.max_tilt_deg:g}.")
+        if not 0.0 <= self.min_thrust_g < 1.0:
+            raise ParameterError(f"min_thrust_g must be in [0, 1), got {self.min_thrust_g:g}.")
+
+
+@dataclass(frozen=True)
 class QuadCourseConfig:
     """The scenario's TOML data (``scenarios/data/quad_course.toml``), validated.
 
@@ -120,6 +149,10 @@ class QuadCourseConfig:
     to 004's weights (``w_pos, w_z, w_angle, w_v, w_angv, w_stab, w_inp`` and, for
     ``lqi``, ``w_int``): 004 tuned one set per controller for its step references; a
     tracked trajectory affords stiffer gains, so each reference has its own set.
+    ``plan_settings`` maps ``"lqr"`` and ``"lqi"`` (used by lqg too) to the
+    :class:`PlanSettings` of their planned trajectories: lqi and lqg keep the thrust
+    margin an unknown payload needs; lqr, which has no integral action and is flown
+    without payload (as 004 flies its aggressive LQR), plans close to the rotor limits.
     """
 
     course: Course
@@ -134,21 +167,18 @@ class QuadCourseConfig:
     sigma2_state: float
     sigma2_bias: float
     intervals: int
-    thrust_margin: float
     plan_radius: float
-    max_tilt_deg: float
-    min_thrust_g: float
-    smoothing: float
     end_speed: float
+    plan_settings: dict[str, PlanSettings]
 
     def __post_init__(self) -> None:
         if self.discretization not in ("zoh", "tustin"):
             raise ParameterError(
                 f"control.discretization must be 'zoh' or 'tustin', got {self.discretization!r}."
             )
-        if not 0.0 < self.thrust_margin <= 1.0:
+        if set(self.plan_settings) != {"lqr", "lqi"}:
             raise ParameterError(
-                f"planner.thrust_margin must be in (0, 1], got {self.thrust_margin:g}."
+                f"plan_settings needs 'lqr' and 'lqi', got {sorted(self.plan_settings)}."
             )
         if self.intervals < 1:
             raise ParameterError(f"planner.intervals must be >= 1, got {self.intervals}.")
@@ -156,6 +186,10 @@ class QuadCourseConfig:
     def with_course(self, course: Course) -> QuadCourseConfig:
         """The same configuration on another course."""
         return QuadCourseConfig(**{**self.__dict__, "course": course})
+
+    def plan_settings_for(self, controller: str) -> PlanSettings:
+        """The plan limits of ``controller`` (lqg flies lqi's plan)."""
+        return self.plan_settings["lqr" if controller == "lqr" else "lqi"]
 
 
 def load_config(path: str | Path | None = None) -> QuadCourseConfig:
@@ -184,7 +218,8 @@ def load_config(path: str | Path | None = None) -> QuadCourseConfig:
         if sec not in data:
             raise ParameterError(f"{src}: missing table [{sec}].")
         if keys is not None:
-            bad = sorted(set(data[sec]) - keys)
+            sub = set(_CONTROLLER_TABLES) if sec == "planner" else set()
+            bad = sorted(set(data[sec]) - keys - sub)
             missing = sorted(keys - set(data[sec]))
             if bad:
                 raise ParameterError(f"{src}: unknown field(s) {bad} in [{sec}].")
@@ -215,6 +250,25 @@ def load_config(path: str | Path | None = None) -> QuadCourseConfig:
                 for k, v in table.items()
             }
     v, c, k, p = data["vehicle"], data["control"], data["kalman"], data["planner"]
+    plan_settings = {}
+    for name in _CONTROLLER_TABLES:
+        table = p.get(name)
+        if not isinstance(table, dict):
+            raise ParameterError(f"{src}: missing table [planner.{name}].")
+        bad = sorted(set(table) - set(_PLAN_LIMITS))
+        missing = sorted(set(_PLAN_LIMITS) - set(table))
+        if bad or missing:
+            raise ParameterError(
+                f"{src}: [planner.{name}] "
+                + (f"has unknown field(s) {bad}" if bad else f"is missing {missing}")
+                + "."
+            )
+        try:
+            plan_settings[name] = PlanSettings(
+                **{f: _num(f"planner.{name}.{f}", table[f], nonneg=True) for f in _PLAN_LIMITS}
+            )
+        except ParameterError as exc:
+            raise ParameterError(f"{src}: [planner.{name}] {exc}") from None
     intervals = p["intervals"]
     if isinstance(intervals, bool) or not isinstance(intervals, int):
         raise ParameterError(f"{src}: planner.intervals must be an integer, got {intervals!r}.")
@@ -232,12 +286,9 @@ def load_config(path: str | Path | None = None) -> QuadCourseConfig:
             sigma2_state=_num(f"{src}: kalman.sigma2_state", k["sigma2_state"], positive=True),
             sigma2_bias=_num(f"{src}: kalman.sigma2_bias", k["sigma2_bias"], positive=True),
             intervals=intervals,
-            thrust_margin=_num(f"{src}: planner.thrust_margin", p["thrust_margin"], positive=True),
             plan_radius=_num(f"{src}: planner.plan_radius_m", p["plan_radius_m"], positive=True),
-            max_tilt_deg=_num(f"{src}: planner.max_tilt_deg", p["max_tilt_deg"], positive=True),
-            min_thrust_g=_num(f"{src}: planner.min_thrust_g", p["min_thrust_g"], nonneg=True),
-            smoothing=_num(f"{src}: planner.smoothing_s", p["smoothing_s"], nonneg=True),
             end_speed=_num(f"{src}: planner.end_speed_mps", p["end_speed_mps"], nonneg=True),
+            plan_settings=plan_settings,
         )
     except ParameterError as exc:
         msg = str(exc)
@@ -438,7 +489,11 @@ class CourseDesign:
     x_eq: np.ndarray
     u_eq: np.ndarray
     plant: StateSpace
+    reference: str
     K_lqr: np.ndarray
+    P_lqr: np.ndarray
+    Q_lqr: np.ndarray
+    R_lqr: np.ndarray
     Nx: np.ndarray
     Nu: np.ndarray
     Kx_lqi: np.ndarray
@@ -452,10 +507,33 @@ class CourseDesign:
 
     def law(self, controller: str, estimator: str, x0: np.ndarray) -> Any:
         """The runtime law for ``controller`` in CONTROLLERS and ``estimator`` ('none' or
-        'kalman'); every law takes r = (x_ref, u_ref)."""
+        'kalman'); every law takes r = (x_ref, u_ref).
+
+        ``lqr`` on the planned reference is the LQR scheduled along the reference
+        (:class:`~rotorlab.laws.ScheduledStateFeedback`, from the hover design's P)
+        followed by the rotor allocation with roll/pitch priority
+        (:class:`~rotorlab.laws.Allocated`): its plan flies near the rotor limits, at
+        up to 50° of tilt, where the hover gains and per-rotor clipping flip the vehicle.
+        On steps it is 004's fixed-gain LQR.
+        """
         n, m = 12, 4
-        if controller == "lqr":
-            ctl: Any = StateFeedback(
+        if controller == "lqr" and self.reference == "planned":
+            ctl: Any = Allocated(
+                ScheduledStateFeedback(
+                    self.model,
+                    self.dt,
+                    self.Q_lqr,
+                    self.R_lqr,
+                    self.P_lqr,
+                    u_min=self.u_min,
+                    u_max=self.u_max,
+                    states=self.plant.states,
+                    inputs=self.plant.inputs,
+                ),
+                RotorPriorityAllocation.for_model(self.model),
+            )
+        elif controller == "lqr":
+            ctl = StateFeedback(
                 self.K_lqr,
                 Nx=np.hstack([np.eye(n), np.zeros((n, m))]),
                 Nu=np.hstack([np.zeros((m, n)), np.eye(m)]),
@@ -499,7 +577,7 @@ def design_course_controllers(config: QuadCourseConfig, reference: str = "planne
         raise DomainError(f"the hover point is not an equilibrium (residual {op.residual:g}).")
     plant = discretize(linearize(model, op), config.dt, config.discretization)  # type: ignore[arg-type]
     Q, R = weight_matrices(config.weights[f"{reference}.lqr"], model, integral=False)
-    K = lqr(plant, Q, R).K
+    dl = lqr(plant, Q, R)
     tg = tracking_gains(plant, ["x", "y", "z"])
     Qi, Ri = weight_matrices(config.weights[f"{reference}.lqi"], model, integral=True)
     di = lqi(plant, Qi, Ri, ["x", "y", "z"])
@@ -513,7 +591,11 @@ def design_course_controllers(config: QuadCourseConfig, reference: str = "planne
         x_eq=x_eq,
         u_eq=u_eq,
         plant=plant,
-        K_lqr=K,
+        reference=reference,
+        K_lqr=dl.K,
+        P_lqr=dl.P,
+        Q_lqr=Q,
+        R_lqr=R,
         Nx=tg.Nx,
         Nu=tg.Nu,
         Kx_lqi=di.Kx,
@@ -547,21 +629,31 @@ def build_controller(
 
 # ---------------------------------------------------------------------------- reference
 def flatness_reference(
-    p: np.ndarray, v: np.ndarray, a: np.ndarray, model: Quadrotor6DOF
+    p: np.ndarray,
+    v: np.ndarray,
+    a: np.ndarray,
+    model: Quadrotor6DOF,
+    jerk: np.ndarray | None = None,
+    snap: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """State and input of the quadrotor flying ``(p, v, a)`` with zero yaw (003's map).
 
     The required force ``f = m (a + g e3) + drag v`` gives the thrust ``U1 = |f|`` and
     the attitude that points the body z axis along f: with ``R e3 = (cφ sθ, -sφ, cθ cφ)``
     at ψ = 0, ``θ = atan2(f_x, f_z)`` and ``φ = atan2(-f_y, sqrt(f_x² + f_z²))`` (003's
-    U1r, uxr, uyr with ψ_r = 0). Rates and torques are zero (piecewise-constant a).
-    Nominal mass: the controller does not know the payload.
+    U1r, uxr, uyr with ψ_r = 0). With the ``jerk`` and ``snap`` of the path, the exact
+    derivatives ``ḟ = m j + drag a``, ``f̈ = m s + drag j`` give ``φ̇, θ̇, φ̈, θ̈``
+    analytically, hence the body rates at ψ = ψ̇ = 0 (``p = φ̇``, ``q = cφ θ̇``,
+    ``r = -sφ θ̇``) and the torques ``J ω̇ + ω × J ω``; without them rates and torques are
+    zero (piecewise-constant a). Nominal mass: the controller does not know the payload.
     """
     pp = model.params
     f = pp.m * (a + np.array([0.0, 0.0, pp.g])) + pp.drag * v
+    fx, fy, fz = f[..., 0], f[..., 1], f[..., 2]
     thrust = np.linalg.norm(f, axis=-1)
-    theta = np.arctan2(f[..., 0], f[..., 2])
-    phi = np.arctan2(-f[..., 1], np.hypot(f[..., 0], f[..., 2]))
+    h = np.hypot(fx, fz)
+    theta = np.arctan2(fx, fz)
+    phi = np.arctan2(-fy, h)
     x = np.zeros((*p.shape[:-1], 12))
     x[..., 0:3] = p
     x[..., 3:6] = v
@@ -569,44 +661,54 @@ def flatness_reference(
     x[..., 7] = theta
     u = np.zeros((*p.shape[:-1], 4))
     u[..., 0] = thrust
+    if jerk is None or snap is None:
+        return x, u
+    df = pp.m * jerk + pp.drag * a
+    ddf = pp.m * snap + pp.drag * jerk
+    dfx, dfy, dfz = df[..., 0], df[..., 1], df[..., 2]
+    ddfx, ddfy, ddfz = ddf[..., 0], ddf[..., 1], ddf[..., 2]
+    h2 = h * h
+    F2 = thrust * thrust
+    # theta = atan2(fx, fz)
+    nth = fz * dfx - fx * dfz
+    dh2 = 2.0 * (fx * dfx + fz * dfz)
+    dtheta = nth / h2
+    ddtheta = ((fz * ddfx - fx * ddfz) * h2 - nth * dh2) / (h2 * h2)
+    # phi = atan2(-fy, h)
+    dh = 0.5 * dh2 / h
+    ddh = (dfx * dfx + fx * ddfx + dfz * dfz + fz * ddfz) / h - dh * dh / h
+    nph = fy * dh - h * dfy
+    dF2 = 2.0 * np.sum(f * df, axis=-1)
+    dphi = nph / F2
+    ddphi = ((fy * ddh - h * ddfy) * F2 - nph * dF2) / (F2 * F2)
+    sph, cph = np.sin(phi), np.cos(phi)
+    w = np.stack([dphi, cph * dtheta, -sph * dtheta], axis=-1)
+    wdot = np.stack(
+        [ddphi, -sph * dphi * dtheta + cph * ddtheta, -cph * dphi * dtheta - sph * ddtheta],
+        axis=-1,
+    )
+    J = np.array([pp.Ixx, pp.Iyy, pp.Izz])
+    x[..., 9:12] = w
+    u[..., 1:4] = J * wdot + np.cross(w, J * w)
     return x, u
 
 
 def smoothed_reference(
-    plan: PlannedPath, t: float, model: Quadrotor6DOF, window: float, *, samples: int = 9
+    plan: PlannedPath, t: float, model: Quadrotor6DOF, window: float
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Flatness reference of the plan smoothed by a moving average of ``window`` s.
+    """Flatness reference of the plan smoothed by a triangular kernel of half-width
+    ``window`` s (:meth:`PlannedPath.smoothed`, exact).
 
-    Averaging p, v and a over ``[t - window/2, t + window/2]`` (``samples`` points)
-    keeps them consistent (the average commutes with d/dt) and turns the plan's
-    acceleration steps into ramps, so the attitude reference ramps too; its rates (body
-    ``p = φ̇``, ``q = cφ θ̇``, ``r = -sφ θ̇`` at ψ = 0) and the torques ``J ω̇ + ω × J ω``
-    come from central differences (step 10 ms) and are fed forward. ``window = 0``
-    gives the unsmoothed map with zero rates and torques.
+    The smoothing turns the plan's acceleration steps into C¹ ramps (an attitude
+    reference with continuous body rates and bounded torques); its jerk and snap feed
+    :func:`flatness_reference`'s rates and torques. ``window = 0`` gives the unsmoothed
+    map with zero rates and torques.
     """
     if window <= 0.0:
         p, v, a = plan.sample(t)
         return flatness_reference(p, v, a, model)
-    d = 0.01
-    offsets = np.arange(-2, 3) * d  # t - 2d ... t + 2d
-    taus = window * (np.linspace(0.0, 1.0, samples) - 0.5)
-    tt = t + offsets[:, None] + taus[None, :]
-    p, v, a = plan.sample(tt)
-    p, v, a = p.mean(axis=1), v.mean(axis=1), a.mean(axis=1)
-    x, u = flatness_reference(p, v, a, model)
-    phi, theta = x[:, 6], x[:, 7]
-    dphi = np.gradient(phi, d)
-    dtheta = np.gradient(theta, d)
-    w = np.stack([dphi, np.cos(phi) * dtheta, -np.sin(phi) * dtheta], axis=1)
-    wdot = np.gradient(w, d, axis=0)
-    pp = model.params
-    J = np.array([pp.Ixx, pp.Iyy, pp.Izz])
-    tau = J * wdot[2] + np.cross(w[2], J * w[2])
-    xr = x[2].copy()
-    xr[9:12] = w[2]
-    ur = u[2].copy()
-    ur[1:4] = tau
-    return xr, ur
+    p, v, a, j, s = plan.smoothed(t, window)
+    return flatness_reference(p, v, a, model, j, s)
 
 
 class RefState(NamedTuple):
@@ -636,7 +738,10 @@ class CheckpointReference:
     checkpoints and follows the new plan from its start: a step from speed (or a plan
     resumed at its own speed from rest) saturates the rotors and can flip the vehicle.
     Once the last checkpoint is reached (the plan may pass it at speed), it re-plans a
-    stop on it (``RefState.first = K``) instead of the step.
+    stop on it (``RefState.first = K``) instead of the step. Each plan is flown smoothed
+    by its own ``PlannedPath.smoothing`` (:func:`smoothed_reference`) and the first
+    plan's clock starts at ``-lead_in`` s (before 0 the plan rests at the start), so the
+    attitude reference ramps up from hover.
 
     A checkpoint counts as reached when the true position is within its radius; an
     Event("checkpoint reached") is emitted and the next one becomes the target.
@@ -649,8 +754,8 @@ class CheckpointReference:
     Nx: np.ndarray
     Nu: np.ndarray
     plan: PlannedPath | None = None
-    smoothing: float = 0.0
     replan: Any = None
+    lead_in: float = 0.0
     _ends: np.ndarray = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
@@ -666,7 +771,7 @@ class CheckpointReference:
         return 16
 
     def init(self) -> RefState:
-        return RefState(0, 0.0, 0.0, 0)
+        return RefState(0, -float(self.lead_in), 0.0, 0)
 
     def _step_to(self, c: np.ndarray) -> np.ndarray:
         return np.concatenate([self.Nx @ c, self.u_eq + self.Nu @ c])
@@ -716,7 +821,7 @@ class CheckpointReference:
                 except DomainError:
                     plan, first = None, K + 1  # no stopping plan: the step below
             if first == K:
-                xr, ur = smoothed_reference(plan, clock, self.model, self.smoothing)  # type: ignore[arg-type]
+                xr, ur = smoothed_reference(plan, clock, self.model, plan.smoothing)  # type: ignore[union-attr]
                 return np.concatenate([xr, ur]), RefState(i, clock, t, holds, plan, first), events
         if self.mode == "steps" or i >= K:
             c = cps[min(i, K - 1)]
@@ -746,7 +851,7 @@ class CheckpointReference:
             clock_hold = float(ends[i - first]) + 1e-12
             return self._step_to(cps[i]), RefState(i, clock_hold, t, holds, plan, first), events
         path = self.plan if plan is None else plan
-        xr, ur = smoothed_reference(path, clock, self.model, self.smoothing)  # type: ignore[arg-type]
+        xr, ur = smoothed_reference(path, clock, self.model, path.smoothing)  # type: ignore[union-attr]
         return np.concatenate([xr, ur]), RefState(i, clock, t, holds, plan, first), events
 
 
@@ -761,14 +866,18 @@ def plan_for(
     min_vertical: float = 0.0,
     stop_at_end: bool = False,
     end_speed: float | None = None,
+    smoothing: float = 0.0,
 ) -> PlannedPath:
-    """Time-optimal point-mass path for ``config.course``: ``u_max = margin F_max / mass``."""
+    """Time-optimal point-mass path for ``config.course``: ``u_max = margin F_max / mass``;
+    with ``smoothing`` > 0, one whose smoothed path passes the checkpoints
+    (:func:`~rotorlab.scenarios.planner.plan_smoothed`)."""
     u_max = margin * 4.0 * model.params.max_rotor_thrust / mass
     c = config.course
-    return plan_time_optimal(
+    return plan_smoothed(
         c.start,
         c.checkpoints,
         radius,
+        window=smoothing,
         u_max=u_max,
         g=model.params.g,
         intervals=config.intervals,
@@ -909,22 +1018,25 @@ def _noise_sensors(config: QuadCourseConfig) -> Any:
 def _replan(
     config: QuadCourseConfig,
     model: Quadrotor6DOF,
+    settings: PlanSettings,
     p: np.ndarray,
     v: np.ndarray,
     checkpoints: np.ndarray,
     radii: np.ndarray,
 ) -> PlannedPath:
-    """The planned reference's plan (same limits) from position p, velocity v (a re-plan)."""
+    """The planned reference's plan (same settings) from position p, velocity v (a
+    re-plan), ending at rest."""
     pp = model.params
-    return plan_time_optimal(
+    return plan_smoothed(
         p,
         checkpoints,
         np.minimum(radii, config.plan_radius),
-        u_max=config.thrust_margin * 4.0 * pp.max_rotor_thrust / pp.m,
+        window=settings.smoothing_s,
+        u_max=settings.thrust_margin * 4.0 * pp.max_rotor_thrust / pp.m,
         g=pp.g,
         intervals=config.intervals,
-        max_tilt=math.radians(config.max_tilt_deg),
-        min_vertical=config.min_thrust_g * pp.g,
+        max_tilt=math.radians(settings.max_tilt_deg),
+        min_vertical=settings.min_thrust_g * pp.g,
         stop_at_end=True,
         start_velocity=v,
     )
@@ -939,17 +1051,19 @@ def _closed_loop(
     model, course = d.model, config.course
     pp = model.params
     plan = None
+    ps = config.plan_settings_for(controller)
     if reference == "planned":
         plan = plan_for(
             config,
             model,
-            margin=config.thrust_margin,
+            margin=ps.thrust_margin,
             mass=pp.m,
             radius=np.minimum(course.radii, config.plan_radius),
-            max_tilt=math.radians(config.max_tilt_deg),
-            min_vertical=config.min_thrust_g * pp.g,
+            max_tilt=math.radians(ps.max_tilt_deg),
+            min_vertical=ps.min_thrust_g * pp.g,
             stop_at_end=config.end_speed == 0.0,
             end_speed=config.end_speed,
+            smoothing=ps.smoothing_s,
         )
     law = d.law(controller, est, model.hover_state(course.start))
     ref = CheckpointReference(
@@ -960,8 +1074,14 @@ def _closed_loop(
         d.Nx,
         d.Nu,
         plan,
-        smoothing=config.smoothing,
-        replan=partial(_replan, config, model) if reference == "planned" else None,
+        # a re-plan (after a miss) uses lqi's settings: the vehicle could not follow its
+        # plan, so the new one keeps the margin of the payload-tolerant plan
+        replan=(
+            partial(_replan, config, model, config.plan_settings["lqi"])
+            if reference == "planned"
+            else None
+        ),
+        lead_in=ps.lead_in_s if reference == "planned" else 0.0,
     )
     if est == "none":
         return FullStateOutput(model), law, ref, None, plan
@@ -1074,7 +1194,8 @@ def course_report(
     tilt = np.degrees(np.arccos(np.clip(np.cos(x[:, 6]) * np.cos(x[:, 7]), -1.0, 1.0)))
     fmax = model.params.max_rotor_thrust
     rotors = model.inputs_to_rotor_thrusts(np.asarray(res.u_cmd)[upto])
-    sat = np.any((rotors < -1e-9) | (rotors > fmax + 1e-9), axis=1)
+    # a rotor commanded at or beyond a limit (an allocated command sits exactly on it)
+    sat = np.any((rotors <= 1e-9) | (rotors >= fmax - 1e-9), axis=1)
     dt = float(t[1] - t[0]) if t.size > 1 else 0.0
     rms_est = None
     if res.estimates is not None:

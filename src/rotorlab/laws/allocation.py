@@ -1,0 +1,156 @@
+"""Rotor allocation with priorities: the flight controller's mixer stage.
+
+A multirotor law commands ``u = (thrust, tau_x, tau_y, tau_z)``; the rotors can only
+deliver ``0 <= F_i <= f_max``. Clipping each rotor on its own (what the airframe does to
+an infeasible command) changes all four inputs at once: near full collective thrust it
+wipes out the roll torque that was meant to stop a rotation, and the vehicle flips.
+:class:`RotorPriorityAllocation` instead returns the feasible command that keeps, in
+order of priority,
+
+1. the roll and pitch torques (scaled down together, direction kept, only if even the
+   whole thrust range cannot hold them),
+2. the collective thrust (shifted as little as possible to make room for 1),
+3. the yaw torque (scaled down until it fits: on a quadrotor it costs the most rotor
+   thrust per N m, ``1 / (4 kappa)``),
+
+the priorities of PX4's and Betaflight's mixers. A feasible command is returned
+unchanged. :class:`Allocated` puts it at the output of a controller, so that an
+estimator downstream (:class:`~rotorlab.laws.OutputFeedback`) sees the command the
+rotors really get.
+
+Mixer convention: ``u = M F`` with ``F`` the rotor thrusts (N); the collective thrust
+must be shared equally (``M⁻¹``'s first column constant), as in the "+" and "×"
+layouts; the second and third inputs are the roll and pitch torques, the fourth yaw.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from rotorlab._arrays import frozen
+from rotorlab.errors import DimensionError, NonFiniteError, ParameterError
+
+__all__ = ["Allocated", "RotorPriorityAllocation"]
+
+
+@dataclass(frozen=True, eq=False)
+class RotorPriorityAllocation:
+    """Priority desaturation of ``u = (thrust, tau_x, tau_y, tau_z)`` (module docstring).
+
+    Parameters
+    ----------
+    mixer : (4, 4) array_like
+        ``M`` with ``u = M F`` (rotor thrusts F in N), invertible, with an equal share
+        of the collective thrust on every rotor.
+    f_max : float
+        Largest rotor thrust (N), > 0; the smallest is 0.
+    """
+
+    mixer: np.ndarray
+    f_max: float
+    _Minv: np.ndarray = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        M = np.asarray(self.mixer, dtype=float)
+        if M.shape != (4, 4):
+            raise DimensionError(f"mixer must be 4 x 4 (u = M F), got shape {M.shape}.")
+        if not np.all(np.isfinite(M)):
+            raise NonFiniteError("mixer has non-finite entries.")
+        if not (np.isfinite(self.f_max) and self.f_max > 0.0):
+            raise ParameterError(f"f_max must be a positive rotor thrust (N), got {self.f_max!r}.")
+        try:
+            Minv = np.linalg.inv(M)
+        except np.linalg.LinAlgError:
+            raise ParameterError("mixer is singular: the rotors cannot produce every u.") from None
+        c = Minv[:, 0]
+        if not (c[0] > 0.0 and np.allclose(c, c[0], rtol=1e-9, atol=0.0)):
+            raise ParameterError(
+                "the mixer must share the collective thrust equally over the rotors "
+                f"(first column of M^-1 constant and positive), got {c}."
+            )
+        object.__setattr__(self, "mixer", frozen(M.copy()))
+        object.__setattr__(self, "f_max", float(self.f_max))
+        object.__setattr__(self, "_Minv", frozen(Minv))
+
+    @classmethod
+    def for_model(cls, model: Any) -> RotorPriorityAllocation:
+        """From a model with ``rotor_thrusts_to_inputs`` and ``params.max_rotor_thrust``
+        (e.g. :class:`~rotorlab.models.Quadrotor6DOF`)."""
+        M = np.asarray(model.rotor_thrusts_to_inputs(np.eye(4))).T
+        return cls(M, float(model.params.max_rotor_thrust))
+
+    def rotor_thrusts(self, u: ArrayLike) -> np.ndarray:
+        """``F = M⁻¹ u`` (N), shape ``(..., 4)``, without limits."""
+        return np.asarray(u, dtype=float) @ self._Minv.T
+
+    def __call__(self, u: ArrayLike) -> np.ndarray:
+        """The allocated command, shape of ``u`` (``(4,)`` or ``(N, 4)``)."""
+        us = np.asarray(u, dtype=float)
+        if us.shape[-1:] != (4,):
+            raise DimensionError(f"u must have 4 entries in its last axis, got {us.shape}.")
+        fm = self.f_max
+        share = self._Minv[0, 0]  # rotor thrust per N of collective thrust
+        zero = np.zeros(us.shape[:-1])
+        rp = self.rotor_thrusts(np.stack([zero, us[..., 1], us[..., 2], zero], axis=-1))
+        yaw = self.rotor_thrusts(np.stack([zero, zero, zero, us[..., 3]], axis=-1))
+        # 1. roll/pitch: fit the spread of the rotor thrusts into [0, f_max]
+        spread = rp.max(axis=-1) - rp.min(axis=-1)
+        rp = rp * np.minimum(1.0, fm / np.maximum(spread, 1e-300))[..., None]
+        # 2. collective: the per-rotor share closest to the command with 1 inside the limits
+        c = np.clip(share * us[..., 0], -rp.min(axis=-1), fm - rp.max(axis=-1))
+        base = c[..., None] + rp
+        # 3. yaw: the largest fraction s in [0, 1] with base + s yaw inside the limits
+        with np.errstate(divide="ignore", invalid="ignore"):
+            up = np.where(yaw > 0.0, (fm - base) / yaw, np.inf)
+            down = np.where(yaw < 0.0, -base / yaw, np.inf)
+        s = np.clip(np.minimum(up.min(axis=-1), down.min(axis=-1)), 0.0, 1.0)
+        f = np.clip(base + s[..., None] * yaw, 0.0, fm)  # clip: round-off only
+        return f @ self.mixer.T
+
+
+@dataclass(frozen=True, eq=False)
+class Allocated:
+    """A controller followed by a :class:`RotorPriorityAllocation` (Controller protocol).
+
+    ``step`` (and ``step_measured``, if the inner controller has it) return
+    ``allocation(u_inner)``; state, sizes and names are the inner controller's.
+    """
+
+    inner: Any
+    allocation: RotorPriorityAllocation
+
+    def __post_init__(self) -> None:
+        if int(self.inner.nout) != 4:
+            raise DimensionError(
+                f"the allocation takes 4 inputs (thrust, tau_x, tau_y, tau_z); the controller "
+                f"outputs {self.inner.nout}."
+            )
+
+    @property
+    def nin(self) -> int:
+        return int(self.inner.nin)
+
+    @property
+    def nref(self) -> int:
+        return int(self.inner.nref)
+
+    @property
+    def nout(self) -> int:
+        return 4
+
+    def init(self) -> Any:
+        return self.inner.init()
+
+    def step(self, state: Any, x: np.ndarray, r: np.ndarray) -> tuple[np.ndarray, Any]:
+        u, s = self.inner.step(state, x, r)
+        return self.allocation(u), s
+
+    def step_measured(
+        self, state: Any, x: np.ndarray, r: np.ndarray, y: np.ndarray
+    ) -> tuple[np.ndarray, Any]:
+        u, s = self.inner.step_measured(state, x, r, y)
+        return self.allocation(u), s

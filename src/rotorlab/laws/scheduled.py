@@ -1,0 +1,183 @@
+"""LQR scheduled along the reference: the gain re-designed at every sample.
+
+A linear design made at hover is wrong in an aggressive manoeuvre: at 50° of tilt and
+1.8 g the thrust no longer acts vertically and the Euler-angle rates no longer equal the
+body rates. :class:`ScheduledStateFeedback` linearizes the model at the current
+reference ``(x_ref, u_ref)`` each sample (complex step, exact to round-off), discretizes
+it (zero-order hold, one matrix exponential) and advances the discrete Riccati
+recursion ``iterations`` steps from the previous sample's ``P``::
+
+    P <- Q + Aᵀ P A - Aᵀ P B (R + Bᵀ P B)⁻¹ Bᵀ P A,    K = (R + Bᵀ P B)⁻¹ Bᵀ P A
+
+so that at a reference held constant ``P`` converges to the stabilizing DARE solution of
+that point (and ``K`` to :func:`rotorlab.design.lqr`'s), and along a moving reference it
+tracks the frozen-time LQR with a lag of a few samples. The law is
+
+    u = sat(u_ref - K (x - x_ref))
+
+with the sign convention of DESIGN.md (A - B K is the closed loop) and state ``P`` (the
+Riccati matrix, ``(n, n)``; ``(N, n, n)`` for a batch).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import scipy.linalg as sla
+from numpy.typing import ArrayLike
+
+from rotorlab._arrays import frozen, make_names
+from rotorlab.errors import DimensionError, InvalidWeightError, NonFiniteError, ParameterError
+from rotorlab.laws.base import limits, matrix
+
+__all__ = ["ScheduledStateFeedback"]
+
+_H = 1e-20  # complex step
+
+
+@dataclass(frozen=True, eq=False)
+class ScheduledStateFeedback:
+    """Frozen-time LQR about the reference ``r = (x_ref (n), u_ref (m))`` (module docstring).
+
+    Parameters
+    ----------
+    model : Model
+        Continuous nonlinear model ``ẋ = f(x, u)``, complex-safe (see
+        :func:`rotorlab.modeling.linearize`), vectorized over a leading axis.
+    dt : float
+        Sample time (s) of the law (the zero-order hold of the discretization).
+    Q : (n, n) array_like
+        State weight, symmetric positive semidefinite.
+    R : (m, m) array_like
+        Input weight, symmetric positive definite.
+    P0 : (n, n) array_like
+        Riccati matrix to start from, e.g. ``lqr(plant, Q, R).P`` of the design point.
+    iterations : int
+        Riccati steps per sample (>= 1).
+    u_min, u_max : scalar or (m,) array_like, optional
+        Limits of the command.
+    states, inputs : sequence of str, optional
+        Signal names (defaults ``x0..``, ``u0..``).
+    """
+
+    model: Any
+    dt: float
+    Q: ArrayLike
+    R: ArrayLike
+    P0: ArrayLike
+    iterations: int = 3
+    u_min: ArrayLike | None = None
+    u_max: ArrayLike | None = None
+    states: Sequence[str] | None = None
+    inputs: Sequence[str] | None = None
+    _lo: np.ndarray = field(init=False, repr=False)
+    _hi: np.ndarray = field(init=False, repr=False)
+    _sat: bool = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        n, m = int(self.model.nstates), int(self.model.ninputs)
+        Q = matrix("Q", self.Q, (n, n))
+        R = matrix("R", self.R, (m, m))
+        P0 = matrix("P0", self.P0, (n, n))
+        if not np.allclose(Q, Q.T, rtol=1e-10, atol=1e-12) or np.linalg.eigvalsh(
+            0.5 * (Q + Q.T)
+        ).min() < -1e-10 * max(1.0, float(np.abs(Q).max())):
+            raise InvalidWeightError("Q must be symmetric positive semidefinite.")
+        if (
+            not np.allclose(R, R.T, rtol=1e-10, atol=1e-12)
+            or np.linalg.eigvalsh(0.5 * (R + R.T)).min() <= 0.0
+        ):
+            raise InvalidWeightError("R must be symmetric positive definite.")
+        if not (np.isfinite(self.dt) and self.dt > 0.0):
+            raise ParameterError(f"dt must be a positive sample time (s), got {self.dt!r}.")
+        if (
+            isinstance(self.iterations, bool)
+            or int(self.iterations) != self.iterations
+            or (self.iterations < 1)
+        ):
+            raise ParameterError(f"iterations must be an integer >= 1, got {self.iterations!r}.")
+        lo, hi, sat = limits(self.u_min, self.u_max, m)
+        set_ = object.__setattr__
+        set_(self, "Q", Q)
+        set_(self, "R", R)
+        set_(self, "P0", frozen(0.5 * (P0 + P0.T)))
+        set_(self, "dt", float(self.dt))
+        set_(self, "iterations", int(self.iterations))
+        set_(self, "u_min", lo)
+        set_(self, "u_max", hi)
+        set_(self, "states", make_names("state", self.states, n, "x"))
+        set_(self, "inputs", make_names("input", self.inputs, m, "u"))
+        set_(self, "_lo", lo)
+        set_(self, "_hi", hi)
+        set_(self, "_sat", sat)
+
+    @property
+    def nin(self) -> int:
+        return int(self.model.nstates)
+
+    @property
+    def nref(self) -> int:
+        return int(self.model.nstates) + int(self.model.ninputs)
+
+    @property
+    def nout(self) -> int:
+        return int(self.model.ninputs)
+
+    def init(self) -> np.ndarray:
+        """The Riccati matrix ``P0``."""
+        return np.array(self.P0)
+
+    def discrete_model(self, x_ref: ArrayLike, u_ref: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
+        """``(A, B)`` of the zero-order-hold discretization of f linearized at the point."""
+        n, m = self.nin, self.nout
+        z = np.concatenate([np.asarray(x_ref, float), np.asarray(u_ref, float)])
+        Z = np.tile(z.astype(complex), (n + m, 1))
+        Z[np.arange(n + m), np.arange(n + m)] += 1j * _H
+        J = (self.model.f(Z[:, :n], Z[:, n:]).imag / _H).T  # (n, n + m) = [A_c, B_c]
+        E = np.zeros((n + m, n + m))
+        E[:n] = J * self.dt
+        Phi = sla.expm(E)
+        return Phi[:n, :n], Phi[:n, n:]
+
+    def gain(self, P: np.ndarray, A: np.ndarray, B: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``iterations`` Riccati steps from P for (A, B): returns ``(K, P')``."""
+        Q, R = self.Q, self.R
+        for _ in range(self.iterations):
+            BP = B.T @ P
+            K = np.linalg.solve(R + BP @ B, BP @ A)
+            P = Q + A.T @ P @ A - (BP @ A).T @ K
+            P = 0.5 * (P + P.T)
+        BP = B.T @ P
+        return np.linalg.solve(R + BP @ B, BP @ A), P
+
+    def _step1(self, P: np.ndarray, x: np.ndarray, r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        n = self.nin
+        x_ref, u_ref = r[:n], r[n:]
+        K, P = self.gain(P, *self.discrete_model(x_ref, u_ref))
+        u = u_ref - K @ (x - x_ref)
+        if not np.all(np.isfinite(u)):
+            raise NonFiniteError("the scheduled LQR produced a non-finite command.")
+        if self._sat:
+            u = np.minimum(np.maximum(u, self._lo), self._hi)
+        return u, P
+
+    def step(self, state: np.ndarray, x: np.ndarray, r: np.ndarray) -> tuple[np.ndarray, Any]:
+        """Command for state ``x`` (n,) and reference ``r = (x_ref, u_ref)``; batches
+        ``(N, n)`` run sample by sample with a state ``P`` of shape ``(N, n, n)``."""
+        xs, rs = np.asarray(x, dtype=float), np.asarray(r, dtype=float)
+        if xs.shape[-1:] != (self.nin,) or rs.shape[-1:] != (self.nref,):
+            raise DimensionError(
+                f"x needs {self.nin} and r {self.nref} (x_ref, u_ref) entries in the last "
+                f"axis; got {xs.shape} and {rs.shape}."
+            )
+        if xs.ndim == 1:
+            return self._step1(np.asarray(state), xs, rs)
+        N = xs.shape[0]
+        Ps = np.asarray(state)
+        Ps = np.broadcast_to(Ps, (N, *Ps.shape[-2:]))
+        rs = np.broadcast_to(rs, (N, self.nref))
+        out = [self._step1(Ps[k], xs[k], rs[k]) for k in range(N)]
+        return np.stack([o[0] for o in out]), np.stack([o[1] for o in out])
