@@ -176,3 +176,73 @@ def test_end_speed_bounds_the_final_velocity_between_rest_and_free():
     assert free.total_time <= bounded.total_time + 1e-6 <= rest.total_time + 2e-6
     with pytest.raises(ParameterError, match="end_speed must be >= 0"):
         plan_time_optimal(*args, end_speed=-1.0, **kw)
+
+
+# ---------------------------------------------------------------------------- smoothing
+COURSE = load_config().course  # the default 7-checkpoint course
+
+
+def _course_plan(**kw):
+    return plan_time_optimal(
+        COURSE.start, COURSE.checkpoints, 0.03, u_max=0.65 * U_MAX, intervals=4, **kw
+    )
+
+
+def _extended_position(plan, t):
+    """The path extended at constant velocity beyond its ends (PlannedPath.smoothed's)."""
+    p = plan.sample(np.clip(t, 0.0, plan.total_time))[0]
+    after = (t - plan.total_time)[:, None]
+    p = np.where(after > 0, plan.p_knots[-1] + plan.v_knots[-1] * after, p)
+    return np.where(t[:, None] < 0, plan.p_knots[0] + plan.v_knots[0] * t[:, None], p)
+
+
+def test_smoothed_path_is_the_triangular_convolution_by_quadrature():
+    plan = _course_plan(end_speed=2.0)
+    w = 0.2
+    s = np.linspace(-w, w, 40001)
+    kernel = (w - np.abs(s)) / w**2  # unit area
+    for t in (-0.3, 0.0, 0.05, 1.234, plan.total_time - 0.05, plan.total_time + 0.3):
+        num = np.trapezoid(_extended_position(plan, t + s) * kernel[:, None], s, axis=0)
+        # trapezoid on 40001 points of a piecewise-quadratic integrand: error ~ 1e-10 m
+        np.testing.assert_allclose(plan.smoothed(t, w)[0], num, atol=1e-9)
+
+
+def test_smoothed_derivatives_are_consistent():
+    plan = _course_plan(end_speed=2.0)
+    w, h = 0.2, 1e-5
+    t = np.linspace(0.1, plan.total_time - 0.1, 37)
+    lo, mid, hi = plan.smoothed(t - h, w), plan.smoothed(t, w), plan.smoothed(t + h, w)
+    # p, v, a are C1 or smoother: central differences are O(h^2) plus round-off ~1e-9/h
+    for k, tol in ((0, 1e-6), (1, 1e-5), (2, 1e-3)):
+        np.testing.assert_allclose((hi[k] - lo[k]) / (2 * h), mid[k + 1], atol=tol)
+    # the smoothed acceleration is continuous: no jump at the plan's switching knots
+    knots = plan.t_knots[1:-1]
+    a_left, a_right = plan.smoothed(knots - 1e-9, w)[2], plan.smoothed(knots + 1e-9, w)[2]
+    np.testing.assert_allclose(a_left, a_right, atol=1e-5)  # |da/dt| <= snap w ~ 1e3 m/s^3
+    with pytest.raises(ParameterError, match="window must be > 0"):
+        plan.smoothed(1.0, 0.0)
+
+
+def test_plan_smoothed_puts_the_smoothed_path_on_the_checkpoints():
+    from rotorlab.scenarios import plan_smoothed
+
+    course = COURSE
+    raw = _course_plan()
+    w = 0.3
+    te = raw.segment_end_times
+    miss_raw = np.linalg.norm(raw.smoothed(te, w)[0] - course.checkpoints, axis=1)
+    assert miss_raw.max() > 0.05  # the smoothing cuts the corners by centimetres
+    plan = plan_smoothed(
+        course.start, course.checkpoints, 0.03, window=w, u_max=0.65 * U_MAX, intervals=4
+    )
+    pw = plan.smoothed(plan.segment_end_times, w)[0]
+    miss = np.linalg.norm(pw - course.checkpoints, axis=1)
+    np.testing.assert_allclose(plan.miss_distance, miss, rtol=1e-12)
+    # the planner's box of half-width r / sqrt(3) holds p(t_i) about the shifted target;
+    # after two iterations the shift has converged to ~1 mm
+    assert np.all(miss <= 0.03 + 2e-3)
+    assert plan.smoothing == w and raw.smoothing == 0.0
+    # the detour costs little: under 3 % of the raw plan's time
+    assert raw.total_time < plan.total_time < 1.03 * raw.total_time
+    with pytest.raises(ParameterError, match="window must be >= 0"):
+        plan_smoothed(course.start, course.checkpoints, 0.03, window=-1.0, u_max=U_MAX)

@@ -6,6 +6,7 @@ finish or the 40 s time limit); designs are shared per reference through fixture
 
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -14,6 +15,7 @@ from rotorlab.errors import InvalidOptionError, ParameterError
 from rotorlab.report import COURSE_REPORT_FIELDS, format_report
 from rotorlab.scenarios import course_from_dict, get_scenario, load_course, random_course
 from rotorlab.scenarios.quad_course import (
+    course_report,
     design_course_controllers,
     load_config,
     run_course,
@@ -164,18 +166,75 @@ def test_lqr_with_payload_shows_004s_offset_on_steps(designs):
     np.testing.assert_allclose(x[:2] - r[:2], 0.0, atol=1e-3)
 
 
-def test_lqr_with_payload_on_the_planned_reference_keeps_a_small_offset(designs):
-    # the planned weights are stiff (K_zz = 17 N/m): the same 0.1 kg sags only 5.7 cm,
-    # inside the 0.1 m radius, so the planned flight still reaches 7/7
+def test_lqr_with_payload_on_the_planned_reference_falls_back_to_the_safe_plan(designs):
+    # the planned weights are stiff (K_zz = 17 N/m at hover): 0.1 kg sags only 5.7 cm,
+    # inside the 0.1 m radius. But lqr's plan is sized for no payload (90 % of the thrust
+    # at the nominal mass, more than the loaded rotors give): measured, the vehicle falls
+    # behind and misses checkpoint 1, re-plans once with lqi's payload-tolerant settings
+    # and finishes 7/7 in 8.14 s (1.93x, against 1.38x without the payload)
     d = designs["planned"]
     run = run_course(CONFIG, controller="lqr", reference="planned", payload_kg=0.1, design=d)
     assert _reached(run) == 7
+    assert run.plan_holds == 1
     assert -0.1 * 9.81 / d.K_lqr[0, 2] == pytest.approx(-0.057, abs=0.001)
 
 
+def test_issue_5_goals_on_the_default_course(designs):
+    # issue 5: planned + lqr without payload within 1.4x the time-optimal reference;
+    # measured 1.378 (5.16 s against 3.745 s): scheduled LQR, roll/pitch-priority
+    # allocation, a 0.9-thrust 50-degree plan smoothed over 0.35 s. Without the payload
+    # the plan is followed without a miss.
+    run = run_course(
+        CONFIG, controller="lqr", reference="planned", payload_kg=0.0, design=designs["planned"]
+    )
+    report = course_report(
+        run, controller="lqr", estimator="none", reference="planned", payload_kg=0.0, seed=0
+    )
+    assert report["checkpoints_reached"] == 7 and report["plan_holds"] == 0
+    assert report["time_ratio"] <= 1.4
+    # the allocation keeps every command feasible: the peak rotor command is the limit
+    assert report["peak_motor_command"] == pytest.approx(1.0, abs=1e-9)
+
+
+def test_smoothed_flatness_reference_is_a_trajectory_of_the_model(designs):
+    # the reference (x_ref, u_ref) from the smoothed plan's p, v, a, jerk and snap must
+    # satisfy the model exactly: d/dt x_ref = f(x_ref, u_ref) (rates and torques included)
+    from rotorlab.scenarios.quad_course import _closed_loop, smoothed_reference
+
+    d = designs["planned"]
+    plan = _closed_loop(CONFIG, d, "lqr", "none", "planned")[4]
+    h = 1e-5
+    for t in np.linspace(0.05, plan.total_time - 0.05, 23):
+        xr, ur = smoothed_reference(plan, t, d.model, plan.smoothing)
+        dx = (
+            smoothed_reference(plan, t + h, d.model, plan.smoothing)[0]
+            - smoothed_reference(plan, t - h, d.model, plan.smoothing)[0]
+        ) / (2 * h)
+        # central difference of a C1 reference: O(h^2) plus round-off ~1e-11 / h; the
+        # jerk's kinks (snap jumps) give O(h snap) ~ 1e-4 in the body-rate rows
+        np.testing.assert_allclose(d.model.f(xr, ur), dx, atol=1e-3)
+    x0, u0 = smoothed_reference(plan, -0.5, d.model, plan.smoothing)  # before the lead-in
+    np.testing.assert_allclose(x0, d.model.hover_state(CONFIG.course.start), atol=1e-12)
+    np.testing.assert_allclose(u0, d.model.hover_input(), atol=1e-12)
+
+
+def test_plan_settings_errors_name_the_table(tmp_path):
+    src = (Path(__file__).parents[1] / "src/rotorlab/scenarios/data/quad_course.toml").read_text()
+    f = tmp_path / "c.toml"
+    f.write_text(src.replace("[planner.lqr]", "[planner.lqx]"))
+    with pytest.raises(ParameterError, match=r"unknown field\(s\) \['lqx'\] in \[planner\]"):
+        load_config(f)
+    f.write_text(src.replace("thrust_margin = 0.9", "thrust_margin = 1.5"))
+    with pytest.raises(ParameterError, match=r"\[planner.lqr\] thrust_margin must be in"):
+        load_config(f)
+    f.write_text(src.replace("smoothing_s = 0.35\n", ""))
+    with pytest.raises(ParameterError, match=r"\[planner.lqr\] is missing \['smoothing_s'\]"):
+        load_config(f)
+
+
 def test_lqg_with_payload_flies_most_random_courses(designs):
-    # 8 random valid courses (seed 2026): measured 7/8 (24 courses: 22/24; 8/8 with the
-    # old 20 deg, rest-at-the-end plan, which took 1.96x the reference); require 7 of 8
+    # 8 random valid courses (seed 2026): measured 8/8 (24 courses: 24/24, median 1.55x
+    # the reference; 22/24 with the earlier box-smoothed raw plan); require 7 of 8
     rng = np.random.default_rng(2026)
     ok = 0
     for _ in range(8):
@@ -211,9 +270,9 @@ def test_report_schema_and_text_come_from_the_same_data(designs, tmp_path):
     assert report["time_ratio"] == pytest.approx(
         report["total_time_s"] / report["reference_time_s"], rel=1e-12
     )
-    # issue 5's goal is 1.6; measured 1.598 (35 deg planned tilt, final speed <= 2.1 m/s,
-    # re-plan on a miss; was 1.96 with 20 deg and a stop): 1.65 guards the improvement
-    assert report["time_ratio"] < 1.65
+    # issue 5's goal is 1.6; measured 1.484 (0.65-thrust 35-degree plan, smoothed and
+    # compensated for the smoothing; was 1.598 with the box-smoothed raw plan)
+    assert report["time_ratio"] <= 1.6
     assert 0.0 <= report["saturation_fraction"] <= 1.0
     assert 0.0 < report["max_tilt_deg"] < 90.0
     assert report["rms_estimate_error_m"] < 0.05  # a few cm: noise 5 mm, 35 deg planned tilt

@@ -9,7 +9,12 @@ from rotorlab.scenarios import pendulum as _pendulum  # noqa: F401  (registers)
 from rotorlab.scenarios import quad_course as _quad_course  # noqa: F401  (registers)
 from rotorlab.scenarios import swingup as _swingup  # noqa: F401  (registers)
 from rotorlab.scenarios.course import Course, course_from_dict, load_course, random_course
-from rotorlab.scenarios.planner import PlannedPath, plan_time_optimal, rest_to_rest_accel
+from rotorlab.scenarios.planner import (
+    PlannedPath,
+    plan_smoothed,
+    plan_time_optimal,
+    rest_to_rest_accel,
+)
 from rotorlab.scenarios.registry import (
     Scenario,
     ScenarioOption,
@@ -29,6 +34,7 @@ __all__ = [
     "course_from_dict",
     "get_scenario",
     "load_course",
+    "plan_smoothed",
     "plan_time_optimal",
     "random_course",
     "register",
