@@ -38,7 +38,6 @@ from typing import Literal
 
 import numpy as np
 import scipy.optimize
-import scipy.signal
 from numpy.typing import ArrayLike
 
 from rotorlab._arrays import check_dt
@@ -437,6 +436,8 @@ def _place_pair(
             "apart (e.g. poles_on_arc) or, for a single input, use acker()."
         )
     _check_pair_controllable(sys, kind)
+    import scipy.signal  # here, not at module level: importing it costs ~0.5 s
+
     with warnings.catch_warnings():
         # "Convergence was not reached": only the robustness optimisation stopped early;
         # the achieved poles are checked by _verify below.

@@ -525,7 +525,8 @@ def plan_smoothed(
     targets ``c_i + (p(t_i) - p_w(t_i))``, the displacement of the previous plan's
     smoothing, ``iterations`` times (the displacement changes little from one plan to
     the next; one iteration brings the misses of the default course to the radius), so
-    that ``p_w(t_i)`` lands within ``radii`` of ``c_i``. ``options`` go to
+    that ``p_w(t_i)`` lands within ``radii`` of ``c_i``; each re-plan starts from the
+    previous one (``warm_start``). ``options`` go to
     :func:`plan_time_optimal` (``u_max`` required). The result's ``miss_distance`` is
     ``|p_w(t_i) - c_i|`` and ``smoothing`` is ``window``.
     """
@@ -541,6 +542,12 @@ def plan_smoothed(
     for _ in range(iterations):
         te = plan.segment_end_times
         shift = plan.sample(te)[0] - plan.smoothed(te, w)[0]
-        plan = plan_time_optimal(start, cps + shift, radii, **options)  # type: ignore[arg-type]
+        plan = plan_time_optimal(
+            start,
+            cps + shift,
+            radii,
+            warm_start=plan,
+            **options,  # type: ignore[arg-type]
+        )
     pw = plan.smoothed(plan.segment_end_times, w)[0]
     return replace(plan, miss_distance=np.linalg.norm(pw - cps, axis=1), smoothing=w)

@@ -11,15 +11,21 @@ Pipeline (every gain is designed by the library, none is entered by hand):
    :func:`~rotorlab.design.lqi` with 004's Q/R construction (:func:`weight_matrices`),
    tracking gains Nx, Nu (004 eq. 10-11, :func:`~rotorlab.design.tracking_gains`), and a
    steady-state Kalman filter (:func:`~rotorlab.design.kalman`) with 004's noise.
-3. Laws: ``lqr`` = :class:`~rotorlab.laws.StateFeedback`; ``lqi`` =
-   :class:`~rotorlab.laws.IntegralStateFeedback` (integrators on x, y, z, 004 eq. 13-14,
-   clamping anti-windup) fed through :class:`TrackingIntegral`; ``lqg`` = the LQI fed by
-   the Kalman estimate (:class:`~rotorlab.laws.OutputFeedback`, integrating the measured
-   positions).
+3. Laws: ``lqr`` = :class:`~rotorlab.laws.StateFeedback` on steps; on the planned
+   reference, the LQR scheduled along the reference
+   (:class:`~rotorlab.laws.ScheduledStateFeedback`: the model linearized at
+   ``(x_ref, u_ref)`` every sample, three Riccati steps from the previous P) followed by
+   the roll/pitch-priority rotor allocation (:class:`~rotorlab.laws.Allocated`), for its
+   plan flies near the rotor limits; ``lqi`` = :class:`~rotorlab.laws.IntegralStateFeedback`
+   (integrators on x, y, z, 004 eq. 13-14, clamping anti-windup) fed through
+   :class:`TrackingIntegral`; ``lqg`` = the LQI fed by the Kalman estimate
+   (:class:`~rotorlab.laws.OutputFeedback`, integrating the measured positions).
 4. Reference (:class:`CheckpointReference`): ``steps`` (004's method: the next checkpoint
    as a step) or ``planned`` (a time-optimal point-mass path planned with a thrust margin,
-   its acceleration fed forward through the flatness map: thrust and attitude from the
-   acceleration, as 003's U1r, uxr, uyr). It emits "checkpoint reached" events.
+   per controller (``[planner.lqr]``, ``[planner.lqi]``); smoothed by a triangular kernel
+   and planned so that the smoothed path passes the checkpoints; fed forward through the
+   flatness map: thrust and attitude from the acceleration, as 003's U1r, uxr, uyr, body
+   rates and torques from its jerk and snap). It emits "checkpoint reached" events.
 
 Every law sees the reference ``r = (x_ref (12), u_ref (4))`` and commands
 ``u = u_ref - K (x - x_ref)`` (plus ``- Kz z`` with integrators); sign convention
