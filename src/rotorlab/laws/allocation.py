@@ -7,11 +7,12 @@ wipes out the roll torque that was meant to stop a rotation, and the vehicle fli
 :class:`RotorPriorityAllocation` instead returns the feasible command that keeps, in
 order of priority,
 
-1. the roll and pitch torques (scaled down together, direction kept, only if even the
-   whole thrust range cannot hold them),
-2. the collective thrust (shifted as little as possible to make room for 1),
-3. the yaw torque (scaled down until it fits: on a quadrotor it costs the most rotor
-   thrust per N m, ``1 / (4 kappa)``),
+1. the roll and pitch torques (scaled down together, direction kept, only if no
+   collective thrust can hold them),
+2. the collective thrust (shifted as little as possible to make room for 1 with some
+   fraction ``s`` in [0, 1] of the commanded yaw torque),
+3. the yaw torque (the largest fraction ``s`` that fits with 1 and 2: on a quadrotor yaw
+   costs the most rotor thrust per N m, ``1 / (4 kappa)``),
 
 the priorities of PX4's and Betaflight's mixers. A feasible command is returned
 unchanged. :class:`Allocated` puts it at the output of a controller, so that an
@@ -21,6 +22,14 @@ rotors really get.
 Mixer convention: ``u = M F`` with ``F`` the rotor thrusts (N); the collective thrust
 must be shared equally (``M⁻¹``'s first column constant), as in the "+" and "×"
 layouts; the second and third inputs are the roll and pitch torques, the fourth yaw.
+Step 1 holds the roll/pitch part when its rotor spread fits in ``[0, f_max]``; in those
+layouts (opposite rotors spin the same way) a yaw torque never narrows that spread, so
+a feasible command is returned unchanged.
+
+Step 2 exactly: the pairs ``(c, s)`` (collective share per rotor, yaw fraction) with
+every rotor in its limits form a convex polygon; its projection on ``c`` is an interval
+whose ends are at vertices, i.e. at ``s = 0``, ``s = 1`` or where two rotor limits
+cross, so it is found by evaluating those (at most 30) candidate ``s``.
 """
 
 from __future__ import annotations
@@ -100,8 +109,24 @@ class RotorPriorityAllocation:
         # 1. roll/pitch: fit the spread of the rotor thrusts into [0, f_max]
         spread = rp.max(axis=-1) - rp.min(axis=-1)
         rp = rp * np.minimum(1.0, fm / np.maximum(spread, 1e-300))[..., None]
-        # 2. collective: the per-rotor share closest to the command with 1 inside the limits
-        c = np.clip(share * us[..., 0], -rp.min(axis=-1), fm - rp.max(axis=-1))
+        # 2. collective: the share closest to the command for which some yaw fraction
+        # s in [0, 1] fits; lines c >= -rp_i - s y_i (lower) and c <= fm - rp_i - s y_i
+        q = np.concatenate([-rp, fm - rp], axis=-1)  # intercepts of the 8 limit lines
+        slope = np.concatenate([-yaw, -yaw], axis=-1)
+        j, k = np.triu_indices(8, 1)
+        dm = slope[..., j] - slope[..., k]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            cross = np.where(dm != 0.0, (q[..., k] - q[..., j]) / dm, 0.0)
+        cand = np.concatenate(
+            [np.zeros((*us.shape[:-1], 1)), np.ones((*us.shape[:-1], 1)), cross], axis=-1
+        )
+        cand = np.clip(cand, 0.0, 1.0)[..., None]  # (..., 30, 1)
+        lines = q[..., None, :] + cand * slope[..., None, :]  # (..., 30, 8)
+        lower, upper = lines[..., :4].max(axis=-1), lines[..., 4:].min(axis=-1)
+        ok = lower <= upper + 1e-12 * fm  # s = 0 always is (step 1)
+        c_lo = np.where(ok, lower, np.inf).min(axis=-1)
+        c_hi = np.where(ok, upper, -np.inf).max(axis=-1)
+        c = np.clip(share * us[..., 0], c_lo, c_hi)
         base = c[..., None] + rp
         # 3. yaw: the largest fraction s in [0, 1] with base + s yaw inside the limits
         with np.errstate(divide="ignore", invalid="ignore"):

@@ -827,7 +827,8 @@ class CheckpointReference:
                 except DomainError:
                     plan, first = None, K + 1  # no stopping plan: the step below
             if first == K:
-                xr, ur = smoothed_reference(plan, clock, self.model, plan.smoothing)  # type: ignore[union-attr]
+                assert plan is not None  # first == K only with a stopping plan
+                xr, ur = smoothed_reference(plan, clock, self.model, plan.smoothing)
                 return np.concatenate([xr, ur]), RefState(i, clock, t, holds, plan, first), events
         if self.mode == "steps" or i >= K:
             c = cps[min(i, K - 1)]
@@ -857,7 +858,8 @@ class CheckpointReference:
             clock_hold = float(ends[i - first]) + 1e-12
             return self._step_to(cps[i]), RefState(i, clock_hold, t, holds, plan, first), events
         path = self.plan if plan is None else plan
-        xr, ur = smoothed_reference(path, clock, self.model, path.smoothing)  # type: ignore[union-attr]
+        assert path is not None  # the planned mode always has a plan (__post_init__)
+        xr, ur = smoothed_reference(path, clock, self.model, path.smoothing)
         return np.concatenate([xr, ur]), RefState(i, clock, t, holds, plan, first), events
 
 
