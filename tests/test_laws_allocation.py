@@ -240,17 +240,13 @@ def test_priorities_match_linear_programs_hypothesis(cross, thrust, torque):
         assert errs[k] <= LP_TOL, (k, errs[k])
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=RuntimeWarning,
-    reason="bug: allocation.py __call__ silences divide and invalid but not overflow in "
-    "its divisions by yaw terms ((q_k - q_j) / dm in step 2, (f_max - base) / yaw in step "
-    "3), so a subnormal yaw torque emits 'overflow encountered in divide' (an error under "
-    "this project's filterwarnings); the result itself is right",
-)
 def test_subnormal_yaw_torque_does_not_warn():
+    # the divisions by a subnormal yaw share overflow to inf, which is silenced (an error
+    # under this project's filterwarnings otherwise); the command is feasible, so it comes
+    # back unchanged up to the round-off of mixing through rotor thrusts of ~1.25 N, which
+    # absorbs the 1e-310 N yaw share entirely
     u = np.array([5.0, 0.0, 0.0, 2.225073858507e-311])
-    np.testing.assert_array_equal(PLUS(u), u)  # nothing to change: bit-identical
+    np.testing.assert_allclose(PLUS(u), u, rtol=0, atol=1e-15)
 
 
 def test_batch_equals_row_by_row():

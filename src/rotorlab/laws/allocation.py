@@ -115,7 +115,7 @@ class RotorPriorityAllocation:
         slope = np.concatenate([-yaw, -yaw], axis=-1)
         j, k = np.triu_indices(8, 1)
         dm = slope[..., j] - slope[..., k]
-        with np.errstate(divide="ignore", invalid="ignore"):
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
             cross = np.where(dm != 0.0, (q[..., k] - q[..., j]) / dm, 0.0)
         cand = np.concatenate(
             [np.zeros((*us.shape[:-1], 1)), np.ones((*us.shape[:-1], 1)), cross], axis=-1
@@ -129,7 +129,7 @@ class RotorPriorityAllocation:
         c = np.clip(share * us[..., 0], c_lo, c_hi)
         base = c[..., None] + rp
         # 3. yaw: the largest fraction s in [0, 1] with base + s yaw inside the limits
-        with np.errstate(divide="ignore", invalid="ignore"):
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
             up = np.where(yaw > 0.0, (fm - base) / yaw, np.inf)
             down = np.where(yaw < 0.0, -base / yaw, np.inf)
         s = np.clip(np.minimum(up.min(axis=-1), down.min(axis=-1)), 0.0, 1.0)

@@ -94,9 +94,9 @@ class ScheduledStateFeedback:
         if not (np.isfinite(self.dt) and self.dt > 0.0):
             raise ParameterError(f"dt must be a positive sample time (s), got {self.dt!r}.")
         if (
-            isinstance(self.iterations, bool)
-            or int(self.iterations) != self.iterations
-            or (self.iterations < 1)
+            isinstance(self.iterations, (bool, np.bool_))
+            or not isinstance(self.iterations, (int, np.integer))
+            or self.iterations < 1
         ):
             raise ParameterError(f"iterations must be an integer >= 1, got {self.iterations!r}.")
         lo, hi, sat = limits(self.u_min, self.u_max, m)
