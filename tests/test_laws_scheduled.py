@@ -242,7 +242,7 @@ def test_bad_dt_is_refused(dt):
         ScheduledStateFeedback(MODEL, dt, Q, R, HOVER_LQR.P)
 
 
-@pytest.mark.parametrize("iterations", [0, -1, 1.5, True, False])
+@pytest.mark.parametrize("iterations", [0, -1, 1.5, True, False, np.True_, None, float("nan")])
 def test_bad_iterations_are_refused(iterations):
     with pytest.raises(ParameterError):
         law(iterations=iterations)
