@@ -128,3 +128,11 @@ def test_cli_codegen_quad_course(tmp_path):
     assert re.search(r"^\d+ passed, 0 failed$", out.stdout, re.M)
     bad = CliRunner().invoke(app, ["codegen", "pendulum-mpc", "--out", str(tmp_path)])
     assert bad.exit_code == 2 and "quad-course" in bad.output
+
+
+def test_the_scheduled_planned_lqr_has_no_c_generator(tmp_path):
+    from rotorlab.codegen.course import generate_course_c
+    from rotorlab.errors import InvalidOptionError
+
+    with pytest.raises(InvalidOptionError, match="no C generator"):
+        generate_course_c(tmp_path, controller="lqr", reference="planned")

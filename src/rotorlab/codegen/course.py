@@ -243,8 +243,15 @@ def generate_course_c(
     """
     from rotorlab.codegen.generator import generate_c
     from rotorlab.codegen.harness import record
+    from rotorlab.errors import InvalidOptionError
     from rotorlab.scenarios import quad_course as qc
 
+    if controller == "lqr" and reference == "planned":
+        raise InvalidOptionError(
+            "the planned lqr is an LQR re-designed along the reference with rotor "
+            "allocation; it has no C generator (it needs a Jacobian and Riccati step on "
+            "board): generate 'lqg' or 'lqi', or 'lqr' with reference='steps'."
+        )
     config = qc.load_config()
     design = qc.design_course_controllers(config, reference)
     law = qc.build_controller(config, controller=controller, reference=reference, design=design)
