@@ -105,7 +105,7 @@ _SECTIONS = {
     "kalman": {"sigma2_pos", "sigma2_ang", "sigma2_state", "sigma2_bias"},
     "planner": {"intervals", "plan_radius_m", "end_speed_mps"},
 }
-_PLAN_LIMITS = ("thrust_margin", "max_tilt_deg", "min_thrust_g", "smoothing_s", "lead_in_s")
+_PLAN_FIELDS = ("thrust_margin", "max_tilt_deg", "min_thrust_g", "smoothing_s", "lead_in_s")
 _CONTROLLER_TABLES = ("lqr", "lqi")
 
 
@@ -145,6 +145,10 @@ class PlanSettings:
             raise ParameterError(f"max_tilt_deg must be in (0, 90), got {self.max_tilt_deg:g}.")
         if not 0.0 <= self.min_thrust_g < 1.0:
             raise ParameterError(f"min_thrust_g must be in [0, 1), got {self.min_thrust_g:g}.")
+        for name in ("smoothing_s", "lead_in_s"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v >= 0.0):
+                raise ParameterError(f"{name} must be >= 0 s, got {v:g}.")
 
 
 @dataclass(frozen=True)
@@ -261,8 +265,8 @@ def load_config(path: str | Path | None = None) -> QuadCourseConfig:
         table = p.get(name)
         if not isinstance(table, dict):
             raise ParameterError(f"{src}: missing table [planner.{name}].")
-        bad = sorted(set(table) - set(_PLAN_LIMITS))
-        missing = sorted(set(_PLAN_LIMITS) - set(table))
+        bad = sorted(set(table) - set(_PLAN_FIELDS))
+        missing = sorted(set(_PLAN_FIELDS) - set(table))
         if bad or missing:
             raise ParameterError(
                 f"{src}: [planner.{name}] "
@@ -271,7 +275,7 @@ def load_config(path: str | Path | None = None) -> QuadCourseConfig:
             )
         try:
             plan_settings[name] = PlanSettings(
-                **{f: _num(f"planner.{name}.{f}", table[f], nonneg=True) for f in _PLAN_LIMITS}
+                **{f: _num(f"planner.{name}.{f}", table[f], nonneg=True) for f in _PLAN_FIELDS}
             )
         except ParameterError as exc:
             raise ParameterError(f"{src}: [planner.{name}] {exc}") from None
