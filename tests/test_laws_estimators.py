@@ -230,3 +230,24 @@ def test_kalman_filter_validation():
         kf.estimate(kf.init(), np.zeros(2))
     with pytest.raises(DimensionError):
         kf.init(np.zeros(3), np.eye(2))
+
+
+def test_affine_form_reproduces_estimate_and_predict():
+    from rotorlab.design import kalman
+    from rotorlab.laws import SteadyStateKalman
+    from rotorlab.linear import StateSpace
+
+    rng = np.random.default_rng(9)
+    A = np.array([[1.0, 0.1, 0.0], [0.0, 1.0, 0.1], [0.0, 0.0, 0.9]])
+    sys = StateSpace(A, rng.normal(size=(3, 2)), rng.normal(size=(2, 3)), np.zeros((2, 2)), dt=0.1)
+    d = kalman(sys, 0.01 * np.eye(3), 0.1 * np.eye(2))
+    for form in ("predictor", "current"):
+        est = SteadyStateKalman(sys, d.L, M=d.M, form=form)
+        f = est.affine_form()
+        s = est.init(rng.normal(size=3))
+        y, u = rng.normal(size=2), rng.normal(size=2)
+        xhat = s.x @ f.IMCT + y @ f.MT - u @ f.MDT if f.current else s.x
+        np.testing.assert_allclose(est.estimate(s, y), xhat, rtol=0, atol=1e-14)  # round-off
+        pred = s.x @ f.FT + u @ f.GT + y @ f.LT
+        np.testing.assert_allclose(est.predict(s, y, u).x, pred, rtol=0, atol=1e-14)
+        assert f.current == (form == "current")

@@ -234,3 +234,17 @@ def test_lqi_formula_with_operating_point_and_feedthrough():
     law0 = IntegralStateFeedback(Kx, Kz, Cs, Ds, x_eq=x_eq, u_eq=u_eq)
     u0, s0 = law0.step(IntegralState(z), x, r)
     np.testing.assert_allclose(s0.z, z + r - x @ Cs.T - u0 @ Ds.T, rtol=1e-12, atol=1e-12)
+
+
+def test_affine_form_reproduces_the_step():
+    # the public arrays the compiled simulator and code generators read
+    rng = np.random.default_rng(5)
+    K, Nx, Nu = rng.normal(size=(2, 4)), rng.normal(size=(4, 3)), rng.normal(size=(2, 3))
+    law = StateFeedback(
+        K, x_eq=rng.normal(size=4), u_eq=[1.0, -1.0], Nx=Nx, Nu=Nu, u_min=-0.5, u_max=0.5
+    )
+    f = law.affine_form()
+    x, r = rng.normal(size=(20, 4)), rng.normal(size=(20, 3))
+    u = np.clip(f.c0 + x @ f.KT + r @ f.RT, f.lo, f.hi)
+    np.testing.assert_allclose(law.step((), x, r)[0], u, rtol=0, atol=1e-14)  # same products
+    assert f.saturating and not f.KT.flags.writeable

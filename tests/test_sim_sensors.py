@@ -268,3 +268,19 @@ def test_slow_sensor_is_held_and_delayed_in_the_loop():
     want = 0.1 * np.maximum(k // 5 - 1, 0)
     # z(t) = t up to RK4 round-off (the climb is exactly linear)
     np.testing.assert_allclose(z, want, atol=1e-12)
+
+
+def test_white_noise_flags_and_std():
+    white = Sensor(("x", "y"), noise_variance=[4e-4, 1e-4])
+    np.testing.assert_allclose(white.noise_std, [0.02, 0.01], rtol=1e-15)  # sqrt, round-off
+    assert white.is_white_noise_only and white.has_noise
+    assert not Sensor(("x",)).has_noise
+    for extra in (
+        {"bias": 0.1},
+        {"bias_random_walk": 1e-3},
+        {"outlier_probability": 0.1, "outlier_values": [0.0]},
+        {"dropout_probability": 0.1},
+        {"quantization": 0.01},
+        {"delay_samples": 2},
+    ):
+        assert not Sensor(("x",), noise_variance=1e-4, **extra).is_white_noise_only, extra

@@ -27,13 +27,32 @@ from rotorlab.errors import DimensionError, DomainError
 from rotorlab.laws.base import EstimatorSizes, check_form, matrix, require_discrete, ro
 from rotorlab.linear.statespace import StateSpace
 
-__all__ = ["EstimatorState", "Observer"]
+__all__ = ["AffineEstimator", "EstimatorState", "Observer"]
 
 
 class EstimatorState(NamedTuple):
     """State of a constant-gain estimator: the prediction x̂[k|k-1], shape (..., n)."""
 
     x: np.ndarray
+
+
+class AffineEstimator(NamedTuple):
+    """A constant-gain estimator as arrays (row-vector form, batches on the left).
+
+    Prediction ``x̂[k+1|k] = x̂ @ FT + u @ GT + y @ LT`` with ``FT = (A - L C)ᵀ``,
+    ``GT = (B - L D)ᵀ``, ``LT = Lᵀ``; when ``current``, the estimate used at time k is
+    ``x̂[k|k] = x̂ @ IMCT + y @ MT - u @ MDT`` (``IMCT = (I - M C)ᵀ``, ``MT = Mᵀ``,
+    ``MDT = (M D)ᵀ``), else ``x̂[k|k-1]``. For code that evaluates the estimator outside
+    Python (the compiled simulator, code generators).
+    """
+
+    FT: np.ndarray
+    GT: np.ndarray
+    LT: np.ndarray
+    IMCT: np.ndarray
+    MT: np.ndarray
+    MDT: np.ndarray
+    current: bool
 
 
 class _GainEstimator(EstimatorSizes):
@@ -67,6 +86,12 @@ class _GainEstimator(EstimatorSizes):
         set_(self, "_MDT", ro((M @ s.D).T))
         set_(self, "_current", self.form == "current")
         set_(self, "_needs_u", self.form == "current" and bool(np.any(s.D != 0.0)))
+
+    def affine_form(self) -> AffineEstimator:
+        """The estimator's arrays (:class:`AffineEstimator`, read-only)."""
+        return AffineEstimator(
+            self._FT, self._GT, self._LT, self._IMCT, self._MT, self._MDT, self._current
+        )
 
     def init(self, x0: ArrayLike | None = None) -> EstimatorState:
         """Initial prediction x̂[0|-1] = ``x0`` (default zeros; may carry batch dimensions)."""

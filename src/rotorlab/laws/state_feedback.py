@@ -18,9 +18,31 @@ from rotorlab.errors import DimensionError, DomainError, InvalidOptionError
 from rotorlab.laws.base import limits, matrix, require_discrete, ro, vec_or_default
 from rotorlab.linear.statespace import StateSpace
 
-__all__ = ["ANTI_WINDUP", "IntegralState", "IntegralStateFeedback", "StateFeedback"]
+__all__ = [
+    "ANTI_WINDUP",
+    "AffineFeedback",
+    "IntegralState",
+    "IntegralStateFeedback",
+    "StateFeedback",
+]
 
 ANTI_WINDUP = ("none", "clamping", "back-calculation")
+
+
+class AffineFeedback(NamedTuple):
+    """:class:`StateFeedback` as arrays: ``u = sat(c0 + x @ KT + r @ RT)``.
+
+    ``KT = -Kᵀ`` (n, m), ``c0 = u_eq + K x_eq`` (m,), ``RT = (Nu + K Nx)ᵀ`` (q, m);
+    ``sat`` clips to ``[lo, hi]`` when ``saturating`` (±inf for missing limits). For
+    code that evaluates the law outside Python (the compiled simulator, code generators).
+    """
+
+    KT: np.ndarray
+    c0: np.ndarray
+    RT: np.ndarray
+    lo: np.ndarray
+    hi: np.ndarray
+    saturating: bool
 
 
 @dataclass(frozen=True, eq=False)
@@ -125,6 +147,10 @@ class StateFeedback:
     def init(self) -> tuple[()]:
         """The (empty) state."""
         return ()
+
+    def affine_form(self) -> AffineFeedback:
+        """The law's arrays (:class:`AffineFeedback`, read-only)."""
+        return AffineFeedback(self._KT, self._c0, self._RT, self._lo, self._hi, self._sat)
 
     def step(self, state: tuple[()], x: np.ndarray, r: np.ndarray) -> tuple[np.ndarray, tuple[()]]:
         """Command for state (or estimate) ``x`` (..., n) and reference ``r`` (..., q)."""

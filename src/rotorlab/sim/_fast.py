@@ -33,7 +33,7 @@ import math
 import os
 import tempfile
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import numba
 import numpy as np
@@ -58,8 +58,9 @@ def _cache_writable() -> bool:
     or in ``NUMBA_CACHE_DIR`` when that is set; with none writable (a read-only install
     without a home directory) the functions are compiled in memory instead of failing.
     """
-    if numba.config.CACHE_DIR:
-        dirs = [Path(numba.config.CACHE_DIR)]
+    cache_dir = getattr(numba.config, "CACHE_DIR", "")
+    if cache_dir:
+        dirs = [Path(cache_dir)]
     else:
         xdg = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
         dirs = [Path(__file__).resolve().parent / "__pycache__", Path(xdg) / "numba"]
@@ -500,16 +501,18 @@ def fast_plan(
         return "the compiled path needs a ConstantReference"
     if any(type(s) is not StateBounds for s in stops):
         return "the compiled path supports StateBounds stop conditions only"
-    est = None
+    est: Observer | SteadyStateKalman | None = None
     ctl = law
     if type(law) is OutputFeedback:
-        est, ctl = law.estimator, law.controller
-        if type(est) not in (Observer, SteadyStateKalman) or law.integrate != "estimate":
+        e, ctl = law.estimator, law.controller
+        if type(e) not in (Observer, SteadyStateKalman) or law.integrate != "estimate":
             return "the compiled path supports Observer/SteadyStateKalman estimators only"
+        est = cast(Observer | SteadyStateKalman, e)
         if est.estimate_needs_u:
             return "the compiled path needs an estimator whose estimate does not need u"
     if type(ctl) is not StateFeedback:
         return "the compiled path supports StateFeedback controllers only"
+    cf = cast(StateFeedback, ctl).affine_form()
     pp = plant.params
     prm = np.array([pp.m, pp.g, pp.drag, pp.Ixx, pp.Iyy, pp.Izz])
     out_idx = (
@@ -532,12 +535,12 @@ def fast_plan(
         "sensors": sensors,
         "d_parts": d_parts,
         "rk4": type(integrator) is RK4,
-        "KT": np.ascontiguousarray(ctl._KT),
-        "c0": np.ascontiguousarray(ctl._c0),
-        "RT": np.ascontiguousarray(ctl._RT),
-        "c_lo": np.ascontiguousarray(ctl._lo, dtype=float),
-        "c_hi": np.ascontiguousarray(ctl._hi, dtype=float),
-        "c_sat": bool(ctl._sat),
+        "KT": np.ascontiguousarray(cf.KT),
+        "c0": np.ascontiguousarray(cf.c0),
+        "RT": np.ascontiguousarray(cf.RT),
+        "c_lo": np.ascontiguousarray(cf.lo, dtype=float),
+        "c_hi": np.ascontiguousarray(cf.hi, dtype=float),
+        "c_sat": bool(cf.saturating),
         "r": np.ascontiguousarray(reference.value, dtype=float),
     }
     if est is None:
@@ -551,14 +554,15 @@ def fast_plan(
             current=False,
         )
     else:
+        ef = est.affine_form()
         plan.update(
             E0=np.asarray(law.init().estimator.x, dtype=float),
-            FT=np.ascontiguousarray(est._FT),
-            GT=np.ascontiguousarray(est._GT),
-            LT=np.ascontiguousarray(est._LT),
-            IMCT=np.ascontiguousarray(est._IMCT),
-            MT=np.ascontiguousarray(est._MT),
-            current=bool(est._current),
+            FT=np.ascontiguousarray(ef.FT),
+            GT=np.ascontiguousarray(ef.GT),
+            LT=np.ascontiguousarray(ef.LT),
+            IMCT=np.ascontiguousarray(ef.IMCT),
+            MT=np.ascontiguousarray(ef.MT),
+            current=bool(ef.current),
         )
     return plan
 
@@ -607,11 +611,11 @@ def _sensor_check(sensors: Any) -> str:
     for s in map(_base_sensor, sensors):
         if type(s) is not Sensor:
             return "the compiled path supports rotorlab.sim.Sensor sensors only"
-        has_bias, has_walk, _, has_outliers, has_dropout = s._active
-        if has_bias or has_walk or has_outliers or has_dropout or s.quantization is not None:
-            return "the compiled path supports white-noise sensors only (no bias, outliers, ...)"
-        if s.delay_samples:
-            return "the compiled path supports sensors without delay only"
+        if not s.is_white_noise_only:
+            return (
+                "the compiled path supports white-noise sensors only (no bias, outliers, "
+                "dropout, quantization or delay)"
+            )
     return ""
 
 
@@ -629,7 +633,7 @@ def draw_noise(
     widths = [len(s.outputs) for s in sensors]
     offsets = np.concatenate([[0], np.cumsum(widths)])
     NZ = np.zeros((K + 1, N, int(offsets[-1])))
-    noisy = [j for j, s in enumerate(sensors) if s._active[2]]
+    noisy = [j for j, s in enumerate(sensors) if s.has_noise]
     if not noisy:
         return NZ
     if len({ratios[j] for j in noisy}) == 1:
@@ -641,7 +645,7 @@ def draw_noise(
         for j in noisy:
             w = N * widths[j]
             blk = zz[:, pos : pos + w].reshape(ks.size, N, widths[j])
-            NZ[ks, :, offsets[j] : offsets[j + 1]] = sensors[j]._std * blk
+            NZ[ks, :, offsets[j] : offsets[j + 1]] = sensors[j].noise_std * blk
             pos += w
         return NZ
     blocks = [(k, j) for k in range(K + 1) for j in noisy if k % ratios[j] == 0]
@@ -650,7 +654,7 @@ def draw_noise(
     pos = 0
     for (k, j), size in zip(blocks, sizes, strict=True):
         blk = z[pos : pos + size].reshape(N, widths[j])
-        NZ[k, :, offsets[j] : offsets[j + 1]] = sensors[j]._std * blk
+        NZ[k, :, offsets[j] : offsets[j + 1]] = sensors[j].noise_std * blk
         pos += size
     return NZ
 

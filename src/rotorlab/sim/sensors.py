@@ -271,6 +271,30 @@ class Sensor:
 
     # ------------------------------------------------------------ derived
     @property
+    def noise_std(self) -> np.ndarray:
+        """White-noise standard deviation per sample and output, U (``sqrt(variance)``)."""
+        return self._std
+
+    @property
+    def is_white_noise_only(self) -> bool:
+        """True if the only corruption is white noise: no bias, random walk, outliers,
+        dropout, quantization or delay (the sensors the compiled simulator runs)."""
+        has_bias, has_walk, _, has_outliers, has_dropout = self._active
+        return not (
+            has_bias
+            or has_walk
+            or has_outliers
+            or has_dropout
+            or self.quantization is not None
+            or self.delay_samples
+        )
+
+    @property
+    def has_noise(self) -> bool:
+        """True if some output has a nonzero noise variance."""
+        return self._active[2]
+
+    @property
     def variance(self) -> np.ndarray:
         """White-noise variance per sample and output, U² (``density² / dt`` if a density)."""
         p = len(self.outputs)
