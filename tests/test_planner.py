@@ -246,3 +246,29 @@ def test_plan_smoothed_puts_the_smoothed_path_on_the_checkpoints():
     assert raw.total_time < plan.total_time < 1.03 * raw.total_time
     with pytest.raises(ParameterError, match="window must be >= 0"):
         plan_smoothed(course.start, course.checkpoints, 0.03, window=-1.0, u_max=U_MAX)
+
+
+def test_slsqp_failures_fall_back_to_other_starts():
+    # random course 14 of seed 2026 (test_scenario_quad_course's generator), rounded to
+    # 1 um, with lqr's plan settings: from the rest-to-rest guess and from the coarse
+    # warm start SLSQP stops with "More than 3*n iterations in LSQ subproblem" (measured
+    # before the fallbacks existed, both interval counts raised DomainError); the same
+    # guess flown 30 % slower converges. Both interval counts must now plan.
+    start = [1.4547310735320371, 0.303831495820563, 1.9534173117346942]
+    cps = [
+        [2.054001, -0.510175, 2.422125],
+        [1.653677, -0.87768, 0.964996],
+        [0.229742, -2.254015, 0.80981],
+        [-1.348826, -2.150461, 2.275739],
+        [-1.770726, -2.371484, 1.307107],
+        [-1.746248, 0.429022, 2.137034],
+        [-0.976463, -0.297559, 0.860824],
+    ]
+    kw = dict(u_max=0.9 * U_MAX, max_tilt=math.radians(50), min_vertical=0.5 * G, end_speed=2.1)
+    coarse = plan_time_optimal(start, cps, 0.03, intervals=2, **kw)
+    plan = plan_time_optimal(start, cps, 0.03, intervals=4, **kw)
+    for p in (coarse, plan):
+        assert np.all(p.miss_distance <= 0.03 + 1e-6)  # the feasibility check's tolerance
+        assert np.all(np.linalg.norm(p.specific_thrust, axis=1) <= 0.9 * U_MAX * (1 + 1e-6))
+    # 4 intervals per segment can do what 2 do (each thrust repeated), so not worse
+    assert plan.total_time <= coarse.total_time + 1e-6

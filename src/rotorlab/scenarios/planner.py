@@ -15,7 +15,10 @@ integrator, the state at the end of every interval is an exact closed form of (T
 k before t_i (``a_k = u_k - g e3``, ``h_k = T_seg(k) / N``). SLSQP (scipy) minimizes
 ``Σ T_i`` subject to ``|p(t_i) - c_i|_∞ <= r_i / sqrt(3)`` and ``|u_k|² <= u_max²``, with the bounds
 ``u_z >= 0`` and ``T_i >= T_min``, from a feasible start (each segment flown rest to rest
-with the largest acceleration along it that the bound allows). Analytic Jacobians.
+with the largest acceleration along it that the bound allows). Analytic Jacobians. When
+SLSQP ends infeasible from the (coarse-to-fine) warm start, the solve is repeated from
+the rest-to-rest guess and then from that guess flown 30 % slower (SLSQP's LSQ
+subproblem occasionally fails next to an active thrust bound).
 
 Units: m, s, m/s, m/s².
 """
@@ -379,22 +382,26 @@ def plan_time_optimal(
         miss = cps - p0 - np.cumsum(T0)[:, None] * v0 - Cp @ A0
         A0 = A0 + Cp.T @ np.linalg.solve(Cp @ Cp.T, miss)
         U0 = A0 + g * _E3
+    rest_guess = (T0.copy(), U0.copy())  # each segment flown rest to rest
     if warm_start is None and N > 2 and N % 2 == 0:
-        warm_start = plan_time_optimal(
-            p0,
-            cps,
-            r,
-            u_max=u_max,
-            g=g,
-            intervals=N // 2,
-            stop_at_end=stop_at_end,
-            min_segment_time=min_segment_time,
-            max_iterations=max_iterations,
-            max_tilt=max_tilt,
-            min_vertical=min_vertical,
-            start_velocity=v0,
-            end_speed=end_speed,
-        )
+        try:
+            warm_start = plan_time_optimal(
+                p0,
+                cps,
+                r,
+                u_max=u_max,
+                g=g,
+                intervals=N // 2,
+                stop_at_end=stop_at_end,
+                min_segment_time=min_segment_time,
+                max_iterations=max_iterations,
+                max_tilt=max_tilt,
+                min_vertical=min_vertical,
+                start_velocity=v0,
+                end_speed=end_speed,
+            )
+        except DomainError:
+            warm_start = None  # the coarse problem failed: start from the guess instead
     if warm_start is not None:
         n_ws = warm_start.accel.shape[0] // S
         if warm_start.segment_times.shape[0] != S or N % n_ws != 0:
@@ -410,8 +417,11 @@ def plan_time_optimal(
     uz_min = float(min_vertical) / u_max
     if not 0.0 <= min_vertical < g:
         raise ParameterError(f"min_vertical must be in [0, g), got {min_vertical:g} m/s^2.")
-    U0[:, 2] = np.maximum(U0[:, 2], min_vertical)
-    z0 = np.concatenate([T0, U0.ravel()])
+    # fallbacks: the rest-to-rest guess, then the same flown 30 % slower (further inside the
+    # thrust bound: SLSQP's LSQ subproblem sometimes fails near an active bound)
+    Tr, Ur = rest_guess
+    slow = (1.3 * Tr, g * _E3 + (Ur - g * _E3) / 1.3**2)
+    starts = ([] if warm_start is None else [(T0, U0)]) + [rest_guess, slow]
     scp = np.tile(np.repeat(1.0 / box, 3), 2)
     su = 1.0 / u_max**2
     constraints = [
@@ -462,23 +472,30 @@ def plan_time_optimal(
         b for _ in range(K) for b in ((None, None), (None, None), (uz_min, None))
     ]
     grad = np.concatenate([np.ones(S), np.zeros(3 * K)])
-    res = minimize(
-        lambda w: float(np.sum(w[:S])),
-        z0 / xs,
-        jac=lambda w: grad,
-        bounds=bounds,
-        constraints=constraints,
-        method="SLSQP",
-        options={"maxiter": max_iterations, "ftol": 1e-8},
-    )
-    z = res.x * xs
     tol = 1e-6 * max(1.0, float(np.max(r)) ** 2)
-    feasible = (
-        np.all(cons_cp(z) >= -tol * 1e2)
-        and np.all(cons_u(z) >= -1e-6 * u_max**2)
-        and (not stop_at_end or np.all(np.abs(cons_v(z)) < 1e-5))
-        and (stop_at_end or end_speed is None or np.all(np.abs(cons_v(z)) <= end_speed + 1e-5))
-    )
+    # from the warm start; if SLSQP fails from there, once more from the rest-to-rest guess
+    for T_start, U_start in starts:
+        U_start = U_start.copy()
+        U_start[:, 2] = np.maximum(U_start[:, 2], min_vertical)
+        z0 = np.concatenate([T_start, U_start.ravel()])
+        res = minimize(
+            lambda w: float(np.sum(w[:S])),
+            z0 / xs,
+            jac=lambda w: grad,
+            bounds=bounds,
+            constraints=constraints,
+            method="SLSQP",
+            options={"maxiter": max_iterations, "ftol": 1e-8},
+        )
+        z = res.x * xs
+        feasible = bool(
+            np.all(cons_cp(z) >= -tol * 1e2)
+            and np.all(cons_u(z) >= -1e-6 * u_max**2)
+            and (not stop_at_end or np.all(np.abs(cons_v(z)) < 1e-5))
+            and (stop_at_end or end_speed is None or np.all(np.abs(cons_v(z)) <= end_speed + 1e-5))
+        )
+        if feasible:
+            break
     if not feasible:
         raise DomainError(
             f"the time-optimal planner ended on an infeasible point ({res.message}); try more "
