@@ -6,7 +6,8 @@ Rows (the bench table format, times in µs):
   against the goal of 3 s (issue 5);
 - for each (reference, controller, payload) flown: the course time against the
   time-optimal point-mass reference time (full thrust, true mass), measured in the same run;
-- in ``metrics``: planned lqg with 0.1 kg on 24 random courses (finished, median ratio).
+- in ``metrics``: planned lqg with 0.1 kg and planned lqr without payload on 24 random
+  courses each (finished, median ratio).
 
 ``metrics`` holds the goals of issue 5 (ratio <= 1.6 for planned lqg with 0.1 kg,
 <= 1.4 for planned lqr without payload) and the comparison with 004's 2.0-4.6 s per
@@ -60,8 +61,10 @@ def wall_time(repeats: int = 5) -> list[float]:
     return times
 
 
-def fly_random_courses(config, design, n: int = 24, seed: int = 2026) -> dict:
-    """planned lqg with 0.1 kg on n random valid courses (the test's generator and seed)."""
+def fly_random_courses(
+    config, design, controller: str, payload: float, n: int = 24, seed: int = 2026
+) -> dict:
+    """The planned reference on n random valid courses (the test's generator and seed)."""
     from rotorlab.scenarios import random_course
 
     rng = np.random.default_rng(seed)
@@ -70,13 +73,18 @@ def fly_random_courses(config, design, n: int = 24, seed: int = 2026) -> dict:
         course = random_course(rng, time_limit=20.0)
         run = run_course(
             config.with_course(course),
-            controller="lqg",
+            controller=controller,
             reference="planned",
-            payload_kg=0.1,
+            payload_kg=payload,
             design=design,
         )
         rep = course_report(
-            run, controller="lqg", estimator="kalman", reference="planned", payload_kg=0.1, seed=0
+            run,
+            controller=controller,
+            estimator=resolve_estimator(controller, "auto"),
+            reference="planned",
+            payload_kg=payload,
+            seed=0,
         )
         if rep["total_time_s"] is not None:
             finished += 1
@@ -141,9 +149,11 @@ def main() -> None:
                     "ratio": rep["time_ratio"],
                 }
             )
-    random_courses = fly_random_courses(config, designs["planned"])
+    random_courses = fly_random_courses(config, designs["planned"], "lqg", 0.1)
+    random_lqr = fly_random_courses(config, designs["planned"], "lqr", 0.0)
     metrics = {
         "random_courses_planned_lqg_0.1_kg": random_courses,
+        "random_courses_planned_lqr_0_kg": random_lqr,
         "wall_time_s_median": wall,
         "wall_time_s_all": walls,
         "wall_time_goal_s": 3.0,
@@ -159,6 +169,7 @@ def main() -> None:
     for r in rows:
         print(f"{r['name']}: {r['rotorlab_us'] / 1e6:.3f} s vs {r['peer']} ({r['ratio']:.2f})")
     print(f"random courses, planned lqg 0.1 kg: {random_courses}")
+    print(f"random courses, planned lqr 0 kg: {random_lqr}")
 
 
 if __name__ == "__main__":
