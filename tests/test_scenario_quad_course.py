@@ -250,6 +250,24 @@ def test_lqg_with_payload_flies_most_random_courses(designs):
     assert ok >= 7
 
 
+def test_planned_lqr_without_payload_flies_most_random_courses(designs):
+    # the same 8 courses: measured 8/8 with no miss (24 courses: 24/24, median 1.41x, at
+    # most 1.50x; one needed the planner's SLSQP fallback start); require 7 of 8
+    rng = np.random.default_rng(2026)
+    ok = 0
+    for _ in range(8):
+        c = random_course(rng, time_limit=20.0)
+        run = run_course(
+            CONFIG.with_course(c),
+            controller="lqr",
+            reference="planned",
+            payload_kg=0.0,
+            design=designs["planned"],
+        )
+        ok += _reached(run) == 7
+    assert ok >= 7
+
+
 # ---------------------------------------------------------------------------- report
 def test_report_schema_and_text_come_from_the_same_data(designs, tmp_path):
     report = get_scenario("quad-course").run(seed=0, out=tmp_path, plots=False)
