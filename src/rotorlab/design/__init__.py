@@ -5,7 +5,15 @@ x̂⁺ = A x̂ + B u + L (y - C x̂ - D u), so A - L C is the error dynamics.
 """
 
 from rotorlab.design.kalman import KalmanDesign, kalman
-from rotorlab.design.lqr import FiniteHorizonLQR, LQIDesign, LQRDesign, lqi, lqr, lqr_finite
+from rotorlab.design.lqr import (
+    FiniteHorizonLQR,
+    LQIDesign,
+    LQRDesign,
+    lqi,
+    lqr,
+    lqr_finite,
+    riccati_step,
+)
 from rotorlab.design.mpc import (
     CondensedQP,
     MPCDesign,
@@ -48,5 +56,6 @@ __all__: list[str] = [
     "poles_on_arc",
     "prediction_matrices",
     "reference_gain",
+    "riccati_step",
     "tracking_gains",
 ]

@@ -454,6 +454,24 @@ def lqr(sys: StateSpace, Q: ArrayLike, R: ArrayLike, N: ArrayLike | None = None)
     )
 
 
+def riccati_step(
+    P: np.ndarray, A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """One step of the discrete Riccati recursion: ``(K, P')`` from ``P`` (no checks).
+
+    ``K = (R + Bᵀ P B)⁻¹ Bᵀ P A`` and ``P' = Q + Kᵀ R K + (A - B K)ᵀ P (A - B K)``
+    (the Joseph-like form, symmetrized: P' stays symmetric positive semidefinite in
+    floating point). Iterated from any P >= 0 of a stabilizable, detectable system it
+    converges to :func:`lqr`'s P; :func:`lqr_finite` runs it backwards over a horizon and
+    :class:`rotorlab.laws.ScheduledStateFeedback` forwards along a reference.
+    """
+    PB = P @ B
+    K = np.linalg.solve(R + B.T @ PB, PB.T @ A)
+    Acl = A - B @ K
+    Pn = Q + K.T @ R @ K + Acl.T @ P @ Acl
+    return K, 0.5 * (Pn + Pn.T)
+
+
 def lqr_finite(
     sys: StateSpace, Q: ArrayLike, R: ArrayLike, Qf: ArrayLike, horizon: int
 ) -> FiniteHorizonLQR:
@@ -507,13 +525,7 @@ def lqr_finite(
     Ps = np.empty((horizon + 1, n, n))
     Ps[horizon] = qf
     for k in range(horizon - 1, -1, -1):
-        Pn = Ps[k + 1]
-        PB = Pn @ B
-        Kk = np.linalg.solve(r + B.T @ PB, PB.T @ A)
-        Acl = A - B @ Kk
-        Pk = q + Kk.T @ r @ Kk + Acl.T @ Pn @ Acl
-        Ps[k] = 0.5 * (Pk + Pk.T)
-        Ks[k] = Kk
+        Ks[k], Ps[k] = riccati_step(Ps[k + 1], A, B, q, r)
     return FiniteHorizonLQR(
         K=Ks, P=Ps, horizon=horizon, dt=sys.dt, states=sys.states, inputs=sys.inputs
     )

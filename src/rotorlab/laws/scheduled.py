@@ -5,7 +5,8 @@ A linear design made at hover is wrong in an aggressive manoeuvre: at 50° of ti
 body rates. :class:`ScheduledStateFeedback` linearizes the model at the current
 reference ``(x_ref, u_ref)`` each sample (complex step, exact to round-off), discretizes
 it (zero-order hold, one matrix exponential) and advances the discrete Riccati
-recursion ``iterations`` steps from the previous sample's ``P``::
+recursion ``iterations`` steps from the previous sample's ``P``
+(:func:`rotorlab.design.riccati_step`)::
 
     P <- Q + Aᵀ P A - Aᵀ P B (R + Bᵀ P B)⁻¹ Bᵀ P A,    K = (R + Bᵀ P B)⁻¹ Bᵀ P A
 
@@ -30,6 +31,7 @@ import scipy.linalg as sla
 from numpy.typing import ArrayLike
 
 from rotorlab._arrays import frozen, make_names
+from rotorlab.design.lqr import riccati_step
 from rotorlab.errors import DimensionError, InvalidWeightError, NonFiniteError, ParameterError
 from rotorlab.laws.base import limits, matrix
 
@@ -143,15 +145,12 @@ class ScheduledStateFeedback:
         return Phi[:n, :n], Phi[:n, n:]
 
     def gain(self, P: np.ndarray, A: np.ndarray, B: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """``iterations`` Riccati steps from P for (A, B): returns ``(K, P')``."""
-        Q, R = self.Q, self.R
+        """``iterations`` Riccati steps (:func:`rotorlab.design.riccati_step`) from P for
+        (A, B), and the gain of the last P: returns ``(K, P')``."""
         for _ in range(self.iterations):
-            BP = B.T @ P
-            K = np.linalg.solve(R + BP @ B, BP @ A)
-            P = Q + A.T @ P @ A - (BP @ A).T @ K
-            P = 0.5 * (P + P.T)
-        BP = B.T @ P
-        return np.linalg.solve(R + BP @ B, BP @ A), P
+            P = riccati_step(P, A, B, self.Q, self.R)[1]
+        PB = P @ B
+        return np.linalg.solve(self.R + B.T @ PB, PB.T @ A), P
 
     def _step1(self, P: np.ndarray, x: np.ndarray, r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         n = self.nin
