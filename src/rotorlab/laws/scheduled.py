@@ -147,10 +147,11 @@ class ScheduledStateFeedback:
     def gain(self, P: np.ndarray, A: np.ndarray, B: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``iterations`` Riccati steps (:func:`rotorlab.design.riccati_step`) from P for
         (A, B), and the gain of the last P: returns ``(K, P')``."""
+        Q, R = np.asarray(self.Q), np.asarray(self.R)  # validated arrays: no copy
         for _ in range(self.iterations):
-            P = riccati_step(P, A, B, self.Q, self.R)[1]
+            P = riccati_step(P, A, B, Q, R)[1]
         PB = P @ B
-        return np.linalg.solve(self.R + B.T @ PB, PB.T @ A), P
+        return np.linalg.solve(R + B.T @ PB, PB.T @ A), P
 
     def _step1(self, P: np.ndarray, x: np.ndarray, r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         n = self.nin
