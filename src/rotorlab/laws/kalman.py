@@ -58,14 +58,6 @@ class SteadyStateKalman(_GainEstimator):
     L: ArrayLike
     M: ArrayLike | None = None
     form: str = "current"
-    _FT: np.ndarray = field(init=False, repr=False)
-    _GT: np.ndarray = field(init=False, repr=False)
-    _LT: np.ndarray = field(init=False, repr=False)
-    _IMCT: np.ndarray = field(init=False, repr=False)
-    _MT: np.ndarray = field(init=False, repr=False)
-    _MDT: np.ndarray = field(init=False, repr=False)
-    _current: bool = field(init=False, repr=False)
-    _needs_u: bool = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         s = require_discrete(self.sys, "SteadyStateKalman")

@@ -157,14 +157,6 @@ class Observer(_GainEstimator):
     form: str = "predictor"
     L: np.ndarray = field(init=False)
     M: np.ndarray | None = field(init=False)
-    _FT: np.ndarray = field(init=False, repr=False)
-    _GT: np.ndarray = field(init=False, repr=False)
-    _LT: np.ndarray = field(init=False, repr=False)
-    _IMCT: np.ndarray = field(init=False, repr=False)
-    _MT: np.ndarray = field(init=False, repr=False)
-    _MDT: np.ndarray = field(init=False, repr=False)
-    _current: bool = field(init=False, repr=False)
-    _needs_u: bool = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         s = require_discrete(self.sys, "Observer")
