@@ -232,7 +232,7 @@ def mpc_measure(work: Path) -> tuple[dict, dict]:
     cfg = copy.deepcopy(pend.load_config())
     cfg["disturbance"]["amplitudes"] = [0.008, -0.008]  # |u| <= 1 active (tests/test_codegen_mpc)
     run = pend.run_pendulum("mpc", "down-up", "track", estimator="none", latency=False, cfg=cfg)
-    law = run.law.controller
+    law = run.law  # without an estimator the law is the MPC itself
     Y, R = np.asarray(run.result.y), np.asarray(run.result.r)
     sat = float(np.mean(np.abs(run.result.u_cmd) >= 1.0 - 1e-12))
     d = work / "mpc10"

@@ -40,7 +40,7 @@ def pendulum_recording(eq: str, task: str, amp: float):
     c["disturbance"]["amplitudes"] = [amp, -amp]
     res = pend.run_pendulum("mpc", eq, task, estimator="none", latency=False, cfg=c)
     assert res.result.outcome.status == "completed"
-    law = res.law.controller
+    law = res.law  # without an estimator the law is the MPC itself
     y = np.array(res.result.y, dtype=float)
     for j, k in enumerate((100, 350, 600)):  # NaN, +inf, -inf in the state: held output
         y[k, j % 4] = (np.nan, np.inf, -np.inf)[j]

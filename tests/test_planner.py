@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from rotorlab.errors import DomainError, ParameterError
-from rotorlab.scenarios import load_course, plan_time_optimal, rest_to_rest_accel
+from rotorlab.planning import load_course, plan_time_optimal, rest_to_rest_accel
 from rotorlab.scenarios.quad_course import load_config
 
 G = 9.81
@@ -224,7 +224,7 @@ def test_smoothed_derivatives_are_consistent():
 
 
 def test_plan_smoothed_puts_the_smoothed_path_on_the_checkpoints():
-    from rotorlab.scenarios import plan_smoothed
+    from rotorlab.planning import plan_smoothed
 
     course = COURSE
     raw = _course_plan()

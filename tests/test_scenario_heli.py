@@ -18,8 +18,10 @@ import pytest
 
 from rotorlab.design import observer_gain, poles_on_arc
 from rotorlab.errors import NotDetectableError, ParameterError
+from rotorlab.laws import EncoderDifferentiator
 from rotorlab.linear import observability
 from rotorlab.scenarios import heli
+from rotorlab.sim import KeyframeProfile
 
 # 001 table 1: omega0, K_pp, K_pd, double closed-loop eigenvalue.
 TABLE_1 = [
@@ -137,7 +139,7 @@ def test_sampled_data_error_shrinks_linearly_with_dt(S):
 
 
 def test_joystick_profile_steps_and_ramps():
-    prof = heli.JoystickProfile(
+    prof = KeyframeProfile(
         ("a",), (((1.0, 2.0, "step"), (3.0, 4.0, "ramp"), (4.0, -1.0, "step")),), (1.0,)
     )
     # exact piecewise-linear arithmetic (round-off only)
@@ -148,14 +150,14 @@ def test_joystick_profile_steps_and_ramps():
     assert prof(4.0)[0] == -1.0
     assert prof(100.0)[0] == -1.0
     with pytest.raises(ParameterError, match="increase"):
-        heli.JoystickProfile(("a",), (((2.0, 1.0, "step"), (1.0, 0.0, "step")),), (1.0,))
+        KeyframeProfile(("a",), (((2.0, 1.0, "step"), (1.0, 0.0, "step")),), (1.0,))
     with pytest.raises(ParameterError, match="kind"):
-        heli.JoystickProfile(("a",), (((2.0, 1.0, "jump"),),), (1.0,))
+        KeyframeProfile(("a",), (((2.0, 1.0, "jump"),),), (1.0,))
 
 
 def test_encoder_differentiator_tracks_a_ramp():
     dt, tau = 0.002, 0.05
-    dif = heli.EncoderDifferentiator(dt, tau)
+    dif = EncoderDifferentiator(dt, tau, nangles=3, ncommands=2)
     s = dif.init()
     slope = np.array([0.1, -0.2, 0.3])
     for k in range(1, 500):  # 1 s = 20 tau

@@ -256,14 +256,14 @@ def swing(cfg: dict):
 
 
 def _rule(cfg: dict):
-    from rotorlab.scenarios.swingup import HandoverRule
+    from rotorlab.laws.swingup import HandoverRule
 
     s = cfg["swingup"]
     return HandoverRule(s["catch_beta"], s["catch_rate"], s["catch_alpha"], s["release_beta"])
 
 
 def test_handover_switching_condition(cfg: dict) -> None:
-    from rotorlab.scenarios.swingup import BALANCE, SWING
+    from rotorlab.laws.swingup import BALANCE, SWING
 
     rule = _rule(cfg)
     top = np.array([0.0, np.pi, 0.0, 0.0])
@@ -289,14 +289,14 @@ def test_handover_switching_condition(cfg: dict) -> None:
 
 def test_handover_rule_refuses_a_band_that_would_chatter() -> None:
     from rotorlab.errors import ParameterError
-    from rotorlab.scenarios.swingup import HandoverRule
+    from rotorlab.laws.swingup import HandoverRule
 
     with pytest.raises(ParameterError, match="chatter"):
         HandoverRule(0.3, 3.0, 0.6, 0.3)
 
 
 def test_swingup_hands_over_once_and_captures(swing, cfg: dict) -> None:
-    from rotorlab.scenarios.swingup import wrap
+    from rotorlab.laws.swingup import wrap
 
     assert swing.result.outcome.status == "completed"
     assert swing.switches == 1  # no chattering: one hand-over, never handed back
@@ -343,7 +343,7 @@ def test_swing_command_feedback_linearizes_and_adds_energy(swing) -> None:
 
 
 def test_balancing_law_hands_back_when_knocked_over(swing) -> None:
-    from rotorlab.scenarios.swingup import BALANCE, SWING
+    from rotorlab.laws.swingup import BALANCE, SWING
 
     law = swing.law
     s = law.init()

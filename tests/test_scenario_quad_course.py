@@ -12,8 +12,9 @@ import numpy as np
 import pytest
 
 from rotorlab.errors import InvalidOptionError, ParameterError
+from rotorlab.planning import course_from_dict, load_course, random_course
 from rotorlab.report import COURSE_REPORT_FIELDS, format_report
-from rotorlab.scenarios import course_from_dict, get_scenario, load_course, random_course
+from rotorlab.scenarios import get_scenario
 from rotorlab.scenarios.quad_course import (
     course_report,
     design_course_controllers,
@@ -199,7 +200,8 @@ def test_issue_5_goals_on_the_default_course(designs):
 def test_smoothed_flatness_reference_is_a_trajectory_of_the_model(designs):
     # the reference (x_ref, u_ref) from the smoothed plan's p, v, a, jerk and snap must
     # satisfy the model exactly: d/dt x_ref = f(x_ref, u_ref) (rates and torques included)
-    from rotorlab.scenarios.quad_course import _closed_loop, smoothed_reference
+    from rotorlab.planning import smoothed_reference
+    from rotorlab.scenarios.quad_course import _closed_loop
 
     d = designs["planned"]
     plan = _closed_loop(CONFIG, d, "lqr", "none", "planned")[4]
@@ -343,7 +345,7 @@ def test_text_report_reproduces_004s_first_page():
 
 
 def test_checkpoint_reference_batches_run_by_run(designs):
-    from rotorlab.scenarios.quad_course import CheckpointReference
+    from rotorlab.planning import CheckpointReference
 
     d = designs["steps"]
     c = CONFIG.course
@@ -360,7 +362,8 @@ def test_checkpoint_reference_batches_run_by_run(designs):
 
 
 def test_a_missed_checkpoint_replans_from_the_vehicles_state(designs):
-    from rotorlab.scenarios.quad_course import RefState, _closed_loop
+    from rotorlab.planning import RefState
+    from rotorlab.scenarios.quad_course import _closed_loop
 
     d = designs["planned"]
     ref = _closed_loop(CONFIG, d, "lqr", "none", "planned")[2]

@@ -2,12 +2,12 @@
 
 Two blocks the generic generator composes with :class:`~rotorlab.laws.OutputFeedback`:
 
-- :class:`~rotorlab.scenarios.quad_course.TrackingIntegral` (LQI about a moving
+- :class:`~rotorlab.laws.TrackingIntegral` (LQI about a moving
   reference): ``xi = (x - x_ref, u_ref - u_eq)``, ``p_ref = C_s x_ref``, then the inner
   :class:`~rotorlab.laws.IntegralStateFeedback` (emitted by the generator's LQI block,
   saturation and anti-windup included), integrating ``p_ref - y`` of the measured
   positions (``integrate="measurement"``) or ``p_ref - C_s x`` otherwise;
-- :class:`~rotorlab.scenarios.quad_course.NonlinearPredictionKalman`: correction
+- :class:`~rotorlab.laws.NonlinearPredictionKalman`: correction
   ``(x, d)[k|k] = (x, d)[k|k-1] + M (y - C x[k|k-1])`` and the prediction by one RK4 step
   of the nonlinear 6-DOF quadrotor (:meth:`rotorlab.models.Quadrotor6DOF.f`, no
   disturbance input) with the rotor limits ``0 <= F_i <= F_max`` applied through the
@@ -37,7 +37,7 @@ __all__ = [
 
 
 def _classes() -> tuple[Any, Any]:
-    from rotorlab.scenarios.quad_course import NonlinearPredictionKalman, TrackingIntegral
+    from rotorlab.laws import NonlinearPredictionKalman, TrackingIntegral
 
     return TrackingIntegral, NonlinearPredictionKalman
 
@@ -197,7 +197,7 @@ def course_estimator(u: Any, est: Any, e: str) -> Any:
         f"for (i = 0; i < 12; ++i) {{ xt[i] = zf[i] + {lit(h)} * k3[i]; }}",
         f"{P}_{e}f(xt, ua, k4);",
         "for (i = 0; i < 12; ++i) {",
-        f"    {x}[i] = zf[i] + {lit(h / 6.0)} * (k1[i] + {lit(2.0)} * k2[i] + {lit(2.0)} * k3[i]"
+        f"    {x}[i] = zf[i] + {lit(h / 6.0)} * (k1[i] + {lit(2.0)} * (k2[i] + k3[i])"
         " + k4[i]);",
         "}",
         f"{x}[12] = zf[12];",

@@ -693,8 +693,9 @@ def _signals(law: Any) -> tuple[list[str], list[str], list[str]]:
     """Names of y, r and u."""
     if isinstance(law, OutputFeedback):
         est: Any = law.estimator
+        measured = getattr(est, "measured", None)
         return (
-            list(est.sys.outputs),
+            list(measured if measured is not None else est.sys.outputs),
             _signals(law.controller)[1],
             _signals(law.controller)[2],
         )

@@ -147,7 +147,7 @@ def excitation(
         Y = np.column_stack([q, rng.uniform(0.0, 3.0, T)])
         Y[rng.choice(T, size=min(2, T), replace=False), 4] = -0.5
         R = np.zeros((T, 0))
-    elif isinstance(law, OutputFeedback):
+    elif isinstance(law, OutputFeedback) and hasattr(law.estimator, "sys"):
         est: Any = law.estimator
         sys = est.sys
         R = _steps(rng, T, nr, 1.0, 200)

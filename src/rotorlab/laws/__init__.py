@@ -2,9 +2,11 @@
 
 from rotorlab.laws.allocation import Allocated, RotorPriorityAllocation
 from rotorlab.laws.base import Controller, Estimator
+from rotorlab.laws.differentiator import DifferentiatorState, EncoderDifferentiator
 from rotorlab.laws.kalman import KalmanFilter, KalmanState, SteadyStateKalman
 from rotorlab.laws.median_filter import MedianFilter, MedianState
 from rotorlab.laws.mpc import MPC, MPCInfo, MPCState
+from rotorlab.laws.nonlinear_kalman import NonlinearPredictionKalman
 from rotorlab.laws.observer import EstimatorState, Observer
 from rotorlab.laws.output_feedback import OutputFeedback, OutputFeedbackState
 from rotorlab.laws.pid import PID, PIDState
@@ -16,7 +18,9 @@ from rotorlab.laws.state_feedback import (
     IntegralStateFeedback,
     StateFeedback,
 )
+from rotorlab.laws.swingup import HandoverRule, SwingUpLaw, SwingUpState
 from rotorlab.laws.tilt_correction import TiltCorrection
+from rotorlab.laws.tracking import TrackingIntegral
 
 __all__ = [
     "ANTI_WINDUP",
@@ -25,8 +29,11 @@ __all__ = [
     "Allocated",
     "Controller",
     "DAQPSolver",
+    "DifferentiatorState",
+    "EncoderDifferentiator",
     "Estimator",
     "EstimatorState",
+    "HandoverRule",
     "IntegralState",
     "IntegralStateFeedback",
     "KalmanFilter",
@@ -35,6 +42,7 @@ __all__ = [
     "MPCState",
     "MedianFilter",
     "MedianState",
+    "NonlinearPredictionKalman",
     "OSQPSolver",
     "Observer",
     "OutputFeedback",
@@ -45,5 +53,8 @@ __all__ = [
     "ScheduledStateFeedback",
     "StateFeedback",
     "SteadyStateKalman",
+    "SwingUpLaw",
+    "SwingUpState",
     "TiltCorrection",
+    "TrackingIntegral",
 ]

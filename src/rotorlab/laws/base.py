@@ -12,6 +12,7 @@ estimator splits its step in two pure halves::
     xhat = est.estimate(s, y)       # the estimate the controller uses at time k
     s = est.predict(s, y, u)        # advance to time k+1 once u_k is known
     xhat, s = est.step(s, y, u)     # both at once, for a stand-alone estimator
+    xhat = est.estimate_of(s)       # the estimate held in a state (what a simulator records)
 
 - ``form="predictor"``: ``estimate`` returns x̂_{k|k-1}; ``y`` is not used (it is already
   in the state), so there is never an algebraic loop.
@@ -91,6 +92,8 @@ class Estimator(Protocol):
 
     def step(self, state: Any, y: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, Any]: ...
 
+    def estimate_of(self, state: Any) -> np.ndarray: ...
+
 
 class EstimatorSizes:
     """Sizes and the algebraic-loop flag shared by the estimators (from ``sys``, ``_needs_u``)."""
@@ -117,6 +120,10 @@ class EstimatorSizes:
     def estimate_needs_u(self) -> bool:
         """True for the current form with D != 0 (``estimate`` would need u[k])."""
         return self._needs_u
+
+    def estimate_of(self, state: Any) -> np.ndarray:
+        """The prediction x̂[k|k-1] held in ``state`` (what a simulator records)."""
+        return state.x  # type: ignore[no-any-return]
 
 
 # ---------------------------------------------------------------------- private helpers

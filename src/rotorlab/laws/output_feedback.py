@@ -1,10 +1,23 @@
 """Output feedback: a controller fed by a state estimator (separation principle, 000).
 
-One step at time k, for measurement y[k] and reference r[k]::
+One step at time k, for measurement y[k] and reference r[k] (the optional parts in
+brackets; each is a field of :class:`OutputFeedback`)::
 
-    x̂   = estimator.estimate(s_est, y)          # x̂[k|k-1] or x̂[k|k]
-    u, s_ctl' = controller.step(s_ctl, x̂, r)
-    s_est' = estimator.predict(s_est, y, u)    # with the applied u[k]
+    y_e  = y[measured] [- y_eq]                       (measurement subset, deviation)
+    x̂    = [x_eq +] estimator.estimate(s_est, y_e)    (x̂[k|k-1] or x̂[k|k])
+    v, s_ctl' = controller.step(s_ctl, x̂, r)
+    u    = [sat_[u_min, u_max]] (v [+ Nu r])           (feedforward, command limits)
+    u_a  = [applied.saturate] (u) [- u_eq]             (the command that reaches the plant)
+    s_est' = estimator.predict(s_est, y_e, u_a)        (advance to k+1 with the applied u)
+
+The operating point ``(x_eq, u_eq, y_eq)`` lets an estimator designed on the deviation
+model of a linearization run beside a controller that acts on absolute states: the
+estimator sees ``y - y_eq`` and ``u - u_eq`` and its estimate is shifted by ``x_eq``.
+``applied`` (an actuator with a memoryless ``saturate``, e.g.
+:class:`rotorlab.sim.actuators.Saturation` or :class:`~rotorlab.sim.actuators.RotorSaturation`)
+feeds the estimator the command the plant actually receives when an actuator limits the
+command downstream, without limiting the command the law returns (a saturated LQR whose
+plant clips); ``u_min``/``u_max`` limit the returned command itself.
 
 With a predictor-form estimator u[k] depends on y[k] only through the state, so there
 is no algebraic loop. With a current-form estimator x̂[k|k] uses y[k]; when the
@@ -16,20 +29,21 @@ y - D u).
 With the predictor form, ``command(s, None, r)`` gives u[k] before y[k] is known, which a
 simulator needs when the plant itself has D != 0 (y[k] = C x + D u[k]).
 
-The command passed to ``predict`` is the one the controller returned (after its own
-saturation). If the actuator saturates further downstream, build the estimator on the
-command that actually reaches the plant.
+Sign conventions (docs/conventions.md): the controller's ``u = u_eq - K (x - x_eq)``
+(A - B K closed loop), the estimator's error dynamics A - L C.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections.abc import Sequence
+from dataclasses import dataclass, field
 from typing import Any, NamedTuple
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from rotorlab.errors import DimensionError, DomainError, InvalidOptionError
-from rotorlab.laws.base import Controller, Estimator
+from rotorlab.laws.base import Controller, Estimator, limits, matrix, ro, vec_or_default
 
 __all__ = ["OutputFeedback", "OutputFeedbackState"]
 
@@ -53,20 +67,48 @@ class OutputFeedback:
     estimator : Estimator
         Maps (y, u) to x̂; ``estimate_needs_u`` must be False (module docstring).
     integrate : {"estimate", "measurement"}
-        For a controller with integrators (:class:`~rotorlab.laws.IntegralStateFeedback`):
-        ``"estimate"`` (default) integrates the tracked outputs predicted from x̂;
-        ``"measurement"`` integrates the measured ones, ``z+ = z + r - y_s`` with y_s
-        taken from y (000's separation-principle law), which also rejects constant
-        disturbances the estimator does not model. Needs a controller with
-        ``step_measured`` and ``measured_index``.
+        For a controller with integrators (:class:`~rotorlab.laws.IntegralStateFeedback`,
+        :class:`~rotorlab.laws.TrackingIntegral`): ``"estimate"`` (default) integrates the
+        tracked outputs predicted from x̂; ``"measurement"`` integrates the measured ones,
+        ``z+ = z + r - y_s`` with y_s taken from y (000's separation-principle law), which
+        also rejects constant disturbances the estimator does not model. Needs a
+        controller with ``step_measured`` and ``measured_index``.
+    x_eq, u_eq, y_eq : array_like, optional
+        Operating point of an estimator built on deviations (module docstring): states
+        (nstates,), commands (nout,), measurements (the estimator's noutputs,). Each
+        defaults to no shift.
+    feedforward : (nout, nref) array_like, optional
+        ``Nu``: ``u = v + Nu r`` after the controller (e.g. 001's ``P r`` beside an LQI).
+    u_min, u_max : scalar or (nout,) array_like, optional
+        Limits of the returned command (after the feedforward).
+    applied : actuator with ``saturate(u) -> u``, optional
+        The estimator is fed ``applied.saturate(u)`` (the command the plant receives).
+    measured : sequence of int, optional
+        The entries of y used (estimator and measured integrators); ``ny`` is then the
+        size of the full measurement (default ``max(measured) + 1``).
     """
 
     controller: Controller
     estimator: Estimator
     integrate: str = "estimate"
+    x_eq: ArrayLike | None = None
+    u_eq: ArrayLike | None = None
+    y_eq: ArrayLike | None = None
+    feedforward: ArrayLike | None = None
+    u_min: ArrayLike | None = None
+    u_max: ArrayLike | None = None
+    applied: Any = None
+    measured: Sequence[int] | None = None
+    ny: int | None = None
+    _NuT: np.ndarray | None = field(init=False, repr=False)
+    _lo: np.ndarray = field(init=False, repr=False)
+    _hi: np.ndarray = field(init=False, repr=False)
+    _sat: bool = field(init=False, repr=False)
+    _idx: list[int] | None = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         c, e = self.controller, self.estimator
+        set_ = object.__setattr__
         if not isinstance(c, Controller):
             raise TypeError(f"controller must follow the Controller protocol, got {type(c)}.")
         if not isinstance(e, Estimator):
@@ -82,6 +124,35 @@ class OutputFeedback:
                 f"the controller outputs {c.nout} commands but the estimator's model has "
                 f"{e.ninputs} inputs."
             )
+        self._check_integrate()
+        if e.estimate_needs_u:
+            raise DomainError(
+                "a current-form estimator with D != 0 makes an algebraic loop (x̂[k|k] needs "
+                "u[k], which needs x̂[k|k]); use form='predictor', or a model with D = 0 on "
+                "the fed-back measurements."
+            )
+        for name, size in (("x_eq", e.nstates), ("u_eq", c.nout), ("y_eq", e.noutputs)):
+            if getattr(self, name) is not None:
+                set_(self, name, vec_or_default(name, getattr(self, name), size))
+        if self.feedforward is None:
+            set_(self, "_NuT", None)
+        else:
+            Nu = matrix("feedforward", self.feedforward, (c.nout, c.nref))
+            set_(self, "feedforward", Nu)
+            set_(self, "_NuT", ro(Nu.T))
+        lo, hi, sat = limits(self.u_min, self.u_max, c.nout)
+        set_(self, "_lo", lo)
+        set_(self, "_hi", hi)
+        set_(self, "_sat", sat)
+        if self.applied is not None and not callable(getattr(self.applied, "saturate", None)):
+            raise InvalidOptionError(
+                f"applied must be a memoryless actuator with saturate(u) (Saturation, "
+                f"RotorSaturation), got {type(self.applied).__name__}."
+            )
+        self._check_measured()
+
+    def _check_integrate(self) -> None:
+        c, e = self.controller, self.estimator
         if self.integrate not in ("estimate", "measurement"):
             raise InvalidOptionError(
                 f"integrate must be 'estimate' or 'measurement', got {self.integrate!r}."
@@ -92,24 +163,59 @@ class OutputFeedback:
                 raise InvalidOptionError(
                     "integrate='measurement' needs a controller that integrates measured "
                     "outputs (IntegralStateFeedback with measured_index, e.g. from "
-                    "IntegralStateFeedback.from_system)."
+                    "IntegralStateFeedback.from_system, or TrackingIntegral)."
                 )
             if max(idx) >= e.noutputs:
                 raise DimensionError(
                     f"measured_index {tuple(idx)} points past the estimator's {e.noutputs} "
                     "measurements."
                 )
-        if e.estimate_needs_u:
-            raise DomainError(
-                "a current-form estimator with D != 0 makes an algebraic loop (x̂[k|k] needs "
-                "u[k], which needs x̂[k|k]); use form='predictor', or a model with D = 0 on "
-                "the fed-back measurements."
+
+    def _check_measured(self) -> None:
+        set_ = object.__setattr__
+        p = self.estimator.noutputs
+        if self.measured is None:
+            if self.ny is not None and int(self.ny) != p:
+                raise DimensionError(
+                    f"ny = {self.ny} but the estimator takes {p} measurements; give "
+                    "measured=(...) to use a subset of y."
+                )
+            set_(self, "_idx", None)
+            return
+        idx = [int(i) for i in self.measured]
+        if len(idx) != p:
+            raise DimensionError(
+                f"measured selects {len(idx)} entries of y but the estimator takes {p}."
             )
+        ny = max(idx) + 1 if self.ny is None else int(self.ny)
+        if min(idx) < 0 or max(idx) >= ny:
+            raise DimensionError(f"measured {tuple(idx)} must index a y of {ny} entries.")
+        set_(self, "measured", tuple(idx))
+        set_(self, "ny", ny)
+        set_(self, "_idx", idx)
+
+    @property
+    def is_plain(self) -> bool:
+        """True without operating point, feedforward, limits, applied map or subset."""
+        return (
+            self.x_eq is None
+            and self.u_eq is None
+            and self.y_eq is None
+            and self._NuT is None
+            and not self._sat
+            and self.applied is None
+            and self._idx is None
+        )
+
+    @property
+    def limits(self) -> tuple[np.ndarray, np.ndarray]:
+        """(u_min, u_max) of the returned command (±inf where none)."""
+        return self._lo, self._hi
 
     @property
     def nin(self) -> int:
         """Number of measurements y."""
-        return self.estimator.noutputs
+        return self.estimator.noutputs if self.ny is None else int(self.ny)
 
     @property
     def nref(self) -> int:
@@ -130,13 +236,33 @@ class OutputFeedback:
         return OutputFeedbackState(es, cs)
 
     def estimate_of(self, state: OutputFeedbackState) -> np.ndarray:
-        """The estimator's prediction x̂[k|k-1] held in ``state`` (what a simulator records)."""
-        return state.estimator.x  # type: ignore[no-any-return]
+        """The estimator's recorded estimate (``estimate_of``), shifted by ``x_eq``."""
+        xh = np.asarray(self.estimator.estimate_of(state.estimator))
+        if self.x_eq is None:
+            return xh
+        n = self.estimator.nstates
+        x_eq = np.asarray(self.x_eq)
+        if xh.shape[-1] == n:
+            return x_eq + xh
+        return np.concatenate([x_eq + xh[..., :n], xh[..., n:]], axis=-1)
 
     @property
     def command_needs_y(self) -> bool:
         """False for a predictor-form estimator: u[k] does not depend on y[k]."""
         return self.estimator.form != "predictor"
+
+    def _y(self, y: np.ndarray) -> np.ndarray:
+        ys = y if self._idx is None else y[..., self._idx]
+        return ys if self.y_eq is None else ys - self.y_eq
+
+    def _xhat(self, state: OutputFeedbackState, ye: np.ndarray | None) -> np.ndarray:
+        xh = self.estimator.estimate(state.estimator, ye)  # type: ignore[arg-type]
+        return xh if self.x_eq is None else self.x_eq + xh
+
+    def _shape(self, v: np.ndarray, r: np.ndarray) -> np.ndarray:
+        if self._NuT is not None:
+            v = v + r @ self._NuT
+        return np.clip(v, self._lo, self._hi) if self._sat else v
 
     def command(
         self, state: OutputFeedbackState, y: np.ndarray | None, r: np.ndarray
@@ -147,19 +273,25 @@ class OutputFeedback:
         simulator whose plant has D != 0 computes ``u = law.command(s, None, r)``, then
         the measurement ``y = C x + D u``, then ``u, s = law.step(s, y, r)`` (the same u).
         """
-        xhat = self.estimator.estimate(state.estimator, y)  # type: ignore[arg-type]
+        xhat = self._xhat(state, None if y is None else self._y(y))
         # u[k] depends on x̂ and z[k] only (not on the integrator's input), so the plain
         # step gives the same command for integrate="measurement"
-        return self.controller.step(state.controller, xhat, r)[0]
+        return self._shape(self.controller.step(state.controller, xhat, r)[0], r)
 
     def step(
         self, state: OutputFeedbackState, y: np.ndarray, r: np.ndarray
     ) -> tuple[np.ndarray, OutputFeedbackState]:
-        """Command for measurement ``y`` (..., p) and reference ``r``."""
+        """Command for measurement ``y`` (..., ny) and reference ``r``."""
         est, ctl = self.estimator, self.controller
-        xhat = est.estimate(state.estimator, y)
+        ye = self._y(y)
+        xhat = self._xhat(state, ye)
         if self.integrate == "measurement":
-            u, cs = ctl.step_measured(state.controller, xhat, r, y)  # type: ignore[attr-defined]
+            ys = y if self._idx is None else y[..., self._idx]
+            v, cs = ctl.step_measured(state.controller, xhat, r, ys)  # type: ignore[attr-defined]
         else:
-            u, cs = ctl.step(state.controller, xhat, r)
-        return u, OutputFeedbackState(est.predict(state.estimator, y, u), cs)
+            v, cs = ctl.step(state.controller, xhat, r)
+        u = self._shape(v, r)
+        ua = u if self.applied is None else self.applied.saturate(u)
+        if self.u_eq is not None:
+            ua = ua - self.u_eq
+        return u, OutputFeedbackState(est.predict(state.estimator, ye, ua), cs)

@@ -330,6 +330,76 @@ class Quadrotor6DOF(Model):
         pp = self.resolve_params(p)
         return np.array([pp.m * pp.g, 0.0, 0.0, 0.0])
 
+    # ------------------------------------------------------------ flatness
+    def flat_state_input(
+        self,
+        p: ArrayLike,
+        v: ArrayLike,
+        a: ArrayLike,
+        jerk: ArrayLike | None = None,
+        snap: ArrayLike | None = None,
+    ) -> tuple[FloatArray, FloatArray]:
+        """State and input of the quadrotor flying ``(p, v, a)`` with zero yaw (003's map).
+
+        The required force ``f = m (a + g e3) + drag v`` gives the thrust ``U1 = |f|`` and
+        the attitude that points the body z axis along f: with ``R e3 = (cφ sθ, -sφ, cθ cφ)``
+        at ψ = 0, ``θ = atan2(f_x, f_z)`` and ``φ = atan2(-f_y, sqrt(f_x² + f_z²))`` (003's
+        U1r, uxr, uyr with ψ_r = 0). With the ``jerk`` and ``snap`` of the path, the exact
+        derivatives ``ḟ = m j + drag a``, ``f̈ = m s + drag j`` give ``φ̇, θ̇, φ̈, θ̈``
+        analytically, hence the body rates at ψ = ψ̇ = 0 (``p = φ̇``, ``q = cφ θ̇``,
+        ``r = -sφ θ̇``) and the torques ``J ω̇ + ω × J ω``; without them rates and torques are
+        zero (piecewise-constant a). Nominal mass: the controller does not know the payload.
+
+        Shapes ``(..., 3)`` in, ``(..., 12)`` and ``(..., 4)`` out (m, m/s, m/s², m/s³, m/s⁴).
+        """
+        pp = self.params
+        p, v, a = (np.asarray(w, dtype=float) for w in (p, v, a))
+        f = pp.m * (a + np.array([0.0, 0.0, pp.g])) + pp.drag * v
+        fx, fy, fz = f[..., 0], f[..., 1], f[..., 2]
+        thrust = np.linalg.norm(f, axis=-1)
+        h = np.hypot(fx, fz)
+        theta = np.arctan2(fx, fz)
+        phi = np.arctan2(-fy, h)
+        x = np.zeros((*p.shape[:-1], 12))
+        x[..., 0:3] = p
+        x[..., 3:6] = v
+        x[..., 6] = phi
+        x[..., 7] = theta
+        u = np.zeros((*p.shape[:-1], 4))
+        u[..., 0] = thrust
+        if jerk is None or snap is None:
+            return x, u
+        jerk = np.asarray(jerk, dtype=float)
+        snap = np.asarray(snap, dtype=float)
+        df = pp.m * jerk + pp.drag * a
+        ddf = pp.m * snap + pp.drag * jerk
+        dfx, dfy, dfz = df[..., 0], df[..., 1], df[..., 2]
+        ddfx, ddfy, ddfz = ddf[..., 0], ddf[..., 1], ddf[..., 2]
+        h2 = h * h
+        F2 = thrust * thrust
+        # theta = atan2(fx, fz)
+        nth = fz * dfx - fx * dfz
+        dh2 = 2.0 * (fx * dfx + fz * dfz)
+        dtheta = nth / h2
+        ddtheta = ((fz * ddfx - fx * ddfz) * h2 - nth * dh2) / (h2 * h2)
+        # phi = atan2(-fy, h)
+        dh = 0.5 * dh2 / h
+        ddh = (dfx * dfx + fx * ddfx + dfz * dfz + fz * ddfz) / h - dh * dh / h
+        nph = fy * dh - h * dfy
+        dF2 = 2.0 * np.sum(f * df, axis=-1)
+        dphi = nph / F2
+        ddphi = ((fy * ddh - h * ddfy) * F2 - nph * dF2) / (F2 * F2)
+        sph, cph = np.sin(phi), np.cos(phi)
+        w = np.stack([dphi, cph * dtheta, -sph * dtheta], axis=-1)
+        wdot = np.stack(
+            [ddphi, -sph * dphi * dtheta + cph * ddtheta, -cph * dphi * dtheta - sph * ddtheta],
+            axis=-1,
+        )
+        J = np.array([pp.Ixx, pp.Iyy, pp.Izz])
+        x[..., 9:12] = w
+        u[..., 1:4] = J * wdot + np.cross(w, J * w)
+        return x, u
+
     # ------------------------------------------------------------ mixer
     def rotor_thrusts_to_inputs(self, thrusts: ArrayLike, p: Params | None = None) -> FloatArray:
         """Map four rotor thrusts ``F1..F4`` (N) to ``(thrust, tau_x, tau_y, tau_z)``.

@@ -8,13 +8,6 @@ from rotorlab.scenarios import heli as _heli  # noqa: F401  (registers)
 from rotorlab.scenarios import pendulum as _pendulum  # noqa: F401  (registers)
 from rotorlab.scenarios import quad_course as _quad_course  # noqa: F401  (registers)
 from rotorlab.scenarios import swingup as _swingup  # noqa: F401  (registers)
-from rotorlab.scenarios.course import Course, course_from_dict, load_course, random_course
-from rotorlab.scenarios.planner import (
-    PlannedPath,
-    plan_smoothed,
-    plan_time_optimal,
-    rest_to_rest_accel,
-)
 from rotorlab.scenarios.registry import (
     Scenario,
     ScenarioOption,
@@ -26,19 +19,11 @@ from rotorlab.scenarios.registry import (
 )
 
 __all__ = [
-    "Course",
-    "PlannedPath",
     "Scenario",
     "ScenarioOption",
     "check_options",
-    "course_from_dict",
     "get_scenario",
-    "load_course",
-    "plan_smoothed",
-    "plan_time_optimal",
-    "random_course",
     "register",
     "report_text",
-    "rest_to_rest_accel",
     "scenario_names",
 ]

@@ -26,7 +26,10 @@ Run time: a 10 s run at 500 Hz is 5000 law steps (RK4, one step per law period),
 0.8 s, heli-lqi 2.3 s, heli-observer 3.8 s (with the sigma sweep), heli-observer-2 1.3 s.
 
 The rates 001 obtains "using numerical differentiation" (parts II-III) come from
-:class:`EncoderDifferentiator`, a filtered backward difference of the encoder angles.
+:class:`~rotorlab.laws.EncoderDifferentiator`, a filtered backward difference of the
+encoder angles. Every law is a :class:`~rotorlab.laws.OutputFeedback` of library parts: the
+estimator (observer or differentiator) on the deviation from trim, the controller, 001's
+feedforward ``P r``, the motor-voltage limits, and the estimator fed the clipped command.
 
 Sign conventions (DESIGN.md): ``u = u_eq - K (x - x_eq)`` with A - B K the closed loop;
 observer error dynamics A - L C. The designs are in 001's (V_s, V_d) and the plant takes
@@ -40,9 +43,9 @@ import math
 import time
 import tomllib
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, ClassVar, NamedTuple
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -56,7 +59,13 @@ from rotorlab.design import (
     poles_on_arc,
 )
 from rotorlab.errors import DimensionError, NotDetectableError, ParameterError
-from rotorlab.laws import IntegralStateFeedback, Observer, StateFeedback
+from rotorlab.laws import (
+    EncoderDifferentiator,
+    IntegralStateFeedback,
+    Observer,
+    OutputFeedback,
+    StateFeedback,
+)
 from rotorlab.linear import StateSpace, discretize, observability, obsv
 from rotorlab.metrics import rms, step_info
 from rotorlab.modeling import linearize, trim
@@ -65,7 +74,7 @@ from rotorlab.models.helicopter import SUM_DIFF_TO_FRONT_BACK
 from rotorlab.scenarios.registry import ScenarioOption, check_options, register
 from rotorlab.sim import (
     RK4,
-    FunctionReference,
+    KeyframeProfile,
     SimResult,
     StateBounds,
     StepReference,
@@ -75,13 +84,8 @@ from rotorlab.sim.sensors import Sensor
 
 __all__ = [
     "DATA_FILE",
-    "DifferentiatorState",
-    "EncoderDifferentiator",
-    "HeliLaw",
-    "HeliLawState",
     "HeliScenario",
     "HeliSetup",
-    "JoystickProfile",
     "build_two_measurement_observer",
     "format_report",
     "heli_all",
@@ -104,6 +108,7 @@ __all__ = [
 DATA_FILE = Path(__file__).parent / "data" / "heli.toml"
 
 _STATES = Helicopter3DOF.states  # (p, p_dot, e, e_dot, lam, lam_dot)
+_ENCODERS = ("p", "e", "lam")  # the measured angles, the order of y
 _PE_STATES = ("p", "p_dot", "e_dot")  # 001 eq. 32
 _PITCH_LIMIT = math.radians(80.0)  # a run that tips the head past 80 deg has failed
 
@@ -118,275 +123,6 @@ def load_config(path: str | Path | None = None) -> dict[str, Any]:
         if section not in data:
             raise ParameterError(f"{p}: the scenario data needs a [{section}] table.")
     return data
-
-
-@dataclass(frozen=True, eq=False)
-class JoystickProfile:
-    """Piecewise-linear reference channels built from keyframes (steps and ramps).
-
-    Each channel is a list of keyframes ``{"t": s, "value": v, "kind": "step" | "ramp"}``
-    in increasing time; a "step" holds the previous value until ``t`` and jumps to ``v``,
-    a "ramp" moves linearly from the previous keyframe to reach ``v`` at ``t``. Before
-    the first keyframe the channel is 0. ``scale`` converts the TOML's units (e.g.
-    degrees) to SI (radians) per channel.
-    """
-
-    channels: tuple[str, ...]
-    keyframes: tuple[tuple[tuple[float, float, str], ...], ...]
-    scale: tuple[float, ...]
-    _t: tuple[np.ndarray, ...] = field(init=False, repr=False)
-    _before: tuple[np.ndarray, ...] = field(init=False, repr=False)
-    _after: tuple[np.ndarray, ...] = field(init=False, repr=False)
-
-    def __post_init__(self) -> None:
-        if not (len(self.channels) == len(self.keyframes) == len(self.scale)):
-            raise DimensionError("JoystickProfile needs one keyframe list and scale per channel.")
-        ts, bs, afs = [], [], []
-        for name, frames, sc in zip(self.channels, self.keyframes, self.scale, strict=True):
-            t = [0.0]
-            before = [0.0]
-            after = [0.0]
-            for tk, v, kind in frames:
-                if tk <= t[-1] and not (tk == 0.0 and len(t) == 1):
-                    raise ParameterError(
-                        f"profile channel {name!r}: keyframe times must increase, got {tk} "
-                        f"after {t[-1]}."
-                    )
-                if kind not in ("step", "ramp"):
-                    raise ParameterError(
-                        f"profile channel {name!r}: kind must be 'step' or 'ramp', got {kind!r}."
-                    )
-                val = float(v) * float(sc)
-                t.append(float(tk))
-                before.append(val if kind == "ramp" else after[-1])
-                after.append(val)
-            ts.append(np.array(t))
-            bs.append(np.array(before))
-            afs.append(np.array(after))
-        object.__setattr__(self, "_t", tuple(ts))
-        object.__setattr__(self, "_before", tuple(bs))
-        object.__setattr__(self, "_after", tuple(afs))
-
-    @classmethod
-    def from_config(
-        cls, profile: Mapping[str, Any], channels: Sequence[str], scale: Sequence[float]
-    ) -> JoystickProfile:
-        """Build from the ``[profile]`` table of the TOML (channels missing there are 0)."""
-        frames = []
-        for name in channels:
-            entries = profile.get(name, [])
-            frames.append(
-                tuple((float(e["t"]), float(e["value"]), str(e["kind"])) for e in entries)
-            )
-        return cls(tuple(channels), tuple(frames), tuple(float(s) for s in scale))
-
-    @property
-    def size(self) -> int:
-        """Number of channels."""
-        return len(self.channels)
-
-    def __call__(self, t: float) -> np.ndarray:
-        """The reference at time ``t`` (s), SI units, shape (size,)."""
-        out = np.empty(self.size)
-        for i in range(self.size):
-            tt, b, a = self._t[i], self._before[i], self._after[i]
-            k = int(np.searchsorted(tt, t, side="right")) - 1
-            if k >= tt.size - 1:
-                out[i] = a[-1]
-            else:
-                frac = (t - tt[k]) / (tt[k + 1] - tt[k])
-                out[i] = a[k] + (b[k + 1] - a[k]) * frac
-        return out
-
-    def reference(self) -> FunctionReference:
-        """As a :class:`rotorlab.sim.FunctionReference` for :func:`rotorlab.sim.simulate`."""
-        return FunctionReference(self, self.size)
-
-
-# ============================================================================ laws
-class DifferentiatorState(NamedTuple):
-    """State of :class:`EncoderDifferentiator` (each (..., 3) but ``xhat`` (..., 6))."""
-
-    y_prev: np.ndarray
-    rate: np.ndarray
-    xhat: np.ndarray
-
-
-@dataclass(frozen=True, eq=False)
-class EncoderDifferentiator:
-    """001's "numerical differentiation": angles measured, rates by a filtered difference.
-
-    ``w[k] = a w[k-1] + (1 - a) (y[k] - y[k-1]) / dt`` with ``a = tau / (tau + dt)``, the
-    backward-Euler discretization of ``s / (tau s + 1)`` acting on each encoder angle
-    ``y = (p, e, lam)``. The estimate is ``x̂ = (p, w_p, e, w_e, lam, w_lam)`` in the
-    state order of :class:`~rotorlab.models.Helicopter3DOF`. It follows the estimator
-    protocol of :mod:`rotorlab.laws` in the current form (the estimate at k uses y[k]);
-    the command is not used.
-
-    Parameters
-    ----------
-    dt : float
-        Sample time in s.
-    tau : float
-        Filter time constant in s (> 0): larger is smoother and slower.
-    y0 : (3,) array_like, optional
-        The angles before the first sample (default zeros: no derivative kick at rest).
-    """
-
-    dt: float
-    tau: float
-    y0: ArrayLike | None = None
-    form: ClassVar[str] = "current"
-    estimate_needs_u: ClassVar[bool] = False
-    nstates: ClassVar[int] = 6
-    ninputs: ClassVar[int] = 2
-    noutputs: ClassVar[int] = 3
-
-    def __post_init__(self) -> None:
-        for name in ("dt", "tau"):
-            v = float(getattr(self, name))
-            if not (math.isfinite(v) and v > 0.0):
-                raise ParameterError(f"EncoderDifferentiator {name} must be > 0 s, got {v}.")
-            object.__setattr__(self, name, v)
-        y0 = np.zeros(3) if self.y0 is None else np.array(self.y0, dtype=float)
-        if y0.shape != (3,):
-            raise DimensionError(f"y0 must be the 3 angles (p, e, lam), got shape {y0.shape}.")
-        object.__setattr__(self, "y0", y0)
-
-    def init(self) -> DifferentiatorState:
-        """Angles at ``y0``, rates zero."""
-        y0 = np.asarray(self.y0)
-        xhat = np.zeros(6)
-        xhat[[0, 2, 4]] = y0
-        return DifferentiatorState(y0.copy(), np.zeros(3), xhat)
-
-    def _rate(self, state: DifferentiatorState, y: np.ndarray) -> np.ndarray:
-        a = self.tau / (self.tau + self.dt)
-        return a * state.rate + (1.0 - a) * (y - state.y_prev) / self.dt
-
-    def estimate(self, state: DifferentiatorState, y: np.ndarray) -> np.ndarray:
-        """x̂[k] from the angles y[k] and the filter state."""
-        w = self._rate(state, y)
-        return np.stack([y[..., 0], w[..., 0], y[..., 1], w[..., 1], y[..., 2], w[..., 2]], -1)
-
-    def predict(
-        self, state: DifferentiatorState, y: np.ndarray, u: np.ndarray
-    ) -> DifferentiatorState:
-        """Store y[k] and the filtered rates (``u`` is not used)."""
-        w = self._rate(state, y)
-        xhat = np.stack([y[..., 0], w[..., 0], y[..., 1], w[..., 1], y[..., 2], w[..., 2]], -1)
-        return DifferentiatorState(np.asarray(y, dtype=float), w, xhat)
-
-    def step(
-        self, state: DifferentiatorState, y: np.ndarray, u: np.ndarray
-    ) -> tuple[np.ndarray, DifferentiatorState]:
-        """(estimate at k, state at k+1)."""
-        s = self.predict(state, y, u)
-        return s.xhat, s
-
-
-class HeliLawState(NamedTuple):
-    """State of :class:`HeliLaw`: (estimator state, controller state)."""
-
-    estimator: Any
-    controller: Any
-
-
-@dataclass(frozen=True, eq=False)
-class HeliLaw:
-    """An estimator feeding a controller, with reference feedforward and voltage limits.
-
-    One step at time k::
-
-        x̂ = estimator.estimate(s_e, y)
-        v, s_c' = controller.step(s_c, x̂, r)
-        u = clip(v + Nu r, u_min, u_max)                  (the applied motor voltages)
-        s_e' = estimator.predict(s_e, y, u - u_eq)        (deviation from trim)
-
-    It is :class:`rotorlab.laws.OutputFeedback` plus two things the helicopter needs: the
-    feedforward ``P r`` of 001 eq. 36 added to an integral controller (001 keeps P in the
-    LQI, section 4.3), and the estimator fed with the *clipped* command in deviation
-    coordinates (the linear observer models ``ũ = u - u*``). ``estimate_of`` exposes the
-    estimate for :func:`rotorlab.sim.simulate` to record.
-
-    Parameters
-    ----------
-    estimator : Observer or EncoderDifferentiator
-    controller : StateFeedback or IntegralStateFeedback
-        On the 6-state estimate, commands (V_f, V_b) in volts.
-    u_eq : (2,) array_like
-        Trim voltages (V_f*, V_b*).
-    u_min, u_max : float
-        Motor voltage limits (the plant's bounds).
-    Nu : (2, q) array_like, optional
-        Feedforward from the reference (V per reference unit).
-    """
-
-    estimator: Any
-    controller: Any
-    u_eq: ArrayLike
-    u_min: float
-    u_max: float
-    Nu: ArrayLike | None = None
-    _NuT: np.ndarray | None = field(init=False, repr=False)
-
-    def __post_init__(self) -> None:
-        u_eq = np.array(self.u_eq, dtype=float)
-        if u_eq.shape != (2,):
-            raise DimensionError(f"u_eq must be (V_f*, V_b*), got shape {u_eq.shape}.")
-        if self.controller.nin != self.estimator.nstates:
-            raise DimensionError(
-                f"the controller feeds back {self.controller.nin} states but the estimator "
-                f"gives {self.estimator.nstates}."
-            )
-        object.__setattr__(self, "u_eq", u_eq)
-        if self.Nu is None:
-            object.__setattr__(self, "_NuT", None)
-        else:
-            Nu = np.array(self.Nu, dtype=float)
-            if Nu.shape != (2, self.controller.nref):
-                raise DimensionError(
-                    f"Nu must have shape (2, {self.controller.nref}), got {Nu.shape}."
-                )
-            object.__setattr__(self, "Nu", Nu)
-            object.__setattr__(self, "_NuT", Nu.T.copy())
-
-    @property
-    def nin(self) -> int:
-        """Number of measurements."""
-        return int(self.estimator.noutputs)
-
-    @property
-    def nref(self) -> int:
-        """Number of references."""
-        return int(self.controller.nref)
-
-    @property
-    def nout(self) -> int:
-        """Two motor voltages."""
-        return 2
-
-    def init(self, estimator_state: Any = None) -> HeliLawState:
-        """Initial states (default: each part's ``init()``)."""
-        es = self.estimator.init() if estimator_state is None else estimator_state
-        return HeliLawState(es, self.controller.init())
-
-    def estimate_of(self, state: HeliLawState) -> np.ndarray:
-        """The estimate carried in the state (observer: x̂[k|k-1]; differentiator: x̂[k-1])."""
-        es = state.estimator
-        return np.asarray(es.xhat if isinstance(es, DifferentiatorState) else es.x)
-
-    def step(
-        self, state: HeliLawState, y: np.ndarray, r: np.ndarray
-    ) -> tuple[np.ndarray, HeliLawState]:
-        """Motor voltages for the measurement ``y`` and reference ``r``."""
-        xhat = self.estimator.estimate(state.estimator, y)
-        v, cs = self.controller.step(state.controller, xhat, r)
-        if self._NuT is not None:
-            v = v + r @ self._NuT
-        u = np.clip(v, self.u_min, self.u_max)
-        es = self.estimator.predict(state.estimator, y, u - self.u_eq)
-        return u, HeliLawState(es, cs)
 
 
 # ============================================================================ setup
@@ -448,8 +184,10 @@ class HeliSetup:
         return np.random.default_rng(int(self.config["encoders"]["seed"]))
 
     def differentiator(self) -> EncoderDifferentiator:
-        """001's numerical differentiation of the encoders."""
-        return EncoderDifferentiator(self.dt, float(self.config["run"]["rate_filter_tau"]))
+        """001's numerical differentiation of the three encoders (two motor commands)."""
+        return EncoderDifferentiator(
+            self.dt, float(self.config["run"]["rate_filter_tau"]), nangles=3, ncommands=2
+        )
 
     def embed(self, K_sd: np.ndarray, states: Sequence[str]) -> np.ndarray:
         """A (V_s, V_d) gain on ``states`` as a (V_f, V_b) gain on the 6 plant states."""
@@ -466,10 +204,31 @@ class HeliSetup:
         """Motor voltage limits (V_min, V_max)."""
         return float(self.model.params.V_min), float(self.model.params.V_max)
 
-    def law(self, estimator: Any, controller: Any, Nu: np.ndarray | None = None) -> HeliLaw:
-        """A :class:`HeliLaw` at this trim and these limits."""
+    def law(
+        self,
+        estimator: Any,
+        controller: Any,
+        Nu: np.ndarray | None = None,
+        measured: Sequence[str] | None = None,
+    ) -> OutputFeedback:
+        """The output feedback at this trim and these limits.
+
+        One step: ``x̂ = estimator(y)``, ``u = clip(controller(x̂, r) + Nu r, V_min, V_max)``
+        and the estimator is fed ``u - u*`` (its linear model is on the deviation from
+        trim). ``measured`` names the encoders the estimator uses (default all three).
+        """
         lo, hi = self.limits
-        return HeliLaw(estimator, controller, self.u_trim, lo, hi, Nu)
+        idx = None if measured is None else [_ENCODERS.index(o) for o in measured]
+        return OutputFeedback(
+            controller,
+            estimator,
+            u_eq=self.u_trim,
+            feedforward=Nu,
+            u_min=lo,
+            u_max=hi,
+            measured=idx,
+            ny=None if idx is None else len(_ENCODERS),
+        )
 
     def state_feedback(self, K_fb: np.ndarray, Nu_fb: np.ndarray) -> StateFeedback:
         """``u = u* + Nu r - K x`` clipped to the motor limits (001 eq. 36)."""
@@ -484,16 +243,16 @@ class HeliSetup:
             inputs=Helicopter3DOF.inputs,
         )
 
-    def profile(self) -> JoystickProfile:
+    def profile(self) -> KeyframeProfile:
         """(pitch [rad], elevation rate [rad/s]) from the TOML's ``[profile]`` (degrees)."""
         d = math.pi / 180.0
-        return JoystickProfile.from_config(
+        return KeyframeProfile.from_config(
             self.config["profile"], ("pitch", "elevation_rate"), (d, d)
         )
 
     def run(
         self,
-        law: HeliLaw,
+        law: OutputFeedback,
         reference: Any,
         t_final: float,
         *,
@@ -886,9 +645,10 @@ def lqr_design(S: HeliSetup) -> tuple[Any, np.ndarray]:
     return d, P
 
 
-def _lqr_law(S: HeliSetup, estimator: Any) -> HeliLaw:
+def _lqr_law(S: HeliSetup, estimator: Any, measured: Sequence[str] | None = None) -> Any:
     d, P = lqr_design(S)
-    return S.law(estimator, S.state_feedback(S.embed(d.K, _PE_STATES), S.to_fb(P)))
+    ctl = S.state_feedback(S.embed(d.K, _PE_STATES), S.to_fb(P))
+    return S.law(estimator, ctl, measured=measured)
 
 
 def lqi_design(S: HeliSetup) -> Any:
@@ -901,7 +661,7 @@ def lqi_design(S: HeliSetup) -> Any:
     return lqi(S.pe, Q, np.diag(c["R"]), outputs=("p", "e_dot"))
 
 
-def _lqi_law(S: HeliSetup, estimator: Any) -> HeliLaw:
+def _lqi_law(S: HeliSetup, estimator: Any) -> OutputFeedback:
     d = lqi_design(S)
     _, P = lqr_design(S)
     Cs = np.eye(6)[[0, 3], :]  # tracked (p, e_dot) from the 6-state estimate
@@ -1185,9 +945,7 @@ def heli_observer_2(
     results = {}
     for label, outputs in (("3 measurements", ("p", "e", "lam")), ("2 measurements", ("e", "lam"))):
         obs = build_two_measurement_observer(S, outputs, pol)
-        law = _lqr_law(S, obs)
-        sensor_law = _MeasurementSubset(law, [("p", "e", "lam").index(o) for o in outputs])
-        res = S.run(sensor_law, ref, T, x0=x0)  # type: ignore[arg-type]
+        res = S.run(_lqr_law(S, obs, outputs), ref, T, x0=x0)
         results[label] = res
         out[label] = {
             "outputs": list(outputs),
@@ -1205,39 +963,6 @@ def heli_observer_2(
     out["same_data"] = {"3 measurements": e3, "2 measurements": e2}
     out["margin"] = {k.replace("rms_", "").replace("_error_deg", ""): e2[k] / e3[k] for k in e2}
     return _finish(out, "observer2", outdir, plots, runs=results, poles={"observer (e, lam)": pol})
-
-
-@dataclass(frozen=True, eq=False)
-class _MeasurementSubset:
-    """A HeliLaw fed with some of the three encoder readings (the others are not used)."""
-
-    law: HeliLaw
-    index: Sequence[int]
-
-    @property
-    def nin(self) -> int:
-        return 3
-
-    @property
-    def nref(self) -> int:
-        return self.law.nref
-
-    @property
-    def nout(self) -> int:
-        return 2
-
-    @property
-    def estimator(self) -> Any:
-        return self.law.estimator
-
-    def init(self) -> HeliLawState:
-        return self.law.init()
-
-    def estimate_of(self, state: HeliLawState) -> np.ndarray:
-        return self.law.estimate_of(state)
-
-    def step(self, state: HeliLawState, y: np.ndarray, r: np.ndarray) -> tuple[np.ndarray, Any]:
-        return self.law.step(state, y[..., list(self.index)], r)
 
 
 def build_two_measurement_observer(

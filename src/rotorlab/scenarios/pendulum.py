@@ -38,16 +38,16 @@ import math
 import time
 import tomllib
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, NamedTuple
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from rotorlab.design import kalman, lqr, mpc, observer_gain
 from rotorlab.errors import InvalidOptionError, ParameterError
-from rotorlab.laws import MPC, Observer, StateFeedback, SteadyStateKalman
+from rotorlab.laws import MPC, Observer, OutputFeedback, StateFeedback, SteadyStateKalman
 from rotorlab.linear.statespace import StateSpace
 from rotorlab.metrics import iae, ise, itae
 from rotorlab.modeling import linearize
@@ -59,6 +59,7 @@ from rotorlab.sim import (
     FullStateOutput,
     FunctionReference,
     PulseDisturbance,
+    Saturation,
     Sensor,
     SimResult,
     simulate,
@@ -70,8 +71,6 @@ __all__ = [
     "EQUILIBRIA",
     "ESTIMATORS",
     "TASKS",
-    "PendulumLaw",
-    "PendulumLawState",
     "PendulumRun",
     "PendulumScenario",
     "PendulumSetup",
@@ -80,6 +79,7 @@ __all__ = [
     "disturbances",
     "format_compare_table",
     "load_config",
+    "output_feedback",
     "pendulum_setup",
     "recovery_times",
     "reference_for",
@@ -178,93 +178,6 @@ def weights(
 
 
 # ============================================================================ the law
-class PendulumLawState(NamedTuple):
-    """State of :class:`PendulumLaw`: estimator state (deviation) and controller state."""
-
-    estimator: Any
-    controller: Any
-
-
-@dataclass(frozen=True, eq=False)
-class PendulumLaw:
-    """Output feedback about an equilibrium: estimator on deviations, controller on x̂.
-
-    One step with measured angles ``y`` and the absolute alpha reference ``r``::
-
-        x̂   = x_eq + estimator.estimate(s_e, y - y_eq)       (x̂ = y without estimator)
-        u, s_c' = controller.step(s_c, x̂, r - ref_shift)
-        s_e' = estimator.predict(s_e, y - y_eq, clip(u, -u_max, u_max))
-
-    Parameters
-    ----------
-    controller : StateFeedback or MPC
-        Acts on the absolute state (its own ``x_eq``).
-    estimator : Observer, SteadyStateKalman or None
-        On the deviation model; None: the law is fed the full true state (nin = 4).
-    x_eq : (4,) array_like
-    u_max : float
-        The plant's bound; the estimator is fed the clipped command.
-    ref_shift : float
-        Subtracted from ``r`` (alpha_eq for the LQR's state reference, 0 for the MPC).
-    """
-
-    controller: Any
-    estimator: Any
-    x_eq: ArrayLike
-    u_max: float
-    ref_shift: float = 0.0
-    _y_eq: np.ndarray = field(init=False, repr=False)
-
-    def __post_init__(self) -> None:
-        x_eq = np.asarray(self.x_eq, dtype=float).reshape(4).copy()
-        x_eq.setflags(write=False)
-        object.__setattr__(self, "x_eq", x_eq)
-        object.__setattr__(self, "_y_eq", x_eq[:2].copy())
-        if not self.u_max > 0:
-            raise ParameterError(f"u_max must be > 0 N m, got {self.u_max}.")
-
-    @property
-    def nin(self) -> int:
-        """2 measured angles, or the 4 states without an estimator."""
-        return 4 if self.estimator is None else 2
-
-    @property
-    def nref(self) -> int:
-        """One reference: the absolute alpha."""
-        return 1
-
-    @property
-    def nout(self) -> int:
-        """One command: the motor torque."""
-        return 1
-
-    def init(self) -> PendulumLawState:
-        """Estimator at the equilibrium (zero deviation), controller cold."""
-        es = None if self.estimator is None else self.estimator.init()
-        return PendulumLawState(es, self.controller.init())
-
-    def estimate_of(self, state: PendulumLawState) -> np.ndarray:
-        """The prediction x̂[k|k-1] (absolute) held in ``state``."""
-        if state.estimator is None:
-            return np.full(4, np.nan)
-        return self.x_eq + state.estimator.x  # type: ignore[no-any-return]
-
-    def step(
-        self, state: PendulumLawState, y: np.ndarray, r: np.ndarray
-    ) -> tuple[np.ndarray, PendulumLawState]:
-        """Command for the measurement ``y`` and the alpha reference ``r``."""
-        es = state.estimator
-        if self.estimator is None:
-            xh = y
-        else:
-            dy = y - self._y_eq
-            xh = self.x_eq + self.estimator.estimate(es, dy)
-        u, cs = self.controller.step(state.controller, xh, r - self.ref_shift)
-        if self.estimator is not None:
-            es = self.estimator.predict(es, dy, np.clip(u, -self.u_max, self.u_max))
-        return u, PendulumLawState(es, cs)
-
-
 def _estimator(setup: PendulumSetup, cfg: Mapping[str, Any], estimator: str) -> Any:
     sys = setup.sys
     if estimator == "none":
@@ -286,7 +199,7 @@ def build_law(
     cfg: Mapping[str, Any] | None = None,
     Q: ArrayLike | None = None,
     R: ArrayLike | None = None,
-) -> tuple[PendulumLaw, dict[str, Any]]:
+) -> tuple[Any, dict[str, Any]]:
     """The output-feedback law of one case and a description of its design.
 
     Parameters
@@ -302,7 +215,9 @@ def build_law(
 
     Returns
     -------
-    law : PendulumLaw
+    law : OutputFeedback, or the controller alone when ``estimator`` is "none"
+        Output feedback about the equilibrium (:func:`output_feedback`); the controller
+        acts on the absolute state and takes the absolute alpha reference.
     design : dict
         ``Q`` (diagonal), ``R``, ``source``, ``horizon`` (MPC), ``K`` (LQR, or the MPC's
         terminal LQR gain), closed-loop poles of ``A - B K``, observer poles.
@@ -323,14 +238,15 @@ def build_law(
     ctl: Any
     if controller == "lqr":
         K = lqr(sys, Qd, Rd).K
-        ctl = StateFeedback(K, x_eq=setup.x_eq, Nx=np.array([[1.0], [0.0], [0.0], [0.0]]))
-        shift = float(setup.x_eq[0])
+        # u = -K (x - x_eq - e1 (alpha_ref - alpha_eq)): the state reference is x_eq with
+        # its alpha replaced by the absolute reference
+        Nx = np.array([[1.0], [0.0], [0.0], [0.0]])
+        ctl = StateFeedback(K, x_eq=setup.x_eq - Nx[:, 0] * setup.x_eq[0], Nx=Nx)
     else:
         N = int(c["mpc"]["horizon"])
         design = mpc(sys, Qd, Rd, N, u_min=-setup.u_max, u_max=setup.u_max, tracked=["alpha"])
         ctl = MPC(design, x_eq=setup.x_eq)
         K = design.K
-        shift = 0.0
         info["horizon"] = N
     info["K"] = np.asarray(K).ravel().tolist()
     poles = np.linalg.eigvals(sys.A - sys.B @ np.asarray(K))
@@ -339,7 +255,23 @@ def build_law(
     if est is not None:
         err = np.linalg.eigvals(sys.A - est.L @ sys.C)
         info["estimator_poles_abs"] = sorted(float(abs(p)) for p in err)
-    return PendulumLaw(ctl, est, setup.x_eq, setup.u_max, shift), info
+    return (ctl if est is None else output_feedback(setup, ctl, est)), info
+
+
+def output_feedback(setup: PendulumSetup, controller: Any, estimator: Any) -> OutputFeedback:
+    """The controller fed by ``estimator`` on the deviation model of the equilibrium.
+
+    ``x̂ = x_eq + estimator(y - y_eq)`` with the measured angles ``y_eq = (alpha_eq,
+    beta_eq)``, and the estimator fed the command that reaches the plant, ``clip(u, ±u_max)``
+    (the law's command itself is not limited: the plant's bound clips it).
+    """
+    return OutputFeedback(
+        controller,
+        estimator,
+        x_eq=setup.x_eq,
+        y_eq=setup.x_eq[:2],
+        applied=Saturation(-setup.u_max, setup.u_max),
+    )
 
 
 # ============================================================================ signals
@@ -483,7 +415,7 @@ class PendulumRun:
     task: str
     estimator: str
     setup: PendulumSetup
-    law: PendulumLaw
+    law: Any
     design: dict[str, Any]
     result: SimResult
     metrics: dict[str, Any]

@@ -36,66 +36,66 @@ from __future__ import annotations
 
 import math
 import tomllib
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from functools import partial
 from importlib import resources
 from pathlib import Path
-from typing import Any, NamedTuple
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from rotorlab._arrays import frozen
 from rotorlab.design import kalman, lqi, lqr, tracking_gains
 from rotorlab.errors import DomainError, InvalidOptionError, ParameterError
 from rotorlab.laws import (
     Allocated,
-    IntegralStateFeedback,
+    NonlinearPredictionKalman,
     OutputFeedback,
     RotorPriorityAllocation,
     ScheduledStateFeedback,
     StateFeedback,
+    TrackingIntegral,
 )
-from rotorlab.laws.observer import EstimatorState
 from rotorlab.linear import StateSpace, discretize, with_input_disturbance
 from rotorlab.modeling import linearize, operating_point
 from rotorlab.models import Quadrotor6DOF
-from rotorlab.scenarios.course import Course, course_from_dict
-from rotorlab.scenarios.planner import PlannedPath, plan_smoothed
+from rotorlab.planning import (
+    MODES,
+    CheckpointReference,
+    Course,
+    PlannedPath,
+    course_finished,
+    course_from_dict,
+    plan_smoothed,
+)
 from rotorlab.scenarios.registry import ScenarioOption, check_options, register
-from rotorlab.sim import Event
+from rotorlab.sim.actuators import RotorSaturation
 
 __all__ = [
     "CONTROLLERS",
     "ESTIMATORS",
     "QUAD_COURSE",
     "REFERENCES",
-    "CheckpointReference",
     "CourseDesign",
     "CourseRun",
-    "NonlinearPredictionKalman",
     "QuadCourseConfig",
     "QuadCourseScenario",
-    "RotorSaturation",
-    "TrackingIntegral",
     "build_controller",
     "campaign_distribution",
     "campaign_metrics",
     "campaign_scenario",
     "course_report",
     "design_course_controllers",
-    "flatness_reference",
     "load_config",
     "resolve_estimator",
     "run_course",
-    "smoothed_reference",
     "weight_matrices",
     "write_outputs",
 ]
 
 CONTROLLERS = ("lqr", "lqi", "lqg")
 ESTIMATORS = ("auto", "none", "kalman")
-REFERENCES = ("steps", "planned")
+REFERENCES = MODES
 _WEIGHTS = ("w_pos", "w_z", "w_angle", "w_v", "w_angv", "w_stab", "w_inp")
 _SECTIONS = {
     "course": None,
@@ -107,6 +107,8 @@ _SECTIONS = {
 }
 _PLAN_FIELDS = ("thrust_margin", "max_tilt_deg", "min_thrust_g", "smoothing_s", "lead_in_s")
 _CONTROLLER_TABLES = ("lqr", "lqi")
+#: The states 004's sensors measure (positions and Euler angles), the order of y.
+MEASURED = ("x", "y", "z", "phi", "theta", "psi")
 
 
 def _num(where: str, value: Any, *, positive: bool = False, nonneg: bool = False) -> float:
@@ -345,151 +347,7 @@ def weight_matrices(
 
 
 # ---------------------------------------------------------------------------- actuator
-@dataclass(frozen=True, eq=False)
-class RotorSaturation:
-    """Per-rotor thrust limits: ``u -> mixer⁻¹ -> clip(F_i, 0, F_max) -> mixer``.
-
-    The physically reachable set of (thrust, tau_x, tau_y, tau_z) (a polytope inside
-    the model's box ``input_bounds``). Follows rotorlab.sim's Actuator protocol.
-    """
-
-    model: Quadrotor6DOF
-
-    def init(self, u0: np.ndarray) -> None:
-        return None
-
-    def apply(self, state: None, u_cmd: np.ndarray, dt: float) -> tuple[np.ndarray, None]:
-        f = self.model.inputs_to_rotor_thrusts(u_cmd)
-        f = np.clip(f, 0.0, self.model.params.max_rotor_thrust)
-        return self.model.rotor_thrusts_to_inputs(f), None
-
-
 # ---------------------------------------------------------------------------- laws
-@dataclass(frozen=True, eq=False)
-class TrackingIntegral:
-    """LQI about a moving reference: ``u = u_ref - Kx (x - x_ref) - Kz z``.
-
-    A Controller wrapping an :class:`~rotorlab.laws.IntegralStateFeedback` ``inner`` built
-    on the extended state ``ξ = (x - x_ref, u_ref - u_eq)`` with gains ``[Kx, -I]`` (so
-    the feedforward ``u_ref`` passes through the inner law's saturation and anti-windup)
-    and tracked rows ``[C_s, 0]``; the integrators take ``p_ref - p``
-    (``z+ = z + r - y_s``, 004 eq. 13). The reference is ``r = (x_ref (n), u_ref (m))``.
-    ``step_measured`` integrates the measured positions instead (for OutputFeedback with
-    ``integrate="measurement"``).
-    """
-
-    inner: IntegralStateFeedback
-    n: int
-    u_eq: np.ndarray
-    C_s: np.ndarray
-    measured_index: tuple[int, ...]
-    states: tuple[str, ...] = ()
-    references: tuple[str, ...] = ()
-
-    @property
-    def nin(self) -> int:
-        return self.n
-
-    @property
-    def nref(self) -> int:
-        return self.n + int(self.u_eq.shape[0])
-
-    @property
-    def nout(self) -> int:
-        return self.inner.nout
-
-    def init(self) -> Any:
-        return self.inner.init()
-
-    def _xi(self, x: np.ndarray, r: np.ndarray) -> np.ndarray:
-        n = self.n
-        return np.concatenate([x - r[..., :n], r[..., n:] - self.u_eq], axis=-1)
-
-    def step(self, state: Any, x: np.ndarray, r: np.ndarray) -> tuple[np.ndarray, Any]:
-        zero = np.zeros((*np.shape(x)[:-1], self.inner.nref))
-        return self.inner.step(state, self._xi(x, r), zero)
-
-    def step_measured(
-        self, state: Any, x: np.ndarray, r: np.ndarray, y: np.ndarray
-    ) -> tuple[np.ndarray, Any]:
-        p_ref = r[..., : self.n] @ self.C_s.T
-        return self.inner.step_measured(state, self._xi(x, r), p_ref, y)
-
-
-@dataclass(frozen=True, eq=False)
-class NonlinearPredictionKalman:
-    """Steady-state Kalman gains with the nonlinear model's prediction (Estimator protocol).
-
-    The filter state is ``(x̂, d̂)``: the 12 states and a constant thrust disturbance
-    ``d_thrust`` (N), the input-disturbance augmentation of 000
-    (:func:`rotorlab.linear.with_input_disturbance`), which absorbs the unknown payload's
-    weight. Correction ``(x̂, d̂)[k|k] = (x̂, d̂)[k|k-1] + M (y - C x̂[k|k-1])`` with the
-    filter gain ``M`` of :func:`rotorlab.design.kalman` on the augmented hover
-    linearization; prediction ``x̂[k+1|k] = Φ(x̂[k|k], sat(u) + (d̂, 0, 0, 0))``: one RK4
-    step of the nonlinear model over ``dt`` with the rotor limits applied, ``d̂`` held.
-
-    Why not the linear prediction: the hover model predicts a tilted vehicle's vertical
-    acceleration from the thrust alone (``ΔT / m`` instead of ``T cos(tilt) / m - g``,
-    1.6 m/s² off at 30° and 1.2 g); a filter that trusts its model (004's σ²_state =
-    1e-6) turns that into velocity errors near 1 m/s within half a second on a planned
-    course. ``estimate`` returns the 12 plant states (``nstates = 12``); the recorded
-    estimate (``estimate_of``) has the 13 filter states.
-    """
-
-    model: Quadrotor6DOF
-    sys: StateSpace
-    M: np.ndarray
-    dt: float
-    x0: np.ndarray
-    form: str = "current"
-
-    @property
-    def nstates(self) -> int:
-        return 12
-
-    @property
-    def ninputs(self) -> int:
-        return 4
-
-    @property
-    def noutputs(self) -> int:
-        return 6
-
-    @property
-    def estimate_needs_u(self) -> bool:
-        return False
-
-    def init(self) -> EstimatorState:
-        return EstimatorState(np.concatenate([np.asarray(self.x0, dtype=float), [0.0]]))
-
-    def _filtered(self, state: EstimatorState, y: np.ndarray) -> np.ndarray:
-        x = state.x
-        return x + (y - x[..., _OUT]) @ self.M.T
-
-    def estimate(self, state: EstimatorState, y: np.ndarray) -> np.ndarray:
-        return self._filtered(state, y)[..., :12]
-
-    def predict(self, state: EstimatorState, y: np.ndarray, u: np.ndarray) -> EstimatorState:
-        z = self._filtered(state, y)
-        x, dT = z[..., :12], z[..., 12:]
-        f = self.model.inputs_to_rotor_thrusts(u)
-        ua = self.model.rotor_thrusts_to_inputs(np.clip(f, 0.0, self.model.params.max_rotor_thrust))
-        ua = ua + np.concatenate([dT, np.zeros((*dT.shape[:-1], 3))], axis=-1)
-        h = self.dt
-        k1 = self.model.f(x, ua)
-        k2 = self.model.f(x + 0.5 * h * k1, ua)
-        k3 = self.model.f(x + 0.5 * h * k2, ua)
-        k4 = self.model.f(x + h * k3, ua)
-        xn = x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-        return EstimatorState(np.concatenate([xn, dT], axis=-1))
-
-    def step(self, state: EstimatorState, y: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, Any]:
-        return self.estimate(state, y), self.predict(state, y, u)
-
-
-_OUT = [0, 1, 2, 6, 7, 8]
-
-
 # ---------------------------------------------------------------------------- design
 @dataclass(frozen=True, eq=False)
 class CourseDesign:
@@ -551,25 +409,30 @@ class CourseDesign:
                 u_max=self.u_max,
             )
         else:
-            Cs = self.plant.C[:3, :]
-            inner = IntegralStateFeedback(
-                np.hstack([self.Kx_lqi, -np.eye(m)]),
+            ctl = TrackingIntegral.from_gains(
+                self.Kx_lqi,
                 self.Kz_lqi,
-                np.hstack([Cs, np.zeros((3, m))]),
+                self.plant.C[:3, :],
                 u_eq=self.u_eq,
                 u_min=self.u_min,
                 u_max=self.u_max,
                 anti_windup=self.anti_windup,
                 measured_index=(0, 1, 2),
             )
-            ctl = TrackingIntegral(inner, n, frozen(self.u_eq.copy()), Cs, (0, 1, 2))
         if estimator == "none":
             return ctl
+        # the filter of the sensors of 004 (positions and angles), with the thrust bias that
+        # absorbs the unknown payload's weight, fed the command the rotors can deliver
         est = NonlinearPredictionKalman(
-            self.model, self.filter_model, self.M, self.dt, np.asarray(x0, dtype=float)
+            self.model,
+            self.M,
+            self.dt,
+            measured=MEASURED,
+            bias_inputs=("thrust",),
+            x0=np.asarray(x0, dtype=float),
         )
         integrate = "estimate" if controller == "lqr" else "measurement"
-        return OutputFeedback(ctl, est, integrate=integrate)
+        return OutputFeedback(ctl, est, integrate=integrate, applied=RotorSaturation(self.model))
 
 
 def design_course_controllers(config: QuadCourseConfig, reference: str = "planned") -> CourseDesign:
@@ -638,235 +501,6 @@ def build_controller(
 
 
 # ---------------------------------------------------------------------------- reference
-def flatness_reference(
-    p: np.ndarray,
-    v: np.ndarray,
-    a: np.ndarray,
-    model: Quadrotor6DOF,
-    jerk: np.ndarray | None = None,
-    snap: np.ndarray | None = None,
-) -> tuple[np.ndarray, np.ndarray]:
-    """State and input of the quadrotor flying ``(p, v, a)`` with zero yaw (003's map).
-
-    The required force ``f = m (a + g e3) + drag v`` gives the thrust ``U1 = |f|`` and
-    the attitude that points the body z axis along f: with ``R e3 = (cφ sθ, -sφ, cθ cφ)``
-    at ψ = 0, ``θ = atan2(f_x, f_z)`` and ``φ = atan2(-f_y, sqrt(f_x² + f_z²))`` (003's
-    U1r, uxr, uyr with ψ_r = 0). With the ``jerk`` and ``snap`` of the path, the exact
-    derivatives ``ḟ = m j + drag a``, ``f̈ = m s + drag j`` give ``φ̇, θ̇, φ̈, θ̈``
-    analytically, hence the body rates at ψ = ψ̇ = 0 (``p = φ̇``, ``q = cφ θ̇``,
-    ``r = -sφ θ̇``) and the torques ``J ω̇ + ω × J ω``; without them rates and torques are
-    zero (piecewise-constant a). Nominal mass: the controller does not know the payload.
-    """
-    pp = model.params
-    f = pp.m * (a + np.array([0.0, 0.0, pp.g])) + pp.drag * v
-    fx, fy, fz = f[..., 0], f[..., 1], f[..., 2]
-    thrust = np.linalg.norm(f, axis=-1)
-    h = np.hypot(fx, fz)
-    theta = np.arctan2(fx, fz)
-    phi = np.arctan2(-fy, h)
-    x = np.zeros((*p.shape[:-1], 12))
-    x[..., 0:3] = p
-    x[..., 3:6] = v
-    x[..., 6] = phi
-    x[..., 7] = theta
-    u = np.zeros((*p.shape[:-1], 4))
-    u[..., 0] = thrust
-    if jerk is None or snap is None:
-        return x, u
-    df = pp.m * jerk + pp.drag * a
-    ddf = pp.m * snap + pp.drag * jerk
-    dfx, dfy, dfz = df[..., 0], df[..., 1], df[..., 2]
-    ddfx, ddfy, ddfz = ddf[..., 0], ddf[..., 1], ddf[..., 2]
-    h2 = h * h
-    F2 = thrust * thrust
-    # theta = atan2(fx, fz)
-    nth = fz * dfx - fx * dfz
-    dh2 = 2.0 * (fx * dfx + fz * dfz)
-    dtheta = nth / h2
-    ddtheta = ((fz * ddfx - fx * ddfz) * h2 - nth * dh2) / (h2 * h2)
-    # phi = atan2(-fy, h)
-    dh = 0.5 * dh2 / h
-    ddh = (dfx * dfx + fx * ddfx + dfz * dfz + fz * ddfz) / h - dh * dh / h
-    nph = fy * dh - h * dfy
-    dF2 = 2.0 * np.sum(f * df, axis=-1)
-    dphi = nph / F2
-    ddphi = ((fy * ddh - h * ddfy) * F2 - nph * dF2) / (F2 * F2)
-    sph, cph = np.sin(phi), np.cos(phi)
-    w = np.stack([dphi, cph * dtheta, -sph * dtheta], axis=-1)
-    wdot = np.stack(
-        [ddphi, -sph * dphi * dtheta + cph * ddtheta, -cph * dphi * dtheta - sph * ddtheta],
-        axis=-1,
-    )
-    J = np.array([pp.Ixx, pp.Iyy, pp.Izz])
-    x[..., 9:12] = w
-    u[..., 1:4] = J * wdot + np.cross(w, J * w)
-    return x, u
-
-
-def smoothed_reference(
-    plan: PlannedPath, t: float, model: Quadrotor6DOF, window: float
-) -> tuple[np.ndarray, np.ndarray]:
-    """Flatness reference of the plan smoothed by a triangular kernel of half-width
-    ``window`` s (:meth:`PlannedPath.smoothed`, exact).
-
-    The smoothing turns the plan's acceleration steps into C¹ ramps (an attitude
-    reference with continuous body rates and bounded torques); its jerk and snap feed
-    :func:`flatness_reference`'s rates and torques. ``window = 0`` gives the unsmoothed
-    map with zero rates and torques.
-    """
-    if window <= 0.0:
-        p, v, a = plan.sample(t)
-        return flatness_reference(p, v, a, model)
-    p, v, a, j, s = plan.smoothed(t, window)
-    return flatness_reference(p, v, a, model, j, s)
-
-
-class RefState(NamedTuple):
-    """State of :class:`CheckpointReference`: next checkpoint (0-based), plan clock, last t,
-    plan holds so far; after a re-plan, the new plan and the checkpoint its first segment
-    ends at (``plan = None``: the reference's own plan, from checkpoint 0)."""
-
-    target: int
-    clock: float
-    t_last: float
-    holds: int
-    plan: PlannedPath | None = None
-    first: int = 0
-
-
-@dataclass(frozen=True, eq=False)
-class CheckpointReference:
-    """The course as a stateful reference ``r = (x_ref (12), u_ref (4))``.
-
-    ``steps``: ``x_ref = Nx c_i``, ``u_ref = u_eq + Nu c_i`` for the current checkpoint
-    c_i (004 eq. 10-11). ``planned``: the planned path sampled at the plan clock, through
-    :func:`flatness_reference`. The plan clock runs with t, but stops at the end of
-    segment i while checkpoint i is not yet reached; the reference is then a step to c_i
-    (counted in ``RefState.holds``) until the vehicle reaches it, and the clock resumes.
-    With ``replan`` (a function ``(p, v, checkpoints, radii) -> PlannedPath``), a miss
-    instead re-plans from the vehicle's position and velocity through the remaining
-    checkpoints and follows the new plan from its start: a step from speed (or a plan
-    resumed at its own speed from rest) saturates the rotors and can flip the vehicle.
-    Once the last checkpoint is reached (the plan may pass it at speed), it re-plans a
-    stop on it (``RefState.first = K``) instead of the step. Each plan is flown smoothed
-    by its own ``PlannedPath.smoothing`` (:func:`smoothed_reference`) and the first
-    plan's clock starts at ``-lead_in`` s (before 0 the plan rests at the start), so the
-    attitude reference ramps up from hover.
-
-    A checkpoint counts as reached when the true position is within its radius; an
-    Event("checkpoint reached") is emitted and the next one becomes the target.
-    """
-
-    course: Course
-    mode: str
-    model: Quadrotor6DOF
-    u_eq: np.ndarray
-    Nx: np.ndarray
-    Nu: np.ndarray
-    plan: PlannedPath | None = None
-    replan: Any = None
-    lead_in: float = 0.0
-    _ends: np.ndarray = field(init=False, repr=False)
-
-    def __post_init__(self) -> None:
-        if self.mode not in REFERENCES:
-            raise InvalidOptionError(f"reference must be one of {REFERENCES}, got {self.mode!r}.")
-        if self.mode == "planned" and self.plan is None:
-            raise InvalidOptionError("the 'planned' reference needs a plan (PlannedPath).")
-        ends = np.zeros(0) if self.plan is None else np.asarray(self.plan.segment_end_times, float)
-        object.__setattr__(self, "_ends", ends)
-
-    @property
-    def size(self) -> int:
-        return 16
-
-    def init(self) -> RefState:
-        return RefState(0, -float(self.lead_in), 0.0, 0)
-
-    def _step_to(self, c: np.ndarray) -> np.ndarray:
-        return np.concatenate([self.Nx @ c, self.u_eq + self.Nu @ c])
-
-    def step(self, state: Any, t: float, x: np.ndarray) -> tuple[np.ndarray, Any, list]:
-        """Reference at ``t`` for the true state ``x`` (n,) or a batch (N, n).
-
-        For a batch the state is a tuple of per-run :class:`RefState` (``init`` gives one
-        that every run starts from) and the events carry their run index.
-        """
-        xs = np.asarray(x)
-        if xs.ndim == 1:
-            return self._step1(state, t, xs, None)
-        states = state if isinstance(state, tuple) and not isinstance(state, RefState) else None
-        rs, new, events = [], [], []
-        for k in range(xs.shape[0]):
-            sk = state if states is None else states[k]
-            r, s1, ev = self._step1(sk, t, xs[k], k)
-            rs.append(r)
-            new.append(s1)
-            events.extend(ev)
-        return np.stack(rs), tuple(new), events
-
-    def _step1(
-        self, state: RefState, t: float, x: np.ndarray, run: int | None
-    ) -> tuple[np.ndarray, RefState, list]:
-        cps = np.asarray(self.course.checkpoints)
-        radii = np.asarray(self.course.radii)
-        K = cps.shape[0]
-        i, clock, t_last, holds, plan, first = state
-        ends = self._ends if plan is None else np.asarray(plan.segment_end_times)
-        events: list[Event] = []
-        clock = clock + (t - t_last)
-        while i < K and np.linalg.norm(x[:3] - cps[i]) <= radii[i]:
-            events.append(Event(t, "checkpoint reached", f"checkpoint {i + 1} of {K}", run))
-            if self.mode == "planned" and clock > ends[i - first]:
-                clock = float(ends[i - first])  # resume the plan where it stopped
-            i += 1
-        if self.mode == "planned" and i >= K and self.replan is not None:
-            if first < K:  # course done: brake to rest on the last checkpoint (first = K)
-                try:
-                    plan, first, clock = (
-                        self.replan(x[:3], x[3:6], cps[K - 1 :], radii[K - 1 :]),
-                        K,
-                        0.0,
-                    )
-                except DomainError:
-                    plan, first = None, K + 1  # no stopping plan: the step below
-            if first == K:
-                assert plan is not None  # first == K only with a stopping plan
-                xr, ur = smoothed_reference(plan, clock, self.model, plan.smoothing)
-                return np.concatenate([xr, ur]), RefState(i, clock, t, holds, plan, first), events
-        if self.mode == "steps" or i >= K:
-            c = cps[min(i, K - 1)]
-            return self._step_to(c), RefState(i, clock, t, holds, plan, first), events
-        if clock > ends[i - first] and self.replan is not None:
-            new = None
-            try:
-                new = self.replan(x[:3], x[3:6], cps[i:], radii[i:])
-            except DomainError:
-                new = None  # no feasible re-plan: fall back to the step hold below
-            if new is not None:
-                holds += 1
-                events.append(Event(t, "plan hold", f"checkpoint {i + 1} missed; re-planned", run))
-                plan, first, clock = new, i, 0.0
-                ends = np.asarray(plan.segment_end_times)
-        if clock > ends[i - first]:
-            if clock - (t - t_last) <= ends[i - first]:
-                holds += 1
-                events.append(
-                    Event(
-                        t,
-                        "plan hold",
-                        f"checkpoint {i + 1} missed by the plan; stepping to it",
-                        run,
-                    )
-                )
-            clock_hold = float(ends[i - first]) + 1e-12
-            return self._step_to(cps[i]), RefState(i, clock_hold, t, holds, plan, first), events
-        path = self.plan if plan is None else plan
-        assert path is not None  # the planned mode always has a plan (__post_init__)
-        xr, ur = smoothed_reference(path, clock, self.model, path.smoothing)
-        return np.concatenate([xr, ur]), RefState(i, clock, t, holds, plan, first), events
-
-
 def plan_for(
     config: QuadCourseConfig,
     model: Quadrotor6DOF,
@@ -882,7 +516,7 @@ def plan_for(
 ) -> PlannedPath:
     """Time-optimal point-mass path for ``config.course``: ``u_max = margin F_max / mass``;
     with ``smoothing`` > 0, one whose smoothed path passes the checkpoints
-    (:func:`~rotorlab.scenarios.planner.plan_smoothed`)."""
+    (:func:`~rotorlab.planning.plan_smoothed`)."""
     u_max = margin * 4.0 * model.params.max_rotor_thrust / mass
     c = config.course
     return plan_smoothed(
@@ -1002,7 +636,7 @@ def run_course(
         reference=ref,
         rng=rng,
         integrator=RK4(dt=d.dt),
-        stop=[Predicate(_finish_detector(course, settle), "course finished")],
+        stop=[Predicate(course_finished(course, settle), "course finished")],
     )
     holds = None
     if reference == "planned":
@@ -1113,7 +747,7 @@ def campaign_scenario(
     from functools import partial
 
     from rotorlab.campaign import Scenario as CampaignScenario
-    from rotorlab.scenarios.course import load_course
+    from rotorlab.planning import load_course
     from rotorlab.sim import RK4
 
     config = load_config()
@@ -1160,30 +794,6 @@ def campaign_metrics(result: Any, *, n_checkpoints: int) -> dict[str, float]:
     if len(times) == n_checkpoints:
         out["total_time_s"] = float(times[-1])
     return out
-
-
-def _finish_detector(course: Course, settle: float) -> Any:
-    """Stop predicate ``fn(t, x, u)``: true ``settle`` s after the last checkpoint.
-
-    The stop-condition protocol sees only (t, x, u), so this closure follows the
-    checkpoints itself, with the same rule as :class:`CheckpointReference` (in order,
-    within the radius); it is made fresh for each run and called once per law sample.
-    """
-    cps = np.asarray(course.checkpoints)
-    radii = np.asarray(course.radii)
-    target = [0]
-    done_at: list[float] = []
-
-    def fn(t: float, x: np.ndarray, u: np.ndarray) -> bool:
-        i = target[0]
-        while i < cps.shape[0] and np.linalg.norm(x[:3] - cps[i]) <= radii[i]:
-            i += 1
-        target[0] = i
-        if i >= cps.shape[0] and not done_at:
-            done_at.append(t)
-        return bool(done_at) and t >= done_at[0] + settle - 1e-9
-
-    return fn
 
 
 # ---------------------------------------------------------------------------- report
@@ -1316,7 +926,7 @@ class QuadCourseScenario:
         **options: Any,
     ) -> dict[str, Any]:
         """Design, plan, fly and report; write files under ``out`` if given."""
-        from rotorlab.scenarios.course import load_course
+        from rotorlab.planning import load_course
 
         opts = check_options(self, options)
         note = progress if progress is not None else (lambda _msg: None)

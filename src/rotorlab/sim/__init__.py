@@ -14,6 +14,7 @@ from rotorlab.sim.actuators import (
     FirstOrderLag,
     InputOffset,
     RateLimit,
+    RotorSaturation,
     Saturation,
 )
 from rotorlab.sim.disturbances import (
@@ -29,6 +30,7 @@ from rotorlab.sim.loop import FullStateOutput, simulate
 from rotorlab.sim.reference import (
     ConstantReference,
     FunctionReference,
+    KeyframeProfile,
     Reference,
     StepReference,
     ZeroReference,
@@ -71,6 +73,7 @@ __all__ = [
     "FirstOrderLag",
     "FullStateOutput",
     "FunctionReference",
+    "KeyframeProfile",
     "InputOffset",
     "Integrator",
     "LinearDrag",
@@ -81,6 +84,7 @@ __all__ = [
     "PulseDisturbance",
     "QuadraticDrag",
     "RateLimit",
+    "RotorSaturation",
     "Reference",
     "Saturation",
     "SeaState",

@@ -16,7 +16,12 @@ dimensions pass through unchanged.
 - :class:`InputOffset` ``u = u_cmd + offset``: a constant input disturbance
   ``B (u + d)`` for models that have no input-disturbance channel (000's constant ``d``
   on the input; see :mod:`rotorlab.sim.disturbances`).
+- :class:`RotorSaturation` per-rotor thrust limits of a quadrotor, through its mixer.
 - :class:`ActuatorChain` applies stages in order.
+
+The memoryless ones (:class:`Saturation`, :class:`RotorSaturation`) also offer the pure
+map ``saturate(u_cmd) -> u_applied``, which an estimator that must be fed the applied
+command uses (``OutputFeedback(..., applied=...)``, :mod:`rotorlab.laws.output_feedback`).
 """
 
 from __future__ import annotations
@@ -36,6 +41,7 @@ __all__ = [
     "FirstOrderLag",
     "InputOffset",
     "RateLimit",
+    "RotorSaturation",
     "Saturation",
 ]
 
@@ -100,9 +106,54 @@ class Saturation:
         """No state."""
         return None
 
+    def saturate(self, u_cmd: np.ndarray) -> np.ndarray:
+        """``clip(u_cmd, lower, upper)`` (the memoryless map)."""
+        return np.clip(np.asarray(u_cmd, dtype=float), self.lower, self.upper)
+
     def apply(self, state: None, u_cmd: np.ndarray, dt: float) -> tuple[np.ndarray, None]:
         """``clip(u_cmd, lower, upper)``."""
-        return np.clip(np.asarray(u_cmd, dtype=float), self.lower, self.upper), None
+        return self.saturate(u_cmd), None
+
+
+@dataclass(frozen=True, eq=False)
+class RotorSaturation:
+    """Per-rotor thrust limits of a quadrotor: ``u -> mixer⁻¹ -> clip(F_i, 0, F_max) -> mixer``.
+
+    The physically reachable set of ``u = (thrust [N], tau_x, tau_y, tau_z [N m])`` is a
+    polytope inside the model's box ``input_bounds``: each rotor thrust ``F_i`` of
+    ``model.inputs_to_rotor_thrusts(u)`` is clipped to ``[0, max_rotor_thrust]`` and mapped
+    back with ``model.rotor_thrusts_to_inputs``. Stateless; works on batches ``(..., 4)``.
+
+    Parameters
+    ----------
+    model : Quadrotor6DOF
+        Any model with ``inputs_to_rotor_thrusts``, ``rotor_thrusts_to_inputs`` and
+        ``params.max_rotor_thrust`` (N).
+    """
+
+    model: Any
+
+    def __post_init__(self) -> None:
+        for attr in ("inputs_to_rotor_thrusts", "rotor_thrusts_to_inputs"):
+            if not hasattr(self.model, attr):
+                raise InvalidOptionError(
+                    f"RotorSaturation needs a rotorcraft model with {attr}() (e.g. "
+                    f"Quadrotor6DOF), got {type(self.model).__name__}."
+                )
+
+    def saturate(self, u_cmd: np.ndarray) -> np.ndarray:
+        """The applied ``u`` for the command ``u_cmd`` (..., 4) (the memoryless map)."""
+        f = self.model.inputs_to_rotor_thrusts(u_cmd)
+        f = np.clip(f, 0.0, self.model.params.max_rotor_thrust)
+        return self.model.rotor_thrusts_to_inputs(f)  # type: ignore[no-any-return]
+
+    def init(self, u0: np.ndarray) -> None:
+        """No state."""
+        return None
+
+    def apply(self, state: None, u_cmd: np.ndarray, dt: float) -> tuple[np.ndarray, None]:
+        """The applied input for ``u_cmd`` (see :meth:`saturate`)."""
+        return self.saturate(u_cmd), None
 
 
 @dataclass(frozen=True, eq=False)

@@ -1,4 +1,5 @@
-"""References for the closed loop: constant, a function of time, piecewise-constant steps.
+"""References for the closed loop: constant, a function of time, piecewise-constant steps,
+piecewise-linear keyframe profiles.
 
 Every reference follows one protocol (stateful ones, such as a checkpoint course that
 switches when the vehicle arrives, keep what they need in their state)::
@@ -14,7 +15,7 @@ must be pure: it returns a new state instead of mutating the old one.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Protocol, runtime_checkable
 
@@ -22,12 +23,13 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from rotorlab._arrays import as_vector, frozen
-from rotorlab.errors import DimensionError, InvalidTimeStepError
+from rotorlab.errors import DimensionError, InvalidTimeStepError, ParameterError
 from rotorlab.sim.result import Event
 
 __all__ = [
     "ConstantReference",
     "FunctionReference",
+    "KeyframeProfile",
     "Reference",
     "StepReference",
     "ZeroReference",
@@ -173,3 +175,87 @@ class StepReference:
         if state is not None and i != state:
             events.append(Event(t, "reference step", f"reference -> {self._table[i].tolist()}"))
         return self._table[i], i, events
+
+
+@dataclass(frozen=True, eq=False)
+class KeyframeProfile:
+    """Piecewise-linear reference channels built from keyframes (steps and ramps), e.g. the
+    joystick-like profiles of 001's experiments.
+
+    Each channel is a list of keyframes ``{"t": s, "value": v, "kind": "step" | "ramp"}``
+    in increasing time; a "step" holds the previous value until ``t`` and jumps to ``v``,
+    a "ramp" moves linearly from the previous keyframe to reach ``v`` at ``t``. Before
+    the first keyframe the channel is 0. ``scale`` converts the TOML's units (e.g.
+    degrees) to SI (radians) per channel.
+    """
+
+    channels: tuple[str, ...]
+    keyframes: tuple[tuple[tuple[float, float, str], ...], ...]
+    scale: tuple[float, ...]
+    _t: tuple[np.ndarray, ...] = field(init=False, repr=False)
+    _before: tuple[np.ndarray, ...] = field(init=False, repr=False)
+    _after: tuple[np.ndarray, ...] = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        if not (len(self.channels) == len(self.keyframes) == len(self.scale)):
+            raise DimensionError("KeyframeProfile needs one keyframe list and scale per channel.")
+        ts, bs, afs = [], [], []
+        for name, frames, sc in zip(self.channels, self.keyframes, self.scale, strict=True):
+            t = [0.0]
+            before = [0.0]
+            after = [0.0]
+            for tk, v, kind in frames:
+                if tk <= t[-1] and not (tk == 0.0 and len(t) == 1):
+                    raise ParameterError(
+                        f"profile channel {name!r}: keyframe times must increase, got {tk} "
+                        f"after {t[-1]}."
+                    )
+                if kind not in ("step", "ramp"):
+                    raise ParameterError(
+                        f"profile channel {name!r}: kind must be 'step' or 'ramp', got {kind!r}."
+                    )
+                val = float(v) * float(sc)
+                t.append(float(tk))
+                before.append(val if kind == "ramp" else after[-1])
+                after.append(val)
+            ts.append(np.array(t))
+            bs.append(np.array(before))
+            afs.append(np.array(after))
+        object.__setattr__(self, "_t", tuple(ts))
+        object.__setattr__(self, "_before", tuple(bs))
+        object.__setattr__(self, "_after", tuple(afs))
+
+    @classmethod
+    def from_config(
+        cls, profile: Mapping[str, Any], channels: Sequence[str], scale: Sequence[float]
+    ) -> KeyframeProfile:
+        """Build from the ``[profile]`` table of the TOML (channels missing there are 0)."""
+        frames = []
+        for name in channels:
+            entries = profile.get(name, [])
+            frames.append(
+                tuple((float(e["t"]), float(e["value"]), str(e["kind"])) for e in entries)
+            )
+        return cls(tuple(channels), tuple(frames), tuple(float(s) for s in scale))
+
+    @property
+    def size(self) -> int:
+        """Number of channels."""
+        return len(self.channels)
+
+    def __call__(self, t: float) -> np.ndarray:
+        """The reference at time ``t`` (s), SI units, shape (size,)."""
+        out = np.empty(self.size)
+        for i in range(self.size):
+            tt, b, a = self._t[i], self._before[i], self._after[i]
+            k = int(np.searchsorted(tt, t, side="right")) - 1
+            if k >= tt.size - 1:
+                out[i] = a[-1]
+            else:
+                frac = (t - tt[k]) / (tt[k + 1] - tt[k])
+                out[i] = a[k] + (b[k + 1] - a[k]) * frac
+        return out
+
+    def reference(self) -> FunctionReference:
+        """As a :class:`rotorlab.sim.FunctionReference` for :func:`rotorlab.sim.simulate`."""
+        return FunctionReference(self, self.size)

@@ -215,7 +215,7 @@ def load_course(path: str | Path) -> Course:
     except tomllib.TOMLDecodeError as exc:
         raise ParameterError(f"{p}: not valid TOML: {exc}.") from None
     if "course" not in data:
-        raise ParameterError(f"{p}: no [course] table (see rotorlab.scenarios.course).")
+        raise ParameterError(f"{p}: no [course] table (see rotorlab.planning.course).")
     return course_from_dict(data["course"], source=str(p))
 
 

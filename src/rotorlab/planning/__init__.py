@@ -1,0 +1,33 @@
+"""Reference trajectories: checkpoint courses, time-optimal point-mass plans, and the
+course as a stateful reference for a quadrotor law (through its flatness map)."""
+
+from rotorlab.planning.checkpoints import (
+    MODES,
+    CheckpointReference,
+    RefState,
+    course_finished,
+    smoothed_reference,
+)
+from rotorlab.planning.course import Course, course_from_dict, load_course, random_course
+from rotorlab.planning.point_mass import (
+    PlannedPath,
+    plan_smoothed,
+    plan_time_optimal,
+    rest_to_rest_accel,
+)
+
+__all__ = [
+    "MODES",
+    "CheckpointReference",
+    "Course",
+    "PlannedPath",
+    "RefState",
+    "course_finished",
+    "course_from_dict",
+    "load_course",
+    "plan_smoothed",
+    "plan_time_optimal",
+    "random_course",
+    "rest_to_rest_accel",
+    "smoothed_reference",
+]
