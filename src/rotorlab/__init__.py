@@ -1,7 +1,10 @@
 """rotorlab: model, design, simulate and generate C for quadcopters and lab rigs.
 
-Stages are subpackages (see DESIGN.md): ``rotorlab.linear``, ``rotorlab.design``,
-``rotorlab.laws``, ``rotorlab.rotation``, ``rotorlab.models``, ``rotorlab.modeling``.
+Stages are subpackages (the table in README.md; conventions in docs/conventions.md):
+``rotorlab.linear``, ``rotorlab.design``, ``rotorlab.laws``, ``rotorlab.rotation``,
+``rotorlab.models``, ``rotorlab.modeling``, ``rotorlab.planning``, ``rotorlab.sim``,
+``rotorlab.metrics``, ``rotorlab.campaign``, ``rotorlab.codegen``, ``rotorlab.report``,
+``rotorlab.scenarios``.
 Importing ``rotorlab`` loads nothing heavy and has no side effects.
 """
 

@@ -83,26 +83,10 @@ def run(
     """Run one scenario and print its report."""
     from rotorlab.scenarios import get_scenario, report_text
 
-    given: dict[str, Any] = {
-        "payload": payload,
-        "controller": controller,
-        "estimator": estimator,
-        "reference": reference,
-        "course": None if course is None else str(course),
-        "equilibrium": equilibrium,
-        "task": task,
-    }
+    given = _given(payload, controller, estimator, reference, course, equilibrium, task)
     try:
         sc = get_scenario(scenario)
-        names = {o.name for o in sc.options}
-        options = {k: v for k, v in given.items() if v is not None}
-        unsupported = sorted(set(options) - names)
-        if unsupported:
-            _fail(
-                f"scenario {scenario!r} has no option(s) "
-                + ", ".join(f"--{k}" for k in unsupported)
-                + "."
-            )
+        options = _scenario_options(sc, given)
         if payload is not None and payload < 0:
             _fail(f"--payload must be >= 0 kg, got {payload:g}.")
         with Progress(
@@ -130,9 +114,44 @@ def run(
             typer.echo(f"wrote {', '.join(sorted(report.get('files', {}).values()))}")
 
 
+def _given(
+    payload: float | None,
+    controller: str | None,
+    estimator: str | None,
+    reference: str | None,
+    course: Path | None,
+    equilibrium: str | None,
+    task: str | None,
+) -> dict[str, Any]:
+    """The scenario options of the command line (None: not given)."""
+    return {
+        "payload": payload,
+        "controller": controller,
+        "estimator": estimator,
+        "reference": reference,
+        "course": None if course is None else str(course),
+        "equilibrium": equilibrium,
+        "task": task,
+    }
+
+
+def _scenario_options(sc: Any, given: dict[str, Any]) -> dict[str, Any]:
+    """The options given on the command line that the scenario takes (error for others)."""
+    names = {o.name for o in sc.options}
+    options = {k: v for k, v in given.items() if v is not None}
+    unsupported = sorted(set(options) - names)
+    if unsupported:
+        _fail(
+            f"scenario {sc.name!r} has no option(s) "
+            + ", ".join(f"--{k}" for k in unsupported)
+            + "."
+        )
+    return options
+
+
 @app.command("montecarlo")
 def montecarlo(
-    scenario: Annotated[str, typer.Argument(help="scenario name (quad-course)")],
+    scenario: Annotated[str, typer.Argument(help="scenario name (see `rotorlab list`)")],
     runs: Annotated[int, typer.Option(help="number of runs")] = 20,
     workers: Annotated[int, typer.Option(help="local Dask workers")] = 2,
     scheduler: Annotated[
@@ -144,47 +163,33 @@ def montecarlo(
     ] = False,
     seed: Annotated[int, typer.Option(help="root seed of the per-run seeds")] = 0,
     payload: Annotated[
-        float, typer.Option(help="payloads are drawn uniformly in [0, PAYLOAD] kg")
-    ] = 0.1,
-    controller: Annotated[str, typer.Option(help="lqr, lqi or lqg")] = "lqg",
-    reference: Annotated[str, typer.Option(help="steps or planned")] = "planned",
+        float | None,
+        typer.Option(help="quad-course: payloads are drawn uniformly in [0, PAYLOAD] kg"),
+    ] = None,
+    controller: Annotated[str | None, typer.Option(help="the scenario's controller")] = None,
+    estimator: Annotated[str | None, typer.Option(help="the scenario's estimator")] = None,
+    reference: Annotated[str | None, typer.Option(help="quad-course: steps or planned")] = None,
+    course: Annotated[Path | None, typer.Option(help="course TOML file ([course] table)")] = None,
+    equilibrium: Annotated[
+        str | None, typer.Option(help="pendulum: down-down, up-down, down-up or up-up")
+    ] = None,
+    task: Annotated[str | None, typer.Option(help="pendulum: regulate or track")] = None,
 ) -> None:
-    """Run a Monte Carlo campaign of a scenario (noise and payload drawn per run)."""
-    from functools import partial
-
-    import numpy as np
-
+    """Run a Monte Carlo campaign of a scenario (what varies: each scenario's TOML)."""
     from rotorlab.campaign import Campaign
-    from rotorlab.models import Quadrotor6DOF
-    from rotorlab.scenarios import get_scenario
-    from rotorlab.scenarios.quad_course import (
-        campaign_distribution,
-        campaign_scenario,
-        load_config,
-        resolve_estimator,
-    )
+    from rotorlab.scenarios import campaign_plan, get_scenario
 
+    given = _given(payload, controller, estimator, reference, course, equilibrium, task)
     try:
-        get_scenario(scenario)
-        if scenario != "quad-course":
-            _fail(f"montecarlo supports the scenario 'quad-course' only, got {scenario!r}.")
+        sc = get_scenario(scenario)
+        options = _scenario_options(sc, given)
         if runs < 1:
             _fail(f"--runs must be >= 1, got {runs}.")
-        if payload < 0:
+        if payload is not None and payload < 0:
             _fail(f"--payload must be >= 0 kg, got {payload:g}.")
-        resolve_estimator(controller, "auto")
-        if reference not in ("steps", "planned"):
-            _fail(f"--reference must be steps or planned, got {reference!r}.")
+        plan = campaign_plan(sc, **options)
         if db.exists() and not resume:
             _fail(f"{db} exists; pass --resume to continue it or choose another --db.")
-        config = load_config()
-        model = Quadrotor6DOF.preset(config.preset)
-        dist = partial(
-            campaign_distribution,
-            start=np.asarray(config.course.start).tolist(),
-            u0=model.hover_input().tolist(),
-            payload_max=float(payload),
-        )
         with Progress(
             SpinnerColumn(),
             TextColumn("{task.description}"),
@@ -192,17 +197,17 @@ def montecarlo(
             console=Console(stderr=True),
             transient=True,
         ) as bar:
-            task = bar.add_task(f"{scenario}: {runs} runs", total=runs)
+            bar_task = bar.add_task(f"{scenario}: {runs} runs", total=runs)
 
             def progress(done: int, total: int) -> None:
-                bar.update(task, completed=done, description=f"{scenario}: {done}/{total} runs")
+                bar.update(bar_task, completed=done, description=f"{scenario}: {done}/{total} runs")
 
             camp = Campaign(
-                partial(campaign_scenario, controller, reference),
-                dist,
+                plan.scenario_fn,
+                plan.distribution,
                 runs,
                 db,
-                campaign_id=f"{scenario}-{controller}-{reference}-{payload:g}",
+                campaign_id=plan.campaign_id,
                 root_seed=seed,
                 scheduler=scheduler,
                 n_workers=workers,
@@ -217,7 +222,7 @@ def montecarlo(
         typer.echo(f"warning: {err}", err=True)
     c = summary.completed
     typer.echo(
-        f"{scenario} ({controller}, {reference}, payload U[0, {payload:g}] kg): "
+        f"{scenario} ({plan.campaign_id}; per run: {plan.varies}): "
         f"{summary.n_stored}/{summary.n_runs} runs stored in {db}"
     )
     typer.echo(
@@ -237,18 +242,33 @@ def montecarlo(
 
 @app.command("codegen")
 def codegen(
-    scenario: Annotated[str, typer.Argument(help="scenario name (quad-course)")],
+    scenario: Annotated[str, typer.Argument(help="scenario name (see `rotorlab list`)")],
     out: Annotated[Path, typer.Option(help="directory for the .h, .c, Makefile and test")],
     float_: Annotated[bool, typer.Option("--float", help="float instead of double")] = False,
     seed: Annotated[int, typer.Option(help="seed of the recorded reference flight")] = 0,
+    payload: Annotated[float | None, typer.Option(help="quad-course: payload in kg")] = None,
+    controller: Annotated[str | None, typer.Option(help="the scenario's controller")] = None,
+    estimator: Annotated[str | None, typer.Option(help="the scenario's estimator")] = None,
+    reference: Annotated[str | None, typer.Option(help="quad-course: steps or planned")] = None,
+    course: Annotated[Path | None, typer.Option(help="course TOML file ([course] table)")] = None,
+    equilibrium: Annotated[
+        str | None, typer.Option(help="pendulum: down-down, up-down, down-up or up-up")
+    ] = None,
+    task: Annotated[str | None, typer.Option(help="pendulum: regulate or track")] = None,
 ) -> None:
-    """Generate the ANSI C89 code of a scenario's law (quad-course: the LQG controller)."""
-    if scenario != "quad-course":
-        _fail(f"codegen supports the scenario 'quad-course', got {scenario!r}.")
-    from rotorlab.codegen.course import generate_course_c
+    """Generate the ANSI C89 code of a scenario's flight law, with its recorded test vectors."""
+    from rotorlab.codegen import generate_c
+    from rotorlab.codegen.harness import record
+    from rotorlab.scenarios import flight_law, get_scenario
 
+    given = _given(payload, controller, estimator, reference, course, equilibrium, task)
     try:
-        gen = generate_course_c(out, scalar="float" if float_ else "double", seed=seed)
+        sc = get_scenario(scenario)
+        fl = flight_law(sc, seed=seed, **_scenario_options(sc, given))
+        rec = record(fl.law, fl.y, fl.r)
+        gen = generate_c(
+            fl.law, fl.name, scalar="float" if float_ else "double", out_dir=out, recording=rec
+        )
     except RotorlabError as exc:
         _fail(str(exc))
         return

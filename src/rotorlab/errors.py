@@ -8,6 +8,7 @@ everything the toolkit raises on purpose. Messages say what was wrong and what t
 from __future__ import annotations
 
 __all__ = [
+    "CapabilityError",
     "DimensionError",
     "DomainError",
     "InvalidNamesError",
@@ -88,3 +89,8 @@ class ParameterError(RotorlabError, ValueError):
 
 class NoEquilibriumError(RotorlabError, ValueError):
     """Trim found no operating point with a small enough residual."""
+
+
+class CapabilityError(RotorlabError, ValueError):
+    """A scenario or law lacks a capability asked for (a campaign, generated C); the
+    message says why and what to use instead."""

@@ -28,6 +28,7 @@ from rotorlab.campaign.campaign import (
     run_chunk,
     wilson_interval,
 )
+from rotorlab.campaign.distributions import ParameterSpread
 from rotorlab.campaign.store import ResultStore, RunRecord
 
 __all__ = [
@@ -36,6 +37,7 @@ __all__ = [
     "CampaignReport",
     "CampaignSummary",
     "MeanInterval",
+    "ParameterSpread",
     "ProportionInterval",
     "ResultStore",
     "RunRecord",

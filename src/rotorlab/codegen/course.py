@@ -197,8 +197,7 @@ def course_estimator(u: Any, est: Any, e: str) -> Any:
         f"for (i = 0; i < 12; ++i) {{ xt[i] = zf[i] + {lit(h)} * k3[i]; }}",
         f"{P}_{e}f(xt, ua, k4);",
         "for (i = 0; i < 12; ++i) {",
-        f"    {x}[i] = zf[i] + {lit(h / 6.0)} * (k1[i] + {lit(2.0)} * (k2[i] + k3[i])"
-        " + k4[i]);",
+        f"    {x}[i] = zf[i] + {lit(h / 6.0)} * (k1[i] + {lit(2.0)} * (k2[i] + k3[i]) + k4[i]);",
         "}",
         f"{x}[12] = zf[12];",
     ]

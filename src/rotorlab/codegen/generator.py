@@ -39,7 +39,7 @@ import numpy as np
 from rotorlab.codegen.emit import SCALARS, c_initializer, c_literal
 from rotorlab.codegen.names import c_identifiers, comment_text, law_prefix
 from rotorlab.codegen.quaternion import QuaternionHelpers
-from rotorlab.errors import DomainError, InvalidOptionError
+from rotorlab.errors import CapabilityError, DomainError, InvalidOptionError
 from rotorlab.laws import (
     PID,
     IntegralStateFeedback,
@@ -973,6 +973,25 @@ def _check_law(law: Any) -> None:
             "OutputFeedback of those, MedianFilter, TiltCorrection, MPC (input bounds), "
             "QuaternionHelpers."
         )
+    if isinstance(law, OutputFeedback) and not law.is_plain:
+        from rotorlab.sim.actuators import RotorSaturation
+
+        course = (
+            law.x_eq is None
+            and law.u_eq is None
+            and law.y_eq is None
+            and law.feedforward is None
+            and law.measured is None
+            and not np.any(np.isfinite(np.concatenate(law.limits)))
+            and isinstance(law.applied, RotorSaturation)
+        )
+        if not course:  # the nonlinear-prediction filter's emitter applies the rotor clip
+            raise CapabilityError(
+                "this generator emits an OutputFeedback without operating point, "
+                "feedforward, command limits, applied actuator or measurement subset (or the "
+                "quad-course's, whose rotor clip its filter emits); this law has some of "
+                "them, so its C would differ from the Python law."
+            )
 
 
 def generate_sources(

@@ -16,7 +16,7 @@ Two gains, two estimates (discrete). The names are chosen so they cannot be mixe
 
       x̂[k+1|k] = A x̂[k|k-1] + B u[k] + L (y[k] - C x̂[k|k-1] - D u[k])
 
-  so ``A - L C`` is the error dynamics (DESIGN.md observer sign). This is the gain of
+  so ``A - L C`` is the error dynamics (docs/conventions.md observer sign). This is the gain of
   MATLAB's ``kalman`` (``L``), of python-control's ``dlqe`` and of reference 000, whose
   ``x̂+ = A x̂ + L (C x̂ + D u - y) + B u`` uses ``L_000 = -L``.
 - ``M``, the **filter** (current-estimate, measurement-update) gain::

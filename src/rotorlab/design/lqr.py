@@ -1,6 +1,6 @@
 """Linear-quadratic regulators: infinite horizon (``lqr``), finite horizon, integral (``lqi``).
 
-Sign convention (DESIGN.md): the law is ``u = u_eq - K (x - x_eq)``, so ``A - B K`` is
+Sign convention (docs/conventions.md): the law is ``u = u_eq - K (x - x_eq)``, so ``A - B K`` is
 the closed loop, as in MATLAB's ``lqr``/``dlqr`` and python-control. Reference 000
 writes ``u = K x`` with ``K = -dlqr(A, B, Q, R, 0)`` and ``A + B K`` stable: its K is
 the negative of the K returned here.

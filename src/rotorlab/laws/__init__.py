@@ -3,6 +3,7 @@
 from rotorlab.laws.allocation import Allocated, RotorPriorityAllocation
 from rotorlab.laws.base import Controller, Estimator
 from rotorlab.laws.differentiator import DifferentiatorState, EncoderDifferentiator
+from rotorlab.laws.ekf import ExtendedKalmanFilter
 from rotorlab.laws.kalman import KalmanFilter, KalmanState, SteadyStateKalman
 from rotorlab.laws.median_filter import MedianFilter, MedianState
 from rotorlab.laws.mpc import MPC, MPCInfo, MPCState
@@ -21,6 +22,7 @@ from rotorlab.laws.state_feedback import (
 from rotorlab.laws.swingup import HandoverRule, SwingUpLaw, SwingUpState
 from rotorlab.laws.tilt_correction import TiltCorrection
 from rotorlab.laws.tracking import TrackingIntegral
+from rotorlab.laws.ukf import UnscentedKalmanFilter
 
 __all__ = [
     "ANTI_WINDUP",
@@ -33,6 +35,7 @@ __all__ = [
     "EncoderDifferentiator",
     "Estimator",
     "EstimatorState",
+    "ExtendedKalmanFilter",
     "HandoverRule",
     "IntegralState",
     "IntegralStateFeedback",
@@ -57,4 +60,5 @@ __all__ = [
     "SwingUpState",
     "TiltCorrection",
     "TrackingIntegral",
+    "UnscentedKalmanFilter",
 ]

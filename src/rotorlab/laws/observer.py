@@ -1,6 +1,6 @@
 """Luenberger observer, predictor and current forms.
 
-Observer sign (DESIGN.md): ``x̂[k+1|k] = A x̂ + B u + L (y - C x̂ - D u)``, so the
+Observer sign (docs/conventions.md): ``x̂[k+1|k] = A x̂ + B u + L (y - C x̂ - D u)``, so the
 prediction error e = x - x̂ evolves as ``e[k+1] = (A - L C) e[k]``. Reference 000 writes
 ``+ L (ŷ - y)`` with A + L C; pass ``L = -L_000``.
 

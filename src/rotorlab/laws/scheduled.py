@@ -16,7 +16,7 @@ tracks the frozen-time LQR with a lag of a few samples. The law is
 
     u = sat(u_ref - K (x - x_ref))
 
-with the sign convention of DESIGN.md (A - B K is the closed loop) and state ``P`` (the
+with the sign convention of docs/conventions.md (A - B K is the closed loop) and state ``P`` (the
 Riccati matrix, ``(n, n)``; ``(N, n, n)`` for a batch).
 """
 

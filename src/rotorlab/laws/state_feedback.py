@@ -1,6 +1,6 @@
 """State feedback with feedforward (``StateFeedback``) and with integral action (LQI).
 
-Sign convention (DESIGN.md): ``u = u_eq - K (x - x_eq)``, so A - B K is the closed loop.
+Sign convention (docs/conventions.md): ``u = u_eq - K (x - x_eq)``, so A - B K is the closed loop.
 Reference 000 writes u = K x with A + B K; pass ``K = -K_000``.
 """
 

@@ -26,7 +26,7 @@ z up; each motor sits at ``L/√2`` from both axes::
 
 so that ``+u_x`` (motors 1, 2 up) rolls about +x, ``+u_y`` (motors 1, 3 up) pitches
 about +y (nose down) and ``+u_z`` (motors 2, 3 up) yaws about +z. (000's mnemonic
-"positive pitch: tilt upward" holds for a y-right frame; with DESIGN.md's y-left frame
+"positive pitch: tilt upward" holds for a y-right frame; with docs/conventions.md's y-left frame
 a right-handed rotation about +y lowers the nose.)
 
 Forces and torques (000): thrust per rotor ``T_i = C_T ρ n_i² D⁴`` along body z; drag

@@ -68,8 +68,9 @@ class CheckpointReference:
     ``steps``: ``x_ref = Nx c_i``, ``u_ref = u_eq + Nu c_i`` for the current checkpoint
     c_i (004 eq. 10-11). ``planned``: the planned path sampled at the plan clock, through
     :meth:`~rotorlab.models.Quadrotor6DOF.flat_state_input`. The plan clock runs with t, but
-    stops at the end of segment i while checkpoint i is not yet reached; the reference is then a step to c_i
-    (counted in ``RefState.holds``) until the vehicle reaches it, and the clock resumes.
+    stops at the end of segment i while checkpoint i is not yet reached; the reference is
+    then a step to c_i (counted in ``RefState.holds``) until the vehicle reaches it, and
+    the clock resumes.
     With ``replan`` (a function ``(p, v, checkpoints, radii) -> PlannedPath``), a miss
     instead re-plans from the vehicle's position and velocity through the remaining
     checkpoints and follows the new plan from its start: a step from speed (or a plan

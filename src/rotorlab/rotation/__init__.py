@@ -1,6 +1,6 @@
 """Rotations: scalar-first Hamilton quaternions, Euler ZYX angles, DCMs, tilt correction.
 
-Conventions (DESIGN.md, reference 000): ``q = (q0, q1, q2, q3)`` scalar first, Hamilton
+Conventions (docs/conventions.md, reference 000): ``q = (q0, q1, q2, q3)`` scalar first, Hamilton
 product, unit norm, active rotation body -> world ``[0, v_W] = q ⊗ [0, v_B] ⊗ q*``;
 Euler angles ``(φ, θ, ψ)`` = roll, pitch, yaw applied yaw, pitch, roll (ZYX), so
 ``to_dcm(from_euler(φ, θ, ψ)) = Rz(ψ) Ry(θ) Rx(φ)``. Every function is vectorized over

@@ -1,6 +1,6 @@
 """Quaternion algebra, kinematics, exponential map and slerp (reference 000, section VII).
 
-Conventions (DESIGN.md, reference 000):
+Conventions (docs/conventions.md, reference 000):
 
 - ``q = (q0, q1, q2, q3)`` with the scalar ``q0`` first, ``q = q0 + i q1 + j q2 + k q3``
   with ``i² = j² = k² = ijk = -1`` (Hamilton).

@@ -9,9 +9,13 @@ from rotorlab.scenarios import pendulum as _pendulum  # noqa: F401  (registers)
 from rotorlab.scenarios import quad_course as _quad_course  # noqa: F401  (registers)
 from rotorlab.scenarios import swingup as _swingup  # noqa: F401  (registers)
 from rotorlab.scenarios.registry import (
+    CampaignPlan,
+    FlightLaw,
     Scenario,
     ScenarioOption,
+    campaign_plan,
     check_options,
+    flight_law,
     get_scenario,
     register,
     report_text,
@@ -19,9 +23,13 @@ from rotorlab.scenarios.registry import (
 )
 
 __all__ = [
+    "CampaignPlan",
+    "FlightLaw",
     "Scenario",
     "ScenarioOption",
+    "campaign_plan",
     "check_options",
+    "flight_law",
     "get_scenario",
     "register",
     "report_text",

@@ -31,7 +31,7 @@ encoder angles. Every law is a :class:`~rotorlab.laws.OutputFeedback` of library
 estimator (observer or differentiator) on the deviation from trim, the controller, 001's
 feedforward ``P r``, the motor-voltage limits, and the estimator fed the clipped command.
 
-Sign conventions (DESIGN.md): ``u = u_eq - K (x - x_eq)`` with A - B K the closed loop;
+Sign conventions (docs/conventions.md): ``u = u_eq - K (x - x_eq)`` with A - B K the closed loop;
 observer error dynamics A - L C. The designs are in 001's (V_s, V_d) and the plant takes
 (V_f, V_b): gains are mapped by ``u_fb = M v_sd`` with ``M = [[1/2, 1/2], [1/2, -1/2]]``.
 """
@@ -44,6 +44,7 @@ import time
 import tomllib
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -58,7 +59,12 @@ from rotorlab.design import (
     pd_from_frequency,
     poles_on_arc,
 )
-from rotorlab.errors import DimensionError, NotDetectableError, ParameterError
+from rotorlab.errors import (
+    DimensionError,
+    InvalidOptionError,
+    NotDetectableError,
+    ParameterError,
+)
 from rotorlab.laws import (
     EncoderDifferentiator,
     IntegralStateFeedback,
@@ -71,7 +77,13 @@ from rotorlab.metrics import rms, step_info
 from rotorlab.modeling import linearize, trim
 from rotorlab.models import Helicopter3DOF
 from rotorlab.models.helicopter import SUM_DIFF_TO_FRONT_BACK
-from rotorlab.scenarios.registry import ScenarioOption, check_options, register
+from rotorlab.scenarios.registry import (
+    CampaignPlan,
+    FlightLaw,
+    ScenarioOption,
+    check_options,
+    register,
+)
 from rotorlab.sim import (
     RK4,
     KeyframeProfile,
@@ -1031,6 +1043,81 @@ def heli_all(
     return report
 
 
+# ============================================================================ campaigns, C
+def _pd_law(S: HeliSetup, amp_deg: float, frac: float) -> OutputFeedback:
+    """The PD pitch law of heli-pd for one table-1 frequency ``omega0 = frac pi``."""
+    pitch, elev = _pd_gains(S, float(frac) * math.pi)
+    K_sd = np.array([[0.0, 0.0, elev.Kp, elev.Kd, 0.0, 0.0], [pitch.Kp, pitch.Kd, 0, 0, 0, 0]])
+    N_sd = np.array([[0.0, elev.Kp], [pitch.Kp, 0.0]])
+    return S.law(S.differentiator(), S.state_feedback(S.embed(K_sd, _STATES), S.to_fb(N_sd)))
+
+
+def flagship(S: HeliSetup, name: str) -> tuple[OutputFeedback, Any, float, np.ndarray]:
+    """(law, reference, duration in s, x0) of the main closed loop of scenario ``name``.
+
+    heli-pd: the PD pitch law of the first ``pd.pitch_steps`` entry on its step;
+    heli-lqr / heli-lqi: LQR / LQI + P with the differentiated encoders on the profile;
+    heli-all: heli-lqi's; heli-observer: LQR + P with the 6-state observer (circle poles)
+    from an initial offset; heli-observer-2: LQR + P with the observer from (e, lam).
+    """
+    prof = S.profile().reference()
+    zero = np.zeros(6)
+    if name == "heli-pd":
+        cfg = S.config["pd"]
+        amp_deg, frac = cfg["pitch_steps"][0]
+        amp = math.radians(float(amp_deg))
+        ref = StepReference([float(cfg["step_time"])], [[amp, 0.0]], initial=[0.0, 0.0])
+        return _pd_law(S, amp_deg, frac), ref, float(cfg["step_duration"]), zero
+    if name == "heli-lqr":
+        return _lqr_law(S, S.differentiator()), prof, float(S.config["lqr"]["duration"]), zero
+    if name in ("heli-lqi", "heli-all"):
+        return _lqi_law(S, S.differentiator()), prof, float(S.config["lqi"]["duration"]), zero
+    c = S.config["observer"]
+    x0 = np.radians(np.asarray(c["initial_offset_deg"], dtype=float))
+    if name == "heli-observer":
+        obs = observer_from_continuous(
+            S.lin, observer_gain(S.lin, _observer_poles(c, "circle")), S.dt
+        )
+        return _lqr_law(S, obs), prof, float(c["duration"]), x0
+    if name == "heli-observer-2":
+        c2 = S.config["observer2"]
+        pol = poles_on_arc(6, float(c2["radius"]), math.radians(float(c2["half_angle_deg"])))
+        obs = build_two_measurement_observer(S, ("e", "lam"), pol)
+        return _lqr_law(S, obs, ("e", "lam")), prof, float(c2["duration"]), x0
+    raise InvalidOptionError(f"no helicopter scenario named {name!r}.")
+
+
+def _metrics(S: HeliSetup, name: str, res: SimResult) -> dict[str, float]:
+    """The numeric entries of the heli-all summary row of a run."""
+    row = _summary_row(name, "", "", res, tuple(S.config["lqr"]["steady_window"]))
+    return {k: float(v) for k, v in row.items() if isinstance(v, float)}
+
+
+def campaign_scenario(name: str, seed: int = 0, dt: float | None = None) -> Any:
+    """The flagship closed loop of ``name`` as a :class:`rotorlab.campaign.Scenario`
+    (module-level, picklable through functools.partial, for Dask workers)."""
+    from rotorlab.campaign import Scenario as CampaignScenario
+
+    S = setup(dt=dt)
+    law, ref, T, _ = flagship(S, name)
+    return CampaignScenario(
+        model=S.model,
+        law=law,
+        t_final=T,
+        dt_law=S.dt,
+        metrics=partial(_metrics, S, name),
+        integrator=RK4(dt=S.dt),
+        sensors=S.sensor(),
+        reference=ref,
+        stop=StateBounds(lower={"p": -_PITCH_LIMIT}, upper={"p": _PITCH_LIMIT}),
+    )
+
+
+def _fly(S: HeliSetup, name: str, law: Any) -> dict[str, float]:
+    _, ref, T, x0 = flagship(S, name)
+    return _metrics(S, name, S.run(law, ref, T, x0=x0))
+
+
 # ============================================================================ text
 def _fmt(v: Any) -> str:
     if isinstance(v, float):
@@ -1124,6 +1211,51 @@ class HeliScenario:
     def text(self, report: Mapping[str, Any]) -> str:
         """The helicopter text report (:func:`format_report`)."""
         return format_report(report)
+
+    def campaign(self, **options: Any) -> CampaignPlan:
+        """Monte Carlo of the flagship loop (:func:`flagship`): the ``[campaign]`` table of
+        heli.toml spreads the model's sourced parameters, and each run has its own
+        encoder noise."""
+        from rotorlab.campaign import ParameterSpread
+
+        opts = check_options(self, options)
+        dt = None if opts["dt_law"] is None else float(opts["dt_law"])
+        S = setup(dt=dt)
+        cc = S.config["campaign"]
+        x0 = flagship(S, self.name)[3]
+        spread = ParameterSpread.of_model(
+            S.model,
+            list(cc["parameters"]),
+            float(cc["spread_pct"]),
+            x0=x0.tolist(),
+            u0=S.u_trim.tolist(),
+        )
+        return CampaignPlan(
+            scenario_fn=partial(campaign_scenario, self.name, 0, dt),
+            distribution=spread,
+            campaign_id=f"{self.name}-dt{S.dt:g}-spread{spread.spread_pct:g}",
+            varies=(
+                f"{', '.join(cc['parameters'])} within ±{spread.spread_pct:g} %, "
+                "encoder noise per run"
+            ),
+        )
+
+    def flight_law(self, *, seed: int = 0, **options: Any) -> FlightLaw:
+        """The flagship law (:func:`flagship`) and its recorded run with encoder seed ``seed``."""
+        opts = check_options(self, options)
+        cfg = load_config()
+        cfg["encoders"] = {**cfg["encoders"], "seed": int(seed)}
+        S = setup(cfg, dt=None if opts["dt_law"] is None else float(opts["dt_law"]))
+        law, ref, T, x0 = flagship(S, self.name)
+        res = S.run(law, ref, T, x0=x0)
+        return FlightLaw(
+            law=law,
+            name=self.name.replace("-", "_"),
+            y=np.asarray(res.y),
+            r=np.asarray(res.r),
+            report=_metrics(S, self.name, res),
+            fly=partial(_fly, S, self.name),
+        )
 
 
 for _name, _fn, _desc in (

@@ -10,8 +10,8 @@ The state is estimated from the measured alpha and beta by 002's Luenberger obse
 pushed on the second arm by torque pulses (002's "human disturbance", sect. 5).
 ``pendulum-compare`` runs the saturated LQR and the MPC on the same pushes.
 
-Signs (DESIGN.md): ``u = u_eq - K (x - x_eq - Nx r)`` with ``A - B K`` the closed loop; the
-LQR tracks as 002 does, pulling ``x̂ - r`` to zero with ``r = (alpha_ref - alpha_eq, 0, 0,
+Signs (docs/conventions.md): ``u = u_eq - K (x - x_eq - Nx r)`` with ``A - B K`` the closed
+loop; the LQR tracks as 002 does, pulling ``x̂ - r`` to zero with ``r = (alpha_ref - alpha_eq, 0, 0,
 0)`` (``Nx = e_1``); the MPC gets the absolute alpha reference and selects its target
 ``(x_r, u_r)`` by 002 eq. 4.9. The observer ``x̂⁺ = A x̂ + B u + L (y - C x̂)`` runs on the
 deviation model of the equilibrium and is fed the command that reaches the plant
@@ -52,7 +52,13 @@ from rotorlab.linear.statespace import StateSpace
 from rotorlab.metrics import iae, ise, itae
 from rotorlab.modeling import linearize
 from rotorlab.models import WheelPendulum
-from rotorlab.scenarios.registry import ScenarioOption, check_options, register
+from rotorlab.scenarios.registry import (
+    CampaignPlan,
+    FlightLaw,
+    ScenarioOption,
+    check_options,
+    register,
+)
 from rotorlab.sim import (
     RK4,
     ConstantReference,
@@ -75,6 +81,9 @@ __all__ = [
     "PendulumScenario",
     "PendulumSetup",
     "build_law",
+    "campaign_plan_for",
+    "campaign_scenario",
+    "closed_loop",
     "compare",
     "disturbances",
     "format_compare_table",
@@ -469,33 +478,119 @@ def run_pendulum(
     c = load_config() if cfg is None else cfg
     setup = pendulum_setup(equilibrium, c)
     law, design = build_law(setup, controller, task, estimator=estimator, cfg=c, Q=Q, R=R)
-    h = setup.h
-    tf = float(c["run"]["t_final"]) if t_final is None else float(t_final)
-    noise = float(c["sensor"]["noise_std"])
-    plant: Any = setup.model
-    sensors = None
-    if estimator == "none":
-        plant = FullStateOutput(setup.model)
-    elif noise > 0.0:
-        sensors = [Sensor(("alpha", "beta"), noise_variance=[noise**2, noise**2])]
-    result = simulate(
-        plant,
-        law,
-        x0=setup.x_eq,
-        t_final=tf,
-        dt_law=h,
-        integrator=RK4(dt=h / int(c["run"]["substeps"])),
-        sensors=sensors,
-        disturbances=disturbances(c),
-        reference=reference_for(setup, task, c),
-        rng=np.random.default_rng(seed),
-    )
+    loop = closed_loop(setup, task, estimator, c, t_final=t_final)
+    result = simulate(law=law, rng=np.random.default_rng(seed), **loop)
     metrics = run_metrics(result, setup, task, c) if result.outcome.status == "completed" else {}
     if latency and metrics:
         metrics["step_latency_us"] = step_latency_us(law, result)
     return PendulumRun(
         controller, equilibrium, task, estimator, setup, law, design, result, metrics
     )
+
+
+def closed_loop(
+    setup: PendulumSetup,
+    task: str,
+    estimator: str,
+    cfg: Mapping[str, Any],
+    *,
+    t_final: float | None = None,
+) -> dict[str, Any]:
+    """The keyword arguments of :func:`rotorlab.sim.simulate` for one case, but the law
+    and the generator: plant (full state without an estimator), x0, t_final, dt_law,
+    integrator, encoders, 002's pushes and the reference."""
+    h = setup.h
+    tf = float(cfg["run"]["t_final"]) if t_final is None else float(t_final)
+    noise = float(cfg["sensor"]["noise_std"])
+    plant: Any = setup.model
+    sensors = None
+    if estimator == "none":
+        plant = FullStateOutput(setup.model)
+    elif noise > 0.0:
+        sensors = [Sensor(("alpha", "beta"), noise_variance=[noise**2, noise**2])]
+    return {
+        "model": plant,
+        "x0": setup.x_eq,
+        "t_final": tf,
+        "dt_law": h,
+        "integrator": RK4(dt=h / int(cfg["run"]["substeps"])),
+        "sensors": sensors,
+        "disturbances": disturbances(cfg),
+        "reference": reference_for(setup, task, cfg),
+    }
+
+
+def _case_metrics(
+    setup: PendulumSetup, task: str, cfg: Mapping[str, Any], result: SimResult
+) -> dict[str, float]:
+    """The numeric metrics of one run (:func:`run_metrics`), flattened."""
+    out: dict[str, float] = {}
+    for k, v in run_metrics(result, setup, task, cfg).items():
+        if isinstance(v, (int, float)) and not isinstance(v, bool) and v is not None:
+            out[k] = float(v)
+    return out
+
+
+def campaign_scenario(controller: str, equilibrium: str, task: str, estimator: str) -> Any:
+    """One case as a :class:`rotorlab.campaign.Scenario` (module-level, picklable)."""
+    from functools import partial
+
+    from rotorlab.campaign import Scenario as CampaignScenario
+
+    c = load_config()
+    setup = pendulum_setup(equilibrium, c)
+    law, _ = build_law(setup, controller, task, estimator=estimator, cfg=c)
+    loop = closed_loop(setup, task, estimator, c)
+    return CampaignScenario(
+        model=loop["model"],
+        law=law,
+        t_final=loop["t_final"],
+        dt_law=loop["dt_law"],
+        metrics=partial(_case_metrics, setup, task, c),
+        integrator=loop["integrator"],
+        sensors=loop["sensors"],
+        reference=loop["reference"],
+    )
+
+
+def campaign_plan_for(
+    name: str, controller: str, equilibrium: str, task: str, estimator: str
+) -> CampaignPlan:
+    """The Monte Carlo of one case: the ``[campaign]`` table of pendulum.toml spreads the
+    sourced parameters; 002's pushes in every run; encoder noise per run."""
+    from functools import partial
+
+    from rotorlab.campaign import ParameterSpread
+
+    c = load_config()
+    setup = pendulum_setup(equilibrium, c)
+    cc = c["campaign"]
+    spread = ParameterSpread.of_model(
+        setup.model,
+        list(cc["parameters"]),
+        float(cc["spread_pct"]),
+        x0=setup.x_eq.tolist(),
+        disturbances=disturbances(c),
+    )
+    return CampaignPlan(
+        scenario_fn=partial(campaign_scenario, controller, equilibrium, task, estimator),
+        distribution=spread,
+        campaign_id=f"{name}-{controller}-{equilibrium}-{task}-{estimator}-{spread.spread_pct:g}",
+        varies=(
+            f"{', '.join(cc['parameters'])} within ±{spread.spread_pct:g} %, 002's pushes, "
+            "encoder noise per run"
+        ),
+    )
+
+
+def _fly(
+    controller: str, equilibrium: str, task: str, estimator: str, seed: int, law: Any
+) -> dict[str, float]:
+    c = load_config()
+    setup = pendulum_setup(equilibrium, c)
+    loop = closed_loop(setup, task, estimator, c)
+    result = simulate(law=law, rng=np.random.default_rng(seed), **loop)
+    return _case_metrics(setup, task, c, result)
 
 
 # ============================================================================ compare
@@ -656,6 +751,32 @@ class PendulumScenario:
         if progress is not None:
             progress(f"{self.name}: done")
         return report
+
+    def campaign(self, **options: Any) -> CampaignPlan:
+        """Monte Carlo of the case (:func:`campaign_plan_for`); pendulum-compare's is the
+        MPC's (the saturated LQR's is ``montecarlo pendulum-lqr``)."""
+        opts = check_options(self, options)
+        ctl = "mpc" if self.controller == "compare" else self.controller
+        eq, task, est = opts["equilibrium"], opts["task"], opts["estimator"]
+        return campaign_plan_for(self.name, ctl, eq, task, est)
+
+    def flight_law(self, *, seed: int = 0, **options: Any) -> FlightLaw:
+        """The case's output-feedback law and one recorded run (pendulum-compare: the MPC)."""
+        from functools import partial
+
+        opts = check_options(self, options)
+        ctl = "mpc" if self.controller == "compare" else self.controller
+        eq, task, est = opts["equilibrium"], opts["task"], opts["estimator"]
+        run = run_pendulum(ctl, eq, task, estimator=est, seed=seed, latency=False)
+        res = run.result
+        return FlightLaw(
+            law=run.law,
+            name=f"pendulum_{ctl}",
+            y=np.asarray(res.y),
+            r=np.asarray(res.r),
+            report=_case_metrics(run.setup, task, load_config(), res),
+            fly=partial(_fly, ctl, eq, task, est, seed),
+        )
 
 
 for _sc in (

@@ -66,9 +66,16 @@ from rotorlab.planning import (
     PlannedPath,
     course_finished,
     course_from_dict,
+    load_course,
     plan_smoothed,
 )
-from rotorlab.scenarios.registry import ScenarioOption, check_options, register
+from rotorlab.scenarios.registry import (
+    CampaignPlan,
+    FlightLaw,
+    ScenarioOption,
+    check_options,
+    register,
+)
 from rotorlab.sim.actuators import RotorSaturation
 
 __all__ = [
@@ -81,7 +88,6 @@ __all__ = [
     "QuadCourseConfig",
     "QuadCourseScenario",
     "build_controller",
-    "campaign_distribution",
     "campaign_metrics",
     "campaign_scenario",
     "course_report",
@@ -577,6 +583,7 @@ def run_course(
     seed: int = 0,
     design: CourseDesign | None = None,
     settle: float = 1.0,
+    law: Any = None,
 ) -> CourseRun:
     """Fly the course once and compute the report data (see :mod:`rotorlab.report`).
 
@@ -596,6 +603,9 @@ def run_course(
     settle : float
         The run stops ``settle`` seconds after the last checkpoint is reached (outcome
         "stopped: course finished"), or at the course's time limit.
+    law : Controller, optional
+        Fly this law instead of the designed one (e.g. its compiled C, software in the
+        loop); it must take the same inputs.
     """
     from rotorlab.sim import RK4, Predicate, simulate
     from rotorlab.sim.disturbances import PayloadChange
@@ -619,7 +629,8 @@ def run_course(
     course = config.course
     # the time-optimal reference: full thrust, the true (loaded) mass
     ref_path = plan_for(config, model, margin=1.0, mass=pp.m + payload, radius=course.radii)
-    sim_model, law, ref, sensors, plan = _closed_loop(config, d, controller, est, reference)
+    sim_model, designed, ref, sensors, plan = _closed_loop(config, d, controller, est, reference)
+    law = designed if law is None else law
     x0 = model.hover_state(course.start)
     rng = np.random.default_rng(seed)
     t_final = round(course.time_limit / d.dt) * d.dt
@@ -736,7 +747,10 @@ def _closed_loop(
 
 # ---------------------------------------------------------------------------- campaigns
 def campaign_scenario(
-    controller: str = "lqg", reference: str = "planned", course_file: str | None = None
+    controller: str = "lqg",
+    reference: str = "planned",
+    course_file: str | None = None,
+    estimator: str = "auto",
 ) -> Any:
     """The quad-course closed loop as a :class:`rotorlab.campaign.Scenario`.
 
@@ -747,13 +761,12 @@ def campaign_scenario(
     from functools import partial
 
     from rotorlab.campaign import Scenario as CampaignScenario
-    from rotorlab.planning import load_course
     from rotorlab.sim import RK4
 
     config = load_config()
     if course_file is not None:
         config = config.with_course(load_course(course_file))
-    est = resolve_estimator(controller, "auto")
+    est = resolve_estimator(controller, estimator)
     d = design_course_controllers(config, reference)
     sim_model, law, ref, sensors, _ = _closed_loop(config, d, controller, est, reference)
     return CampaignScenario(
@@ -767,18 +780,6 @@ def campaign_scenario(
         actuators=[RotorSaturation(d.model)],
         reference=ref,
     )
-
-
-def campaign_distribution(
-    rng: np.random.Generator, k: int, *, start: ArrayLike, u0: ArrayLike, payload_max: float
-) -> Any:
-    """Run k of a campaign: hover at ``start``, payload uniform in [0, payload_max] kg."""
-    from rotorlab.campaign import RunSpec
-
-    m = float(rng.uniform(0.0, payload_max))
-    x0 = np.zeros(12)
-    x0[:3] = np.asarray(start, dtype=float)
-    return RunSpec(x0=x0, d_const={"m_payload": m}, u0=u0, info={"payload_kg": m})
 
 
 def campaign_metrics(result: Any, *, n_checkpoints: int) -> dict[str, float]:
@@ -926,8 +927,6 @@ class QuadCourseScenario:
         **options: Any,
     ) -> dict[str, Any]:
         """Design, plan, fly and report; write files under ``out`` if given."""
-        from rotorlab.planning import load_course
-
         opts = check_options(self, options)
         note = progress if progress is not None else (lambda _msg: None)
         config = load_config()
@@ -961,6 +960,105 @@ class QuadCourseScenario:
             note("write report and figures")
             report = write_outputs(run, report, Path(out), plots=plots)
         return report
+
+    def campaign(self, **options: Any) -> CampaignPlan:
+        """Monte Carlo of the course: payload drawn in [0, payload] kg, noise per run.
+
+        ``payload`` (default 0.1 kg) is the upper end of the uniform payload; the other
+        options as for :meth:`run`. Runs last the course's time limit.
+        """
+        from rotorlab.campaign import ParameterSpread
+
+        opts = check_options(self, options)
+        payload = 0.1 if opts["payload"] is None else float(opts["payload"])
+        if not (math.isfinite(payload) and payload >= 0.0):
+            raise ParameterError(f"the payload bound must be >= 0 kg, got {payload:g} kg.")
+        resolve_estimator(opts["controller"], opts["estimator"])
+        config = load_config()
+        if opts["course"] is not None:
+            config = config.with_course(load_course(opts["course"]))
+        model = Quadrotor6DOF.preset(config.preset)
+        c, ref = opts["controller"], opts["reference"]
+        return CampaignPlan(
+            scenario_fn=partial(campaign_scenario, c, ref, opts["course"], opts["estimator"]),
+            distribution=ParameterSpread(
+                {},
+                0.0,
+                x0=model.hover_state(config.course.start).tolist(),
+                u0=model.hover_input().tolist(),
+                d_const_range={"m_payload": (0.0, payload)},
+            ),
+            campaign_id=f"quad-course-{c}-{opts['estimator']}-{ref}-{payload:g}",
+            varies=f"payload U[0, {payload:g}] kg, sensor noise per run",
+        )
+
+    def flight_law(self, *, seed: int = 0, **options: Any) -> FlightLaw:
+        """The flight law of these options and one recorded flight (payload as for run)."""
+        from rotorlab.errors import CapabilityError
+
+        opts = check_options(self, options)
+        if opts["controller"] == "lqr" and opts["reference"] == "planned":
+            raise CapabilityError(
+                "the planned lqr is an LQR re-designed along the reference with rotor "
+                "allocation; it has no C generator (it needs a Jacobian and Riccati step on "
+                "board): generate 'lqg' or 'lqi', or 'lqr' with --reference steps."
+            )
+        config = load_config()
+        if opts["course"] is not None:
+            config = config.with_course(load_course(opts["course"]))
+        est = resolve_estimator(opts["controller"], opts["estimator"])
+        payload = config.payload_kg if opts["payload"] is None else float(opts["payload"])
+        design = design_course_controllers(config, opts["reference"])
+        fly = partial(
+            _fly_report,
+            config,
+            controller=opts["controller"],
+            estimator=est,
+            reference=opts["reference"],
+            payload_kg=payload,
+            seed=seed,
+            design=design,
+        )
+        run = run_course(
+            config,
+            controller=opts["controller"],
+            estimator=est,
+            reference=opts["reference"],
+            payload_kg=payload,
+            seed=seed,
+            design=design,
+        )
+        law = design.law(opts["controller"], est, design.model.hover_state(config.course.start))
+        return FlightLaw(
+            law=law,
+            name=opts["controller"],
+            y=np.asarray(run.result.y),
+            r=np.asarray(run.result.r),
+            report=_course_metrics(run, opts["controller"], est, opts["reference"], payload, seed),
+            fly=fly,
+        )
+
+
+def _course_metrics(
+    run: CourseRun, controller: str, estimator: str, reference: str, payload: float, seed: int
+) -> dict[str, Any]:
+    return course_report(
+        run,
+        controller=controller,
+        estimator=estimator,
+        reference=reference,
+        payload_kg=payload,
+        seed=seed,
+    )
+
+
+def _fly_report(config: QuadCourseConfig, law: Any, **kwargs: Any) -> dict[str, Any]:
+    """One flight of ``law`` with the run_course settings ``kwargs``, as its report."""
+    run = run_course(config, law=law, **kwargs)
+    k = kwargs
+    return _course_metrics(
+        run, k["controller"], k["estimator"], k["reference"], k["payload_kg"], k["seed"]
+    )
 
 
 QUAD_COURSE = register(QuadCourseScenario())

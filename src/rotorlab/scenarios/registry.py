@@ -13,6 +13,16 @@ A scenario is any object with::
 that dict; :func:`report_text` uses it, else the generic
 :func:`rotorlab.report.format_report`. Scenario modules register an instance with
 :func:`register` when imported; ``rotorlab.scenarios`` imports the built-in ones.
+
+Optional capabilities, which the command line asks for (:func:`campaign_plan`,
+:func:`flight_law` raise :class:`~rotorlab.errors.CapabilityError` saying why when a
+scenario lacks one)::
+
+    def campaign(self, **options) -> CampaignPlan     # `rotorlab montecarlo NAME`
+    def flight_law(self, *, seed: int = 0, **options) -> FlightLaw   # `rotorlab codegen NAME`
+
+A scenario whose law cannot run on a flight computer defines ``flight_law`` to raise
+``CapabilityError`` with the reason (the CLI prints it).
 """
 
 from __future__ import annotations
@@ -22,12 +32,16 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Protocol, runtime_checkable
 
-from rotorlab.errors import InvalidOptionError
+from rotorlab.errors import CapabilityError, InvalidOptionError
 
 __all__ = [
+    "CampaignPlan",
+    "FlightLaw",
     "Scenario",
     "ScenarioOption",
+    "campaign_plan",
     "check_options",
+    "flight_law",
     "get_scenario",
     "register",
     "report_text",
@@ -64,6 +78,58 @@ class Scenario(Protocol):
         progress: Callable[[str], None] | None = None,
         **options: Any,
     ) -> dict[str, Any]: ...
+
+
+@dataclass(frozen=True, eq=False)
+class CampaignPlan:
+    """What ``rotorlab montecarlo`` runs for a scenario (its ``campaign(**options)``).
+
+    Attributes
+    ----------
+    scenario_fn : callable ``() -> rotorlab.campaign.Scenario``
+        Builds the closed loop on a worker; picklable (a module-level function or a
+        ``functools.partial`` of one).
+    distribution : callable ``(rng, k) -> rotorlab.campaign.RunSpec``
+        What run k draws (parameters, disturbances; the sensor noise comes from the run's
+        own generator); picklable.
+    campaign_id : str
+        Name of the study in the result store (the options it depends on are in it).
+    varies : str
+        One line saying what is drawn per run (printed by the CLI).
+    """
+
+    scenario_fn: Callable[[], Any]
+    distribution: Callable[..., Any]
+    campaign_id: str
+    varies: str
+
+
+@dataclass(frozen=True, eq=False)
+class FlightLaw:
+    """The law a scenario flies, to generate as C (its ``flight_law(seed=..., **options)``).
+
+    Attributes
+    ----------
+    law : Controller
+        The runtime law (the Python object is the reference of the C).
+    name : str
+        Prefix of the generated files and functions.
+    y, r : ndarray
+        The law's inputs recorded over one run of the scenario, shape (T, ny), (T, nr).
+    report : dict
+        The metrics of that run (the numbers the scenario's report shows).
+    fly : callable ``(law) -> dict``
+        Flies the same run (same seed and settings) with another implementation of the
+        law, e.g. the compiled C through :class:`rotorlab.codegen.CompiledLaw`, and returns
+        its metrics: a software-in-the-loop run to compare with ``report``.
+    """
+
+    law: Any
+    name: str
+    y: Any
+    r: Any
+    report: dict[str, Any]
+    fly: Callable[[Any], dict[str, Any]]
 
 
 _REGISTRY: dict[str, Scenario] = {}
@@ -127,3 +193,21 @@ def check_options(scenario: Scenario, options: Mapping[str, Any]) -> dict[str, A
                 f"got {value!r}."
             )
     return full
+
+
+def campaign_plan(scenario: Scenario, **options: Any) -> CampaignPlan:
+    """The scenario's :class:`CampaignPlan` for ``options``; CapabilityError if it has none."""
+    fn = getattr(scenario, "campaign", None)
+    if fn is None:
+        raise CapabilityError(f"scenario {scenario.name!r} defines no Monte Carlo campaign.")
+    return fn(**options)  # type: ignore[no-any-return]
+
+
+def flight_law(scenario: Scenario, *, seed: int = 0, **options: Any) -> FlightLaw:
+    """The scenario's :class:`FlightLaw`; CapabilityError (with the reason) if it has none."""
+    fn = getattr(scenario, "flight_law", None)
+    if fn is None:
+        raise CapabilityError(
+            f"scenario {scenario.name!r} has no law to generate as C (no flight_law)."
+        )
+    return fn(seed=seed, **options)  # type: ignore[no-any-return]

@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from rotorlab.errors import CapabilityError
 from rotorlab.laws.swingup import BALANCE, HandoverRule, SwingUpLaw, wrap
 from rotorlab.scenarios.pendulum import (
     PendulumSetup,
@@ -25,7 +26,13 @@ from rotorlab.scenarios.pendulum import (
     load_config,
     pendulum_setup,
 )
-from rotorlab.scenarios.registry import ScenarioOption, check_options, register
+from rotorlab.scenarios.registry import (
+    CampaignPlan,
+    FlightLaw,
+    ScenarioOption,
+    check_options,
+    register,
+)
 from rotorlab.sim import RK4, ConstantReference, Sensor, SimResult, simulate
 
 __all__ = ["SwingUpRun", "SwingUpScenario", "run_swingup"]
@@ -65,19 +72,11 @@ def _rule(sc: Mapping[str, Any]) -> HandoverRule:
     )
 
 
-def run_swingup(
-    controller: str = "lqr",
-    *,
-    seed: int = 0,
-    cfg: Mapping[str, Any] | None = None,
-    x0: ArrayLike | None = None,
-    t_final: float | None = None,
-) -> SwingUpRun:
-    """Swing up from hanging (data ``swingup.x0``) and balance at down-up with ``controller``."""
-    c = load_config() if cfg is None else cfg
-    sc = c["swingup"]
-    setup = pendulum_setup("down-up", c)
-    balance, _ = build_law(setup, controller, "regulate", estimator="luenberger", cfg=c)
+def swingup_law(controller: str, cfg: Mapping[str, Any]) -> tuple[PendulumSetup, SwingUpLaw]:
+    """The down-up setup and the swing-up law handing over to ``controller``."""
+    sc = cfg["swingup"]
+    setup = pendulum_setup("down-up", cfg)
+    balance, _ = build_law(setup, controller, "regulate", estimator="luenberger", cfg=cfg)
     law = SwingUpLaw(
         setup.model,
         balance,
@@ -89,21 +88,81 @@ def run_swingup(
         float(sc["accel_max"]),
         setup.u_max,
     )
-    noise = float(c["sensor"]["noise_std"])
+    return setup, law
+
+
+def _loop(
+    setup: PendulumSetup,
+    cfg: Mapping[str, Any],
+    *,
+    x0: ArrayLike | None = None,
+    t_final: float | None = None,
+) -> dict[str, Any]:
+    """simulate's keyword arguments but model, law and rng: from hanging, the encoders."""
+    sc = cfg["swingup"]
+    noise = float(cfg["sensor"]["noise_std"])
     sensors = [Sensor(("alpha", "beta"), noise_variance=[noise**2] * 2)] if noise > 0 else None
-    start = np.asarray(sc["x0"] if x0 is None else x0, dtype=float)
-    tf = float(sc["t_final"]) if t_final is None else float(t_final)
-    result = simulate(
-        setup.model,
-        law,
-        x0=start,
-        t_final=tf,
-        dt_law=setup.h,
-        integrator=RK4(dt=setup.h / int(c["run"]["substeps"])),
-        sensors=sensors,
-        reference=ConstantReference([0.0]),
-        rng=np.random.default_rng(seed),
+    return {
+        "x0": np.asarray(sc["x0"] if x0 is None else x0, dtype=float),
+        "t_final": float(sc["t_final"]) if t_final is None else float(t_final),
+        "dt_law": setup.h,
+        "integrator": RK4(dt=setup.h / int(cfg["run"]["substeps"])),
+        "sensors": sensors,
+        "reference": ConstantReference([0.0]),
+    }
+
+
+def swingup_metrics(law: SwingUpLaw, result: SimResult) -> dict[str, float]:
+    """captured (0/1), hand-over time (s; absent if none), mode switches, peak |u| and |alpha|."""
+    modes, switches = _replay_modes(law, result)
+    on = np.flatnonzero(modes == BALANCE)
+    x = np.asarray(result.x, dtype=float)
+    final = np.array([wrap(x[-1, 0]), wrap(x[-1, 1] - np.pi)], dtype=float)
+    out = {
+        "captured": float(bool(on.size and modes[-1] == BALANCE and np.max(np.abs(final)) < 0.05)),
+        "mode_switches": float(switches),
+        "max_abs_u": float(np.max(np.abs(np.asarray(result.u_cmd)[:, 0]))),
+        "max_abs_alpha": float(np.max(np.abs(x[:, 0]))),
+    }
+    if on.size:
+        out["handover_time_s"] = float(result.t[on[0]])
+    return out
+
+
+def campaign_scenario(controller: str) -> Any:
+    """The swing-up as a :class:`rotorlab.campaign.Scenario` (module-level, picklable)."""
+    from functools import partial
+
+    from rotorlab.campaign import Scenario as CampaignScenario
+
+    c = load_config()
+    setup, law = swingup_law(controller, c)
+    loop = _loop(setup, c)
+    return CampaignScenario(
+        model=setup.model,
+        law=law,
+        t_final=loop["t_final"],
+        dt_law=loop["dt_law"],
+        metrics=partial(swingup_metrics, law),
+        integrator=loop["integrator"],
+        sensors=loop["sensors"],
+        reference=loop["reference"],
     )
+
+
+def run_swingup(
+    controller: str = "lqr",
+    *,
+    seed: int = 0,
+    cfg: Mapping[str, Any] | None = None,
+    x0: ArrayLike | None = None,
+    t_final: float | None = None,
+) -> SwingUpRun:
+    """Swing up from hanging (data ``swingup.x0``) and balance at down-up with ``controller``."""
+    c = load_config() if cfg is None else cfg
+    setup, law = swingup_law(controller, c)
+    loop = _loop(setup, c, x0=x0, t_final=t_final)
+    result = simulate(setup.model, law, rng=np.random.default_rng(seed), **loop)
     modes, switches = _replay_modes(law, result)
     on = np.flatnonzero(modes == BALANCE)
     t_hand = round(float(result.t[on[0]]), 9) if on.size else None
@@ -141,6 +200,40 @@ class SwingUpScenario:
     options: tuple[ScenarioOption, ...] = (
         ScenarioOption("controller", "lqr", "balancing law after the hand-over", ("lqr", "mpc")),
     )
+
+    def campaign(self, **options: Any) -> CampaignPlan:
+        """Monte Carlo of the swing-up: the ``[campaign]`` spread of pendulum.toml, noise
+        per run; metrics :func:`swingup_metrics`."""
+        from functools import partial
+
+        from rotorlab.campaign import ParameterSpread
+
+        opts = check_options(self, options)
+        c = load_config()
+        setup = pendulum_setup("down-up", c)
+        cc = c["campaign"]
+        spread = ParameterSpread.of_model(
+            setup.model,
+            list(cc["parameters"]),
+            float(cc["spread_pct"]),
+            x0=list(_loop(setup, c)["x0"]),
+        )
+        return CampaignPlan(
+            scenario_fn=partial(campaign_scenario, opts["controller"]),
+            distribution=spread,
+            campaign_id=f"{self.name}-{opts['controller']}-{spread.spread_pct:g}",
+            varies=f"{', '.join(cc['parameters'])} within ±{spread.spread_pct:g} %, noise per run",
+        )
+
+    def flight_law(self, *, seed: int = 0, **options: Any) -> FlightLaw:
+        """Refused: no C emitter for the swing-up law (see the message)."""
+        raise CapabilityError(
+            "pendulum-swingup's law switches between the energy swing-up (which evaluates "
+            "the pendulum's nonlinear f for its partial feedback linearization) and the "
+            "balancing output feedback; rotorlab has no C emitter for the swing-up law or a "
+            "C model of the wheel pendulum. Generate the balancing law with `rotorlab "
+            "codegen pendulum-lqr --equilibrium down-up` (or pendulum-mpc)."
+        )
 
     def run(
         self,

@@ -2,10 +2,16 @@
 
 ``simulate(model, law, x0=..., t_final=..., dt_law=...)`` runs a continuous plant under
 a discrete law with zero-order hold (see :mod:`rotorlab.sim.loop` for the order of
-operations inside one law period) and returns a :class:`SimResult`.
+operations inside one law period) and returns a :class:`SimResult`. It is two parts:
+``bind(...)`` (same arguments) validates the loop once into a frozen :class:`BoundLoop`,
+and ``run(bound, rng)`` runs it (:func:`run_numpy`, or the compiled loop when it
+applies), as often as needed.
 
-Sensors and disturbances that are not random declare ``needs_rng = False``; any other
-one makes ``simulate`` require an ``rng`` (a ``numpy.random.Generator``).
+The parts follow the protocols of :mod:`rotorlab.sim.protocols` (:class:`SensorLike`,
+:class:`Actuator`, :class:`Disturbance`, :class:`Reference`, :class:`StopConditionLike`
+and :class:`BoundStopCondition`). Sensors and disturbances that are not random declare
+``needs_rng = False``; any other one makes ``simulate`` require an ``rng`` (a
+``numpy.random.Generator``).
 """
 
 from rotorlab.sim.actuators import (
@@ -17,6 +23,7 @@ from rotorlab.sim.actuators import (
     RotorSaturation,
     Saturation,
 )
+from rotorlab.sim.bind import BoundLoop, SignalNames, bind
 from rotorlab.sim.disturbances import (
     ConstantDisturbance,
     PayloadChange,
@@ -26,12 +33,19 @@ from rotorlab.sim.disturbances import (
     steps_003,
 )
 from rotorlab.sim.integrators import RK4, Advance, DormandPrince, Euler, Integrator
-from rotorlab.sim.loop import FullStateOutput, simulate
+from rotorlab.sim.loop import FullStateOutput, run, run_numpy, simulate
+from rotorlab.sim.protocols import (
+    Actuator,
+    BoundStopCondition,
+    Disturbance,
+    Reference,
+    SensorLike,
+    StopConditionLike,
+)
 from rotorlab.sim.reference import (
     ConstantReference,
     FunctionReference,
     KeyframeProfile,
-    Reference,
     StepReference,
     ZeroReference,
 )
@@ -61,11 +75,15 @@ __all__ = [
     "RK4",
     "SEA_STATES_003",
     "STATUSES",
+    "Actuator",
     "ActuatorChain",
     "Advance",
+    "BoundLoop",
+    "BoundStopCondition",
     "ConstantDisturbance",
     "ConstantReference",
     "DeadZone",
+    "Disturbance",
     "DormandPrince",
     "DrydenWind",
     "Euler",
@@ -73,9 +91,9 @@ __all__ = [
     "FirstOrderLag",
     "FullStateOutput",
     "FunctionReference",
-    "KeyframeProfile",
     "InputOffset",
     "Integrator",
+    "KeyframeProfile",
     "LinearDrag",
     "NonFinite",
     "Outcome",
@@ -84,19 +102,23 @@ __all__ = [
     "PulseDisturbance",
     "QuadraticDrag",
     "RateLimit",
-    "RotorSaturation",
     "Reference",
+    "RotorSaturation",
     "Saturation",
     "SeaState",
     "Sensor",
+    "SensorLike",
+    "SignalNames",
     "SimResult",
     "StateBounds",
     "SteadyWind",
     "StepDisturbance",
     "StepReference",
     "StopCondition",
+    "StopConditionLike",
     "WindForce",
     "ZeroReference",
+    "bind",
     "eagle_attitude",
     "eagle_camera",
     "eagle_gyro",
@@ -104,6 +126,8 @@ __all__ = [
     "eagle_sonar",
     "low_altitude_turbulence",
     "push_002",
+    "run",
+    "run_numpy",
     "sensors_004",
     "simulate",
     "steps_003",

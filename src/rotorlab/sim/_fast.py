@@ -2,25 +2,29 @@
 
 The general loop costs a few microseconds of NumPy overhead per operation on 12-element
 arrays, so a 6-DOF quadrotor at 1 kHz RK4 runs ~10 simulated seconds per wall second.
-This module runs the *same* loop (the order of ``rotorlab.sim.loop``) inside one numba
-function when every part is one it knows:
+This module runs the *same* loop (the loop contract in the module docstring of
+:mod:`rotorlab.sim.loop`) inside one numba function when every part is one it knows:
 
 - model: :class:`~rotorlab.models.Quadrotor6DOF` (exactly that class, so ``f`` is the
   one mirrored here), optionally wrapped in :class:`~rotorlab.sim.FullStateOutput`;
-- law: :class:`~rotorlab.laws.StateFeedback`, or :class:`~rotorlab.laws.OutputFeedback`
-  of a ``StateFeedback`` and a constant-gain estimator (``Observer`` or
-  ``SteadyStateKalman``, predictor or current form, ``integrate="estimate"``);
+- law: :class:`~rotorlab.laws.StateFeedback`, or a plain
+  :class:`~rotorlab.laws.OutputFeedback` (``is_plain``) of a ``StateFeedback`` and a
+  constant-gain estimator (``Observer`` or ``SteadyStateKalman``, predictor or current
+  form, ``integrate="estimate"``);
 - integrator :class:`RK4` or :class:`Euler`; reference ``ConstantReference``; white-noise
   :class:`~rotorlab.sim.Sensor` sensors (also wrapped per run by ``simulate_batch``);
   constant disturbances (``ConstantDisturbance``, ``simulate_batch``'s per-run
   ``d_const``); no actuators; stop conditions :class:`StateBounds` only.
 
-One call runs the whole batch (the loop over runs inside, one core): per run, the law
-period in order, then the RK4 substeps with the state held in registers. :func:`_f` is
-a scalar transcription of ``Quadrotor6DOF.f`` (same expressions in the same order; sin
-and cos by fdlibm's kernels, within 1 ulp of libm) and the law arithmetic is the laws'
-own affine maps, so the compiled path reproduces the NumPy path to round-off (tests:
-trajectories to 1e-12). Sensor noise is drawn beforehand in the NumPy loop's order
+:func:`compiled_plan` turns a :class:`~rotorlab.sim.BoundLoop` into a
+:class:`CompiledPlan` (or says why it cannot; :func:`rotorlab.sim.bind` keeps the plan
+in the bound loop) and :func:`run_compiled` runs the bound loop with it. One call runs
+the whole batch (the loop over runs inside, one core): per run, the law period in
+order, then the RK4 substeps with the state held in registers. :func:`_f` is a scalar
+transcription of ``Quadrotor6DOF.f`` (same expressions in the same order; sin and cos by
+fdlibm's kernels, within 1 ulp of libm) and the law arithmetic is the laws' own affine
+maps, so the compiled path reproduces the NumPy path to round-off (tests: trajectories
+to 1e-12). Sensor noise is drawn beforehand in the NumPy loop's order
 (:func:`plan_noise`). Records are written run-major. Functions are cached on disk
 (numba ``cache=True``, so later processes and campaign workers load instead of
 compiling) when a cache directory is writable, else compiled in memory. Anything else
@@ -32,19 +36,31 @@ from __future__ import annotations
 import math
 import os
 import tempfile
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, cast
+from typing import TYPE_CHECKING, Any, cast
 
 import numba
 import numpy as np
 from numba import njit
 
+from rotorlab.errors import InvalidOptionError
+from rotorlab.sim._assemble import assemble_result, saturation_event
+from rotorlab.sim.integrators import substeps
+from rotorlab.sim.result import Event, Outcome, SimResult
+
+if TYPE_CHECKING:
+    from rotorlab.sim.bind import BoundLoop
+
 __all__ = [
+    "CompiledLaw",
+    "CompiledPlan",
+    "compiled_plan",
     "constant_d",
     "draw_noise",
-    "fast_plan",
     "plan_noise",
     "quad_f",
+    "run_compiled",
     "run_fast",
     "sincos",
     "warm_up",
@@ -466,44 +482,199 @@ def _run(
                 satv[run, k, j] = 0.0
 
 
-def fast_plan(
-    model: Any,
-    law: Any,
-    integrator: Any,
-    sensors: Any,
-    actuators: list[Any],
-    disturbances: list[Any],
-    reference: Any,
-    stops: list[Any],
-) -> dict[str, Any] | str:
-    """The compiled loop's arrays for these parts, or a sentence saying why it cannot run."""
-    from rotorlab.laws import Observer, OutputFeedback, StateFeedback, SteadyStateKalman
+# ---------------------------------------------------------------- the plan
+
+
+def _ro(a: Any, dtype: Any = float) -> np.ndarray:
+    """A read-only C-contiguous copy (the plan's arrays; one numba signature for all)."""
+    out = np.array(a, dtype=dtype, order="C")
+    out.setflags(write=False)
+    return out
+
+
+@dataclass(frozen=True, eq=False)
+class CompiledLaw:
+    """The law as the compiled loop evaluates it (arrays read-only).
+
+    ``u = sat(c0 + v @ KT + r @ RT)`` clipped to ``[c_lo, c_hi]`` when ``saturating``,
+    with ``v`` the measurement (state feedback) or the estimate of a constant-gain
+    estimator with state ``xe`` (``E0`` initially; size 0: none): ``xe' = xe @ FT + u @ GT
+    + y @ LT``, and ``v = xe @ IMCT + y @ MT`` in the current form, ``v = xe`` in the
+    predictor form. The laws' own affine maps (``StateFeedback.affine_form()``, the
+    estimators' ``affine_form()``).
+    """
+
+    KT: np.ndarray
+    c0: np.ndarray
+    RT: np.ndarray
+    c_lo: np.ndarray
+    c_hi: np.ndarray
+    saturating: bool
+    E0: np.ndarray
+    FT: np.ndarray
+    GT: np.ndarray
+    LT: np.ndarray
+    IMCT: np.ndarray
+    MT: np.ndarray
+    current: bool
+
+    def __post_init__(self) -> None:
+        for name in ("KT", "c0", "RT", "c_lo", "c_hi", "E0", "FT", "GT", "LT", "IMCT", "MT"):
+            object.__setattr__(self, name, _ro(getattr(self, name)))
+        object.__setattr__(self, "saturating", bool(self.saturating))
+        object.__setattr__(self, "current", bool(self.current))
+
+    @property
+    def n_estimates(self) -> int:
+        """Size of the estimator state (0: state feedback)."""
+        return int(self.E0.shape[-1]) if self.E0.size else 0
+
+
+@dataclass(frozen=True, eq=False)
+class CompiledPlan:
+    """Everything the compiled loop needs, as arrays (read-only) and numbers.
+
+    Attributes
+    ----------
+    prm : (6,) ndarray
+        ``(m, g, drag, Ixx, Iyy, Izz)`` of the Quadrotor6DOF.
+    out_idx : (p,) int ndarray
+        The model outputs as state indices.
+    m_src, m_ratio : (P,) int ndarray
+        Per measurement channel, its model output index and its sample period in law
+        periods (sensors concatenated in order; every output at every step without
+        sensors).
+    d_parts : tuple of (tuple of int, ndarray)
+        The constant disturbances in order: channel indices and values (``(k,)`` or
+        per run ``(N, k)``), summed into the 7 channels as the NumPy loop sums them.
+    law : CompiledLaw
+        The law's affine maps.
+    r : (q,) ndarray
+        The constant reference.
+    lower, upper : (4,) ndarray
+        The model's input bounds.
+    b_idx, b_lo, b_hi : ndarray
+        The StateBounds stop conditions, concatenated: state index and bounds;
+        ``b_owner[i]`` is the stop condition entry ``i`` belongs to.
+    n_steps, dt, nsub, rk4, record_every
+        Law periods, law period in s, integrator steps per period, RK4 (else Euler),
+        record every ``record_every``-th sample.
+    """
+
+    prm: np.ndarray
+    out_idx: np.ndarray
+    m_src: np.ndarray
+    m_ratio: np.ndarray
+    d_parts: tuple[tuple[tuple[int, ...], np.ndarray], ...]
+    law: CompiledLaw
+    r: np.ndarray
+    lower: np.ndarray
+    upper: np.ndarray
+    b_idx: np.ndarray
+    b_lo: np.ndarray
+    b_hi: np.ndarray
+    b_owner: tuple[int, ...]
+    n_steps: int
+    dt: float
+    nsub: int
+    rk4: bool
+    record_every: int
+
+    def __post_init__(self) -> None:
+        ro = object.__setattr__
+        for name in ("prm", "r", "lower", "upper", "b_lo", "b_hi"):
+            ro(self, name, _ro(getattr(self, name)))
+        for name in ("out_idx", "m_src", "m_ratio", "b_idx"):
+            ro(self, name, _ro(getattr(self, name), np.int64))
+        ro(self, "d_parts", tuple((tuple(int(i) for i in ix), _ro(v)) for ix, v in self.d_parts))
+        ro(self, "b_owner", tuple(int(j) for j in self.b_owner))
+
+
+def compiled_plan(bound: BoundLoop) -> CompiledPlan | str:
+    """The compiled loop's plan for a bound loop, or a sentence saying why it cannot run it."""
     from rotorlab.models import Quadrotor6DOF
     from rotorlab.sim.integrators import RK4, Euler
     from rotorlab.sim.loop import FullStateOutput
-    from rotorlab.sim.reference import ConstantReference
-    from rotorlab.sim.stop import StateBounds
 
+    model = bound.model
     plant = model.model if isinstance(model, FullStateOutput) else model
     if type(plant) is not Quadrotor6DOF:
         return "the compiled path supports Quadrotor6DOF (optionally in FullStateOutput) only"
-    if type(integrator) not in (RK4, Euler):
+    if type(bound.integrator) not in (RK4, Euler):
         return "the compiled path supports the RK4 and Euler integrators only"
-    if actuators:
+    if bound.actuators:
         return "the compiled path runs without actuators"
-    d_parts = _constant_parts(plant, disturbances)
-    if isinstance(d_parts, str):
-        return d_parts
-    why = _sensor_check(sensors)
+    why = _unsupported_part(bound)
     if why:
         return why
-    if type(reference) is not ConstantReference:
+    out_idx = (
+        np.arange(12)
+        if isinstance(model, FullStateOutput)
+        else np.array([plant.states.index(o) for o in plant.outputs])
+    )
+    law = _compiled_law(bound.law, len(out_idx))
+    if isinstance(law, str):
+        return law
+    m_src, m_ratio = _measurement_channels(bound)
+    b_idx, b_lo, b_hi, b_owner = _stop_arrays(bound)
+    pp = plant.params
+    return CompiledPlan(
+        prm=np.array([pp.m, pp.g, pp.drag, pp.Ixx, pp.Iyy, pp.Izz]),
+        out_idx=out_idx,
+        m_src=m_src,
+        m_ratio=m_ratio,
+        d_parts=_constant_parts(bound),
+        law=law,
+        r=np.asarray(bound.reference.value, dtype=float),  # type: ignore[attr-defined]
+        lower=bound.lower,
+        upper=bound.upper,
+        b_idx=b_idx,
+        b_lo=b_lo,
+        b_hi=b_hi,
+        b_owner=b_owner,
+        n_steps=bound.n_steps,
+        dt=bound.dt,
+        nsub=substeps(bound.dt, bound.integrator.dt),  # type: ignore[attr-defined]
+        rk4=type(bound.integrator) is RK4,
+        record_every=bound.record_every,
+    )
+
+
+def _unsupported_part(bound: BoundLoop) -> str:
+    """Why a disturbance, sensor, the reference or a stop condition is not supported."""
+    from rotorlab.sim.reference import ConstantReference
+    from rotorlab.sim.stop import StateBounds
+
+    if any(not _is_constant(d) for d in bound.disturbances):
+        return "the compiled path supports constant disturbances only"
+    why = _sensor_check(bound.sensors)
+    if why:
+        return why
+    if type(bound.reference) is not ConstantReference:
         return "the compiled path needs a ConstantReference"
-    if any(type(s) is not StateBounds for s in stops):
+    if any(type(s) is not StateBounds for s in bound.stops):
         return "the compiled path supports StateBounds stop conditions only"
+    return ""
+
+
+def _compiled_law(law: Any, p: int) -> CompiledLaw | str:
+    """The law's affine maps, or why the law is not one the compiled loop evaluates.
+
+    :class:`~rotorlab.laws.StateFeedback`, or a plain :class:`~rotorlab.laws.OutputFeedback`
+    (``is_plain``: no operating point, feedforward, limits, applied map or measurement
+    subset) of one and an ``Observer`` / ``SteadyStateKalman`` with
+    ``integrate="estimate"`` whose estimate does not need u.
+    """
+    from rotorlab.laws import Observer, OutputFeedback, StateFeedback, SteadyStateKalman
+
     est: Observer | SteadyStateKalman | None = None
     ctl = law
     if type(law) is OutputFeedback:
+        if not getattr(law, "is_plain", True):
+            return (
+                "the compiled path supports OutputFeedback without operating point, "
+                "feedforward, command limits, applied map or measurement subset only"
+            )
         e, ctl = law.estimator, law.controller
         if type(e) not in (Observer, SteadyStateKalman) or law.integrate != "estimate":
             return "the compiled path supports Observer/SteadyStateKalman estimators only"
@@ -513,62 +684,62 @@ def fast_plan(
     if type(ctl) is not StateFeedback:
         return "the compiled path supports StateFeedback controllers only"
     cf = cast(StateFeedback, ctl).affine_form()
-    pp = plant.params
-    prm = np.array([pp.m, pp.g, pp.drag, pp.Ixx, pp.Iyy, pp.Izz])
-    out_idx = (
-        np.arange(12)
-        if isinstance(model, FullStateOutput)
-        else np.array([plant.states.index(o) for o in plant.outputs])
-    )
-    outs = tuple(model.outputs)
-    if sensors is None:
-        m_src = np.arange(len(outs))
-        m_ratio = np.ones(len(outs), dtype=np.int64)
-    else:
-        m_src = np.array([outs.index(o) for sn in sensors for o in sn.outputs])
-        m_ratio = np.zeros(m_src.shape[0], dtype=np.int64)  # filled by the loop (dt_law)
-    plan: dict[str, Any] = {
-        "prm": prm,
-        "out_idx": out_idx,
-        "m_src": m_src,
-        "m_ratio": m_ratio,
-        "sensors": sensors,
-        "d_parts": d_parts,
-        "rk4": type(integrator) is RK4,
-        "KT": np.ascontiguousarray(cf.KT),
-        "c0": np.ascontiguousarray(cf.c0),
-        "RT": np.ascontiguousarray(cf.RT),
-        "c_lo": np.ascontiguousarray(cf.lo, dtype=float),
-        "c_hi": np.ascontiguousarray(cf.hi, dtype=float),
-        "c_sat": bool(cf.saturating),
-        "r": np.ascontiguousarray(reference.value, dtype=float),
-    }
-    if est is None:
-        plan.update(
+    gains = {"KT": cf.KT, "c0": cf.c0, "RT": cf.RT, "c_lo": cf.lo, "c_hi": cf.hi}
+    if est is None:  # p: the number of model outputs (the unused arrays' shapes)
+        return CompiledLaw(
+            **gains,
+            saturating=cf.saturating,
             E0=np.zeros(0),
             FT=np.zeros((0, 0)),
             GT=np.zeros((4, 0)),
-            LT=np.zeros((len(out_idx), 0)),
+            LT=np.zeros((p, 0)),
             IMCT=np.zeros((0, 0)),
-            MT=np.zeros((len(out_idx), 0)),
+            MT=np.zeros((p, 0)),
             current=False,
         )
-    else:
-        ef = est.affine_form()
-        plan.update(
-            E0=np.asarray(law.init().estimator.x, dtype=float),
-            FT=np.ascontiguousarray(ef.FT),
-            GT=np.ascontiguousarray(ef.GT),
-            LT=np.ascontiguousarray(ef.LT),
-            IMCT=np.ascontiguousarray(ef.IMCT),
-            MT=np.ascontiguousarray(ef.MT),
-            current=bool(ef.current),
-        )
-    return plan
+    ef = est.affine_form()
+    return CompiledLaw(
+        **gains,
+        saturating=cf.saturating,
+        E0=np.asarray(law.init().estimator.x, dtype=float),
+        FT=ef.FT,
+        GT=ef.GT,
+        LT=ef.LT,
+        IMCT=ef.IMCT,
+        MT=ef.MT,
+        current=ef.current,
+    )
 
 
-def _constant_parts(plant: Any, disturbances: list[Any]) -> list[tuple[list[int], Any]] | str:
-    """``(channel indices, values)`` of constant disturbances, or why they are not all constant.
+def _measurement_channels(bound: BoundLoop) -> tuple[np.ndarray, np.ndarray]:
+    """Per measurement channel: its model output index and its sample ratio."""
+    outs = tuple(bound.model.outputs)
+    if bound.sensors is None:
+        return np.arange(len(outs)), np.ones(len(outs), dtype=np.int64)
+    m_src = np.array([outs.index(o) for sn in bound.sensors for o in sn.outputs])
+    widths = [len(sn.outputs) for sn in bound.sensors]
+    return m_src, np.repeat(np.asarray(bound.sensor_ratio), widths)
+
+
+def _stop_arrays(bound: BoundLoop) -> tuple[np.ndarray, np.ndarray, np.ndarray, tuple[int, ...]]:
+    """The StateBounds conditions concatenated: indices, bounds, owning condition."""
+    forms = [s.index_form() for s in bound.stops]  # type: ignore[attr-defined]
+    owner = tuple(j for j, (idx, _, _) in enumerate(forms) for _ in idx)
+    if not forms:
+        return np.zeros(0, dtype=np.int64), np.zeros(0), np.zeros(0), owner
+    idx = np.concatenate([f[0] for f in forms])
+    return idx, np.concatenate([f[1] for f in forms]), np.concatenate([f[2] for f in forms]), owner
+
+
+def _is_constant(dist: Any) -> bool:
+    """A :class:`~rotorlab.sim.disturbances.ConstantDisturbance`, or ``constant = True``."""
+    from rotorlab.sim.disturbances import ConstantDisturbance
+
+    return type(dist) is ConstantDisturbance or getattr(type(dist), "constant", False) is True
+
+
+def _constant_parts(bound: BoundLoop) -> tuple[tuple[tuple[int, ...], np.ndarray], ...]:
+    """``(channel indices, values)`` of the (constant) disturbances, in order.
 
     Constant: :class:`~rotorlab.sim.disturbances.ConstantDisturbance` (``value``), or an
     object whose class says ``constant = True`` and holds ``values`` of shape
@@ -576,24 +747,18 @@ def _constant_parts(plant: Any, disturbances: list[Any]) -> list[tuple[list[int]
     """
     from rotorlab.sim.disturbances import ConstantDisturbance
 
-    dnames = tuple(plant.disturbances)
     parts = []
-    for dist in disturbances:
-        if type(dist) is ConstantDisturbance:
-            vals = np.asarray(dist.value, dtype=float)
-        elif getattr(type(dist), "constant", False) is True:
-            vals = np.asarray(dist.values, dtype=float)
-        else:
-            return "the compiled path supports constant disturbances only"
-        parts.append(([dnames.index(c) for c in dist.channels], vals))
-    return parts
+    for dist, idx in zip(bound.disturbances, bound.disturbance_index, strict=True):
+        value = dist.value if type(dist) is ConstantDisturbance else dist.values  # type: ignore[attr-defined]
+        parts.append((idx, np.asarray(value, dtype=float)))
+    return tuple(parts)
 
 
-def constant_d(plan: dict[str, Any], N: int) -> np.ndarray:
+def constant_d(plan: CompiledPlan, N: int) -> np.ndarray:
     """Each run's disturbance vector (N, 7): zeros plus every part, in order (as the loop)."""
     D = np.zeros((N, 7))
-    for idx, vals in plan["d_parts"]:
-        D[:, idx] += np.broadcast_to(vals, (N, len(idx)))
+    for idx, vals in plan.d_parts:
+        D[:, list(idx)] += np.broadcast_to(vals, (N, len(idx)))
     return D
 
 
@@ -688,132 +853,232 @@ def plan_noise(
 def warm_up() -> None:
     """Compile (or load from numba's cache) the compiled loop with a 1-step run.
 
-    Campaign workers call it once so the first chunk does not pay for compilation.
+    The plan's arrays are read-only like every plan's, so this compiles the signature the
+    runs use. Campaign workers call it once so the first chunk does not pay for
+    compilation.
     """
     from rotorlab.models import Quadrotor6DOF
 
-    plant = Quadrotor6DOF.preset("003")
-    plan = {
-        "prm": np.array([1.0, 9.81, 0.0, 1.0, 1.0, 1.0]),
-        "out_idx": np.arange(12),
-        "m_src": np.arange(12),
-        "rk4": True,
-        "KT": np.zeros((12, 4)),
-        "c0": np.zeros(4),
-        "RT": np.zeros((3, 4)),
-        "c_lo": np.zeros(4),
-        "c_hi": np.zeros(4),
-        "c_sat": False,
-        "r": np.zeros(3),
-        "E0": np.zeros(0),
-        "FT": np.zeros((0, 0)),
-        "GT": np.zeros((4, 0)),
-        "LT": np.zeros((12, 0)),
-        "IMCT": np.zeros((0, 0)),
-        "MT": np.zeros((12, 0)),
-        "current": False,
-        "d_parts": [],
-    }
-    run_fast(
-        plan,
-        np.zeros((1, 12)),
-        np.zeros((1, 4)),
-        1,
-        0.01,
-        1,
-        1,
-        plant.input_bounds,
-        (np.zeros(0, dtype=np.int64), np.zeros(0), np.zeros(0)),
-        np.ones(12, dtype=np.int64),
-        np.zeros((1, 2, 12)),
+    lo, hi = Quadrotor6DOF.preset("003").input_bounds
+    law = CompiledLaw(
+        KT=np.zeros((12, 4)),
+        c0=np.zeros(4),
+        RT=np.zeros((3, 4)),
+        c_lo=np.zeros(4),
+        c_hi=np.zeros(4),
+        saturating=False,
+        E0=np.zeros(0),
+        FT=np.zeros((0, 0)),
+        GT=np.zeros((4, 0)),
+        LT=np.zeros((12, 0)),
+        IMCT=np.zeros((0, 0)),
+        MT=np.zeros((12, 0)),
+        current=False,
     )
+    plan = CompiledPlan(
+        prm=np.array([1.0, 9.81, 0.0, 1.0, 1.0, 1.0]),
+        out_idx=np.arange(12),
+        m_src=np.arange(12),
+        m_ratio=np.ones(12, dtype=np.int64),
+        d_parts=(),
+        law=law,
+        r=np.zeros(3),
+        lower=lo,
+        upper=hi,
+        b_idx=np.zeros(0, dtype=np.int64),
+        b_lo=np.zeros(0),
+        b_hi=np.zeros(0),
+        b_owner=(),
+        n_steps=1,
+        dt=0.01,
+        nsub=1,
+        rk4=True,
+        record_every=1,
+    )
+    run_fast(plan, np.zeros((1, 12)), np.zeros((1, 4)), np.zeros((1, 2, 12)))
+
+
+# ---------------------------------------------------------------- the run
+
+
+def run_compiled(bound: BoundLoop, rng: np.random.Generator | None = None) -> SimResult:
+    """Run a bound loop in the compiled loop and build the NumPy loop's SimResult.
+
+    Parameters
+    ----------
+    bound : BoundLoop
+        From :func:`rotorlab.sim.bind` with a compiled plan (``bound.compiled``: the loop
+        qualifies and ``fast`` was not False).
+    rng : numpy.random.Generator, optional
+        Required when a sensor is random; the sensor noise is drawn from it up front in
+        the NumPy loop's order (:func:`plan_noise`).
+
+    Returns
+    -------
+    SimResult
+        Equal to :func:`rotorlab.sim.run_numpy` of the same bound loop to round-off.
+    """
+    plan = bound.compiled
+    if plan is None:
+        raise InvalidOptionError(
+            f"this bound loop has no compiled plan ({bound.compiled_note or 'fast=False'}); "
+            "run it with rotorlab.sim.run_numpy or rotorlab.sim.run."
+        )
+    bound.require_rng(rng)
+    X0 = bound.x0 if bound.is_batch else bound.x0[None, :]
+    U0 = bound.u0 if bound.is_batch else bound.u0[None, :]
+    if bound.sensors is None:
+        NZ = np.zeros((0, 0, 0))
+    else:
+        ratios = list(bound.sensor_ratio)
+        NZ = plan_noise(bound.sensors, ratios, rng, bound.batch_shape, bound.n_steps)
+    out = run_fast(plan, X0, U0, NZ)
+    recs = _compiled_records(bound, plan, out)
+    outcomes, lengths, events = _compiled_endings(bound, plan, out)
+    if bound.is_batch and min(lengths) < bound.n_records:  # NaN tails: own the arrays
+        recs["r"] = np.array(recs["r"])
+        recs["d"] = np.array(recs["d"])
+    return assemble_result(bound, recs, outcomes, lengths, events)
+
+
+def _compiled_records(
+    bound: BoundLoop, plan: CompiledPlan, out: dict[str, np.ndarray]
+) -> dict[str, np.ndarray | None]:
+    """The compiled loop's records as the NumPy loop's (single run: no batch axis)."""
+    Kr, N = bound.n_records, bound.n_runs
+    sel = (lambda a: a) if bound.is_batch else (lambda a: a[:, 0])
+    nd = len(bound.names.disturbances)
+    return {
+        "x": sel(out["x"]),
+        "y": sel(out["y"]),
+        "y_true": sel(out["y_true"]),
+        "u_cmd": sel(out["u_cmd"]),
+        "u": sel(out["u"]),
+        "r": sel(np.broadcast_to(plan.r, (Kr, N, plan.r.shape[0]))),
+        "d": sel(np.broadcast_to(constant_d(plan, N)[:, :nd], (Kr, N, nd))),
+        "estimates": sel(out["e"]) if bound.has_estimate else None,
+    }
+
+
+def _compiled_endings(
+    bound: BoundLoop, plan: CompiledPlan, out: dict[str, np.ndarray]
+) -> tuple[list[Outcome | None], list[int], list[Event]]:
+    """Outcomes, recorded lengths and events, in the NumPy loop's order.
+
+    Per step k: divergence found after the previous integration (phase 0), saturation
+    onsets (1), stops at t_k (2).
+    """
+    N, dt, batch = bound.n_runs, bound.dt, bound.is_batch
+    codes, k_ends = out["code"], out["k_end"]
+    lasts = np.where(codes == 3, k_ends - 1, k_ends)
+    keyed = _saturation_keyed(bound, plan, out, lasts)
+    outcomes: list[Outcome | None] = [None] * N
+    lengths = [bound.n_records] * N
+    zero_u = np.zeros(len(bound.names.inputs))
+    for i in range(N):
+        code, k_end = int(codes[i]), int(k_ends[i])
+        if code == 0:
+            continue
+        t = k_end * dt
+        xe = out["x_end"][i]
+        if code == 1:
+            status, why, phase = "diverged", f"law produced NaN at t = {t:g} s", 2
+        elif code == 2:
+            c = bound.stops[plan.b_owner[int(out["which"][i])]]
+            status, why, phase = c.status, c.reason(t, xe, zero_u, None), 2
+        else:
+            status, why, phase = "diverged", bound.nonfinite.reason(t, xe, zero_u, None), 0
+        outcomes[i] = Outcome(status, why, t)
+        lengths[i] = int(lasts[i]) // bound.record_every + 1
+        keyed.append((k_end, phase, i, 0, Event(t, status, why, i if batch else None)))
+    keyed.sort(key=lambda e: e[:4])
+    return outcomes, lengths, [e[4] for e in keyed]
+
+
+def _saturation_keyed(
+    bound: BoundLoop, plan: CompiledPlan, out: dict[str, np.ndarray], lasts: np.ndarray
+) -> list[tuple[int, int, int, int, Event]]:
+    """The saturation-onset events up to each run's last law sample, keyed for sorting."""
+    sat = out["sat"]
+    onset = sat.copy()
+    onset[1:] &= ~sat[:-1]
+    keyed: list[tuple[int, int, int, int, Event]] = []
+    inputs = bound.names.inputs
+    for k, i, j in np.argwhere(onset):
+        if k <= lasts[i]:
+            v = float(out["satv"][k, i, j])
+            run = int(i) if bound.is_batch else None
+            ev = saturation_event(v, j, plan.lower, plan.upper, inputs, k * bound.dt, run)
+            keyed.append((int(k), 1, int(i), int(j), ev))
+    return keyed
 
 
 def run_fast(
-    plan: dict[str, Any],
-    X0: np.ndarray,
-    U0: np.ndarray,
-    K: int,
-    dt: float,
-    nsub: int,
-    record_every: int,
-    bounds: tuple[np.ndarray, np.ndarray],
-    stop_arrays: tuple[np.ndarray, np.ndarray, np.ndarray],
-    m_ratio: np.ndarray,
-    NZ: np.ndarray,
+    plan: CompiledPlan, X0: np.ndarray, U0: np.ndarray, NZ: np.ndarray
 ) -> dict[str, np.ndarray]:
     """Run the compiled loop on every row of ``X0`` (N, 12); arrays (Kr, N, ·) and codes.
 
-    Records are laid out run by run in memory (``(N, Kr, ·)``, returned as transposed
-    views), so each run writes its records contiguously. ``NZ`` is ``(N, K+1, P)``
-    (:func:`plan_noise`) or of size 0.
+    ``U0`` (N, 4) is the applied input before the first sample, ``NZ`` the sensor noise
+    ``(N, K+1, P)`` (:func:`plan_noise`) or of size 0. Records are laid out run by run in
+    memory (``(N, Kr, ·)``, returned as transposed views), so each run writes its records
+    contiguously.
     """
     N, n = X0.shape
     m = U0.shape[1]
-    Kr = K // record_every + 1
-    ne = plan["E0"].shape[-1] if plan["E0"].size else 0
-    E0 = np.ascontiguousarray(np.broadcast_to(plan["E0"], (N, ne)) if ne else np.zeros((N, 0)))
-    p = plan["out_idx"].shape[0]
-    P = plan["m_src"].shape[0]
-    # y_true = x (full-state outputs) and y = y_true (every output, every step, no noise):
-    # record x once and hand the same array out three times (SimResult copies each)
-    same = (
-        p == n
-        and P == p
-        and NZ.size == 0
-        and bool(np.all(plan["out_idx"] == np.arange(n)))
-        and bool(np.all(plan["m_src"] == np.arange(p)))
-        and bool(np.all(m_ratio == 1))
-    )
+    K, every = plan.n_steps, plan.record_every
+    Kr = K // every + 1
+    law = plan.law
+    ne = law.n_estimates
+    E0 = np.array(np.broadcast_to(law.E0, (N, ne)) if ne else np.zeros((N, 0)))
+    same = _outputs_are_state(plan, n, NZ)
+    P = plan.m_src.shape[0]
     res = {
         "x": np.empty((N, Kr, n)),
         "y": np.empty((N, Kr, 0 if same else P)),
-        "y_true": np.empty((N, Kr, 0 if same else p)),
+        "y_true": np.empty((N, Kr, 0 if same else plan.out_idx.shape[0])),
         "u_cmd": np.empty((N, Kr, m)),
         "u": np.empty((N, Kr, m)),
         "e": np.empty((N, Kr, ne)),
         "sat": np.empty((N, K + 1, m), dtype=np.bool_),
-        "satv": np.empty((N, K + 1, 0 if record_every == 1 else m)),
+        "satv": np.empty((N, K + 1, 0 if every == 1 else m)),
         "code": np.zeros(N, dtype=np.int64),
         "k_end": np.zeros(N, dtype=np.int64),
         "which": np.zeros(N, dtype=np.int64),
-        "x_end": np.ascontiguousarray(X0, dtype=float).copy(),
+        "x_end": np.array(X0, dtype=float, order="C"),
     }
-    b_idx, b_lo, b_hi = stop_arrays
-    lo, hi = bounds
     _run(
         res["x_end"],
-        np.ascontiguousarray(U0, dtype=float),
-        plan["prm"],
+        np.array(U0, dtype=float, order="C"),
+        plan.prm,
         constant_d(plan, N),
-        plan["out_idx"],
-        plan["m_src"],
-        m_ratio,
+        plan.out_idx,
+        plan.m_src,
+        plan.m_ratio,
         NZ,
         K,
-        dt,
-        nsub,
-        plan["rk4"],
-        record_every,
-        plan["r"],
-        plan["KT"],
-        plan["c0"],
-        plan["RT"],
-        plan["c_lo"],
-        plan["c_hi"],
-        plan["c_sat"],
+        plan.dt,
+        plan.nsub,
+        plan.rk4,
+        every,
+        plan.r,
+        law.KT,
+        law.c0,
+        law.RT,
+        law.c_lo,
+        law.c_hi,
+        law.saturating,
         E0,
-        plan["FT"],
-        plan["GT"],
-        plan["LT"],
-        plan["IMCT"],
-        plan["MT"],
-        plan["current"],
-        np.ascontiguousarray(lo, dtype=float),
-        np.ascontiguousarray(hi, dtype=float),
-        b_idx,
-        b_lo,
-        b_hi,
+        law.FT,
+        law.GT,
+        law.LT,
+        law.IMCT,
+        law.MT,
+        law.current,
+        plan.lower,
+        plan.upper,
+        plan.b_idx,
+        plan.b_lo,
+        plan.b_hi,
         res["x"],
         res["y"],
         res["y_true"],
@@ -828,8 +1093,25 @@ def run_fast(
     )
     if same:
         res["y"] = res["y_true"] = res["x"]
-    if record_every == 1:  # the law output at each sample is recorded anyway
+    if every == 1:  # the law output at each sample is recorded anyway
         res["satv"] = res["u_cmd"]
     for key in ("x", "y", "y_true", "u_cmd", "u", "e", "sat", "satv"):
         res[key] = res[key].swapaxes(0, 1)
     return res
+
+
+def _outputs_are_state(plan: CompiledPlan, n: int, NZ: np.ndarray) -> bool:
+    """``y_true = x`` and ``y = y_true`` (every output, every step, no noise).
+
+    Then the loop records x once and hands the same array out three times (SimResult
+    copies each).
+    """
+    p = plan.out_idx.shape[0]
+    return (
+        p == n
+        and plan.m_src.shape[0] == p
+        and NZ.size == 0
+        and bool(np.all(plan.out_idx == np.arange(n)))
+        and bool(np.all(plan.m_src == np.arange(p)))
+        and bool(np.all(plan.m_ratio == 1))
+    )

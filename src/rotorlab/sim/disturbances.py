@@ -1,6 +1,7 @@
 """Deterministic disturbances written into a model's disturbance channels.
 
-Every disturbance follows the protocol of ``rotorlab.sim`` (SIM_API, step 1 of the loop)::
+Every disturbance follows the disturbance protocol (:class:`rotorlab.sim.protocols.Disturbance`;
+step 1 of the loop contract in the module docstring of :mod:`rotorlab.sim.loop`)::
 
     channels: tuple[str, ...]                    # names from model.disturbances
     s = dist.init(rng, batch_shape)

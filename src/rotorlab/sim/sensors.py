@@ -1,6 +1,7 @@
 """Sensors: noise, bias, outliers, quantization, dropout and delay on some model outputs.
 
-A :class:`Sensor` follows the protocol of ``rotorlab.sim`` (SIM_API, step 3)::
+A :class:`Sensor` follows the sensor protocol (:class:`rotorlab.sim.protocols.SensorLike`;
+step 3 of the loop contract in the module docstring of :mod:`rotorlab.sim.loop`)::
 
     outputs: tuple[str, ...]        # model output names it measures
     dt: float | None                # sample period in s (None: every law step)

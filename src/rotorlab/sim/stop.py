@@ -1,7 +1,8 @@
 """Stop conditions: end a run cleanly, with a reason, when something goes out of bounds.
 
 A stop condition is checked after each recorded law sample ``t_k`` on the true state
-``x_k`` and the law output ``u_cmd_k``. Protocol::
+``x_k`` and the law output ``u_cmd_k``. Protocol (typed in :mod:`rotorlab.sim.protocols`
+as ``StopConditionLike`` and ``BoundStopCondition``)::
 
     status: str                                   # outcome status it produces
     bind(model) -> bound                          # resolve names once, before the run
@@ -110,6 +111,21 @@ class StateBounds(StopCondition):
         object.__setattr__(b, "_hi", hi)
         object.__setattr__(b, "_names", tuple(names))
         return b
+
+    def index_form(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(indices, lower, upper)`` of a bound condition: state ``indices[j]`` must stay
+        in ``[lower[j], upper[j]]`` (±inf where a side is unbounded); arrays read-only.
+
+        For backends (the compiled loop). Raises :class:`TypeError` before :meth:`bind`.
+        """
+        if self._lo is None or self._hi is None:
+            raise TypeError("StateBounds.index_form() needs a bound condition: call bind(model).")
+        idx = np.array(self._idx, dtype=np.int64)
+        idx.setflags(write=False)
+        lo, hi = self._lo.copy(), self._hi.copy()
+        lo.setflags(write=False)
+        hi.setflags(write=False)
+        return idx, lo, hi
 
     def check(self, t: float, x: np.ndarray, u: np.ndarray) -> np.ndarray:
         v = x[..., list(self._idx)]
