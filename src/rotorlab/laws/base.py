@@ -37,7 +37,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from rotorlab._arrays import as_matrix, as_vector, frozen
-from rotorlab.errors import DimensionError, DomainError, InvalidOptionError
+from rotorlab.errors import DimensionError, DomainError, InvalidOptionError, InvalidWeightError
 from rotorlab.linear.statespace import StateSpace
 
 __all__ = ["Controller", "Estimator"]
@@ -192,3 +192,18 @@ def limits(
 def matrix(name: str, value: ArrayLike, shape: tuple[int | None, int | None]) -> np.ndarray:
     """A read-only validated matrix."""
     return ro(as_matrix(name, value, shape))
+
+
+def covariance(name: str, value: ArrayLike, n: int, *, definite: bool) -> np.ndarray:
+    """A validated symmetric (semi)definite n x n covariance (``name`` in the error messages)."""
+    a = matrix(name, value, (n, n))
+    scale = max(1.0, float(np.max(np.abs(a))))
+    if np.max(np.abs(a - a.T)) > 1e-10 * scale:
+        raise InvalidWeightError(f"{name} must be symmetric; symmetrize it as (X + X.T) / 2.")
+    lam = np.linalg.eigvalsh(a)
+    if (definite and lam.min() <= 1e-12 * scale) or lam.min() < -1e-10 * scale:
+        need = "positive definite" if definite else "positive semidefinite"
+        raise InvalidWeightError(
+            f"{name} must be {need} (a covariance), smallest eigenvalue {lam.min():.3g}."
+        )
+    return a

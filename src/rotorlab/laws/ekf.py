@@ -48,6 +48,7 @@ taken per element).
 
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
 from collections.abc import Sequence
 from dataclasses import KW_ONLY, dataclass, field
 from typing import Any
@@ -64,8 +65,8 @@ from rotorlab.errors import (
     NonFiniteError,
     ParameterError,
 )
-from rotorlab.laws.base import check_form, ro
-from rotorlab.laws.kalman import KalmanState, _covariance
+from rotorlab.laws.base import check_form, covariance, ro
+from rotorlab.laws.kalman import KalmanState
 from rotorlab.modeling.linearize import linearize
 from rotorlab.modeling.trim import operating_point
 from rotorlab.sim.integrators import RK4, Integrator
@@ -76,7 +77,7 @@ LINEARIZATIONS = ("complex-step", "central", "exact")
 
 
 # ------------------------------------------------------------------ shared (ekf, ukf)
-class _NonlinearKalman:
+class _NonlinearKalman(ABC):
     """Validation, sizes and the protocol halves shared by the EKF and the UKF (private).
 
     Subclasses are frozen dataclasses with the fields below; their ``__post_init__``
@@ -144,9 +145,9 @@ class _NonlinearKalman:
         set_(self, "_idx", frozen(np.array([known.index(nm) for nm in names], dtype=np.intp)))
         p = len(names)
         # noise and prior
-        set_(self, "Qw", ro(_covariance("Qw", self.Qw, n, definite=False)))
-        set_(self, "Rv", ro(_covariance("Rv", self.Rv, p, definite=True)))
-        set_(self, "P0", ro(_covariance("P0", self.P0, n, definite=definite_P0)))
+        set_(self, "Qw", ro(covariance("Qw", self.Qw, n, definite=False)))
+        set_(self, "Rv", ro(covariance("Rv", self.Rv, p, definite=True)))
+        set_(self, "P0", ro(covariance("P0", self.P0, n, definite=definite_P0)))
         set_(self, "x0", ro(as_vector("x0", self.x0, n)))
         # held disturbance
         if self.d is not None:
@@ -248,14 +249,15 @@ class _NonlinearKalman:
         nxt = self._propagate(filt, u)
         return (filt.x if self._current else state.x), nxt
 
+    @abstractmethod
     def correct(
         self, state: KalmanState, y: np.ndarray, u: np.ndarray | None = None
     ) -> KalmanState:
         """Measurement update alone: ``(x̂[k|k], P[k|k])`` (``u`` None: zeros)."""
-        raise NotImplementedError
 
+    @abstractmethod
     def _propagate(self, filt: KalmanState, u: np.ndarray) -> KalmanState:
-        raise NotImplementedError
+        """Time update from the filtered ``(x̂[k|k], P[k|k])`` with the applied u[k]."""
 
     # ------------------------------------------------------------ helpers
     def _input(self, u: np.ndarray | None) -> np.ndarray:

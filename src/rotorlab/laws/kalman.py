@@ -27,8 +27,15 @@ from typing import Any, NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike
 
-from rotorlab.errors import DimensionError, DomainError, InvalidOptionError, InvalidWeightError
-from rotorlab.laws.base import EstimatorSizes, check_form, matrix, require_discrete, ro
+from rotorlab.errors import DimensionError, DomainError, InvalidOptionError
+from rotorlab.laws.base import (
+    EstimatorSizes,
+    check_form,
+    covariance,
+    matrix,
+    require_discrete,
+    ro,
+)
 from rotorlab.laws.observer import _GainEstimator
 from rotorlab.linear.statespace import StateSpace
 
@@ -87,20 +94,6 @@ class KalmanState(NamedTuple):
     P: np.ndarray
 
 
-def _covariance(name: str, value: ArrayLike, n: int, *, definite: bool) -> np.ndarray:
-    a = matrix(name, value, (n, n))
-    scale = max(1.0, float(np.max(np.abs(a))))
-    if np.max(np.abs(a - a.T)) > 1e-10 * scale:
-        raise InvalidWeightError(f"{name} must be symmetric; symmetrize it as (X + X.T) / 2.")
-    lam = np.linalg.eigvalsh(a)
-    if (definite and lam.min() <= 1e-12 * scale) or lam.min() < -1e-10 * scale:
-        need = "positive definite" if definite else "positive semidefinite"
-        raise InvalidWeightError(
-            f"{name} must be {need} (a covariance), smallest eigenvalue {lam.min():.3g}."
-        )
-    return a
-
-
 @dataclass(frozen=True, eq=False)
 class KalmanFilter(EstimatorSizes):
     """Time-varying Kalman filter with the covariance in its state (module docstring).
@@ -146,9 +139,9 @@ class KalmanFilter(EstimatorSizes):
         check_form(self.form)
         n, p = s.nstates, s.noutputs
         G = ro(np.eye(n)) if self.G is None else matrix("G", self.G, (n, None))
-        Qw = _covariance("Qw", self.Qw, G.shape[1], definite=False)
-        Rv = _covariance("Rv", self.Rv, p, definite=True)
-        P0 = _covariance("P0", self.P0, n, definite=False)
+        Qw = covariance("Qw", self.Qw, G.shape[1], definite=False)
+        Rv = covariance("Rv", self.Rv, p, definite=True)
+        P0 = covariance("P0", self.P0, n, definite=False)
         set_ = object.__setattr__
         set_(self, "G", G)
         set_(self, "Qw", Qw)
