@@ -226,7 +226,7 @@ def mpc_measure(work: Path) -> tuple[dict, dict]:
     """(bench row, size entry) of the generated pendulum MPC against the Python MPC."""
     import copy
 
-    from rotorlab.codegen.mpc import mpc_iteration_cap
+    from rotorlab.codegen.emitters.mpc import mpc_iteration_cap
     from rotorlab.scenarios import pendulum as pend
 
     cfg = copy.deepcopy(pend.load_config())

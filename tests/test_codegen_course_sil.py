@@ -126,13 +126,49 @@ def test_cli_codegen_quad_course(tmp_path):
     )
     assert out.returncode == 0, out.stderr
     assert re.search(r"^\d+ passed, 0 failed$", out.stdout, re.M)
-    bad = CliRunner().invoke(app, ["codegen", "pendulum-mpc", "--out", str(tmp_path)])
-    assert bad.exit_code == 2 and "quad-course" in bad.output
+    bad = CliRunner().invoke(app, ["codegen", "pendulum-swingup", "--out", str(tmp_path)])
+    assert bad.exit_code == 2 and "no C emitter" in bad.output
 
 
-def test_the_scheduled_planned_lqr_has_no_c_generator(tmp_path):
-    from rotorlab.codegen.course import generate_course_c
+def test_the_scheduled_planned_lqr_has_no_c_generator(course, tmp_path):
+    """The planned lqr (rotor allocation around an LQR re-designed along the reference)
+    has no emitter: the error lists the kinds that have one."""
+    from rotorlab.codegen import registered_kinds
     from rotorlab.errors import InvalidOptionError
 
-    with pytest.raises(InvalidOptionError, match="no C generator"):
-        generate_course_c(tmp_path, controller="lqr", reference="planned")
+    cfg, d, _, _ = course
+    law = qc.build_controller(cfg, controller="lqr", reference="planned", design=d)
+    with pytest.raises(InvalidOptionError, match="cannot generate C for Allocated") as err:
+        generate_c(law, "lqr", out_dir=tmp_path, steps=5)
+    assert all(k in str(err.value) for k in registered_kinds())
+
+
+def _random_course_inputs(d, cfg, T, seed, full_state=False):
+    """Measurements (positions and angles, or the full state) and references near hover."""
+    rng = np.random.default_rng(seed)
+    x0 = d.model.hover_state(cfg.course.start)
+    idx = list(range(12)) if full_state else [0, 1, 2, 6, 7, 8]
+    Y = x0[idx] + 0.2 * rng.standard_normal((T, len(idx)))
+    R = np.hstack([x0 + 0.3 * rng.standard_normal((T, 12)), d.u_eq + rng.standard_normal((T, 4))])
+    Y[[T // 5, T // 2, 4 * T // 5], [0, 3, 5]] = (np.nan, np.inf, -np.inf)
+    return Y, R
+
+
+@pytest.mark.parametrize(
+    ("controller", "estimator", "reference"),
+    [("lqi", "none", "planned"), ("lqr", "kalman", "steps"), ("lqr", "none", "steps")],
+)
+def test_other_course_laws_match(course, controller, estimator, reference, tmp_path):
+    """The TrackingIntegral alone, the fixed-gain LQR with the nonlinear-prediction filter
+    (integrators on the estimate path, rotor limits fed to the filter) and the LQR alone:
+    generated, compiled and equal to the Python law on random inputs near hover (rotor
+    limits active; rounding only, see the module docstring)."""
+    cfg, d, _, _ = course
+    design = d if reference == "planned" else qc.design_course_controllers(cfg, reference)
+    law = qc.build_controller(
+        cfg, controller=controller, estimator=estimator, reference=reference, design=design
+    )
+    rec = record(law, *_random_course_inputs(design, cfg, 400, 3, estimator == "none"))
+    gen = generate_c(law, controller, out_dir=tmp_path, recording=rec)
+    res = run(build(gen))
+    assert (res.passed, res.failed, res.returncode) == (400, 0, 0), res.output

@@ -123,7 +123,7 @@ PLANT = plant()
 
 def saturated_fraction(law, rec: Recording) -> float:
     c = getattr(law, "controller", law)
-    lo, hi = c._lo, c._hi
+    lo, hi = c.u_min, c.u_max
     return float(np.mean(np.any((rec.u <= lo) | (rec.u >= hi), axis=1)))
 
 

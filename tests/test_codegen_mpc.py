@@ -20,8 +20,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from rotorlab.codegen import CompiledLaw, build, excitation, generate_c, record, run
+from rotorlab.codegen.emitters.mpc import mpc_iteration_cap
 from rotorlab.codegen.harness import write_test
-from rotorlab.codegen.mpc import mpc_iteration_cap
 from rotorlab.design import mpc
 from rotorlab.errors import InvalidOptionError
 from rotorlab.laws import MPC

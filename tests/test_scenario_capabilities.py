@@ -56,9 +56,9 @@ def test_every_scenario_has_a_campaign_whose_runs_complete(name):
     assert [r.run for r in rows] == [0, 1]
     for r in rows:
         if name == "heli-observer-2" and r.status == "diverged":
-            # measured: the LQR fed by 001's observer from (e, lam) alone, started 001's
-            # initial offset away, tips past the 80 deg pitch limit on some plants within
-            # +-5 % of the sourced parameters; the campaign records it as an outcome
+            # the LQR fed by 001's observer from (e, lam) alone, started 001's initial
+            # offset away, tips past the 80 deg pitch limit: on the nominal plant too (the
+            # scenario's own report: diverged at t = 1.78 s); a campaign records the outcome
             assert "exceeded its upper bound" in r.reason or "lower bound" in r.reason
             continue
         assert r.status == "completed", (name, r.status, r.reason)

@@ -24,9 +24,9 @@ from typing import Any
 import numpy as np
 
 from rotorlab.codegen.generator import GeneratedC, safe_output
+from rotorlab.codegen.registry import emitter_for, find_emitter
+from rotorlab.codegen.stimuli import levels
 from rotorlab.errors import DimensionError
-from rotorlab.laws import KalmanFilter, Observer, OutputFeedback, SteadyStateKalman
-from rotorlab.laws.tilt_correction import TiltCorrection
 from rotorlab.linear import StateSpace
 from rotorlab.rotation import qconj, qmul, qnormalize, qrotate
 
@@ -72,21 +72,17 @@ class TestRun:
     output: str
 
 
-def _input_fault(law: Any, y: np.ndarray, r: np.ndarray) -> bool:
-    if not (np.all(np.isfinite(y)) and np.all(np.isfinite(r))):
-        return True
-    return isinstance(law, TiltCorrection) and bool(y[4] < 0.0)
-
-
 def record(law: Any, y: np.ndarray, r: np.ndarray) -> Recording:
     """Run the Python ``law`` over ``y`` (T, ny) and ``r`` (T, nr) with the C fault rule."""
     y = np.asarray(y, dtype=float)
     r = np.asarray(r, dtype=float).reshape(y.shape[0], -1)
+    em = find_emitter(law)
     s = law.init()
     hold = safe_output(law)
     us, faults = [], []
     for k in range(y.shape[0]):
-        if _input_fault(law, y[k], r[k]):
+        finite = bool(np.all(np.isfinite(y[k])) and np.all(np.isfinite(r[k])))
+        if not finite or (em is not None and em.input_fault(y[k], r[k])):
             us.append(hold.copy())
             faults.append(1)
             continue
@@ -115,14 +111,6 @@ def roundoff_sensitivity(law: Any, rec: Recording) -> float:
     return float(np.max(rel)) if rel.size else 0.0
 
 
-def _steps(rng: np.random.Generator, T: int, width: int, amp: float, hold: int) -> np.ndarray:
-    """Piecewise-constant levels (new level every ``hold`` steps) plus small noise."""
-    if width == 0:
-        return np.zeros((T, 0))
-    levels = rng.uniform(-amp, amp, size=(T // hold + 1, width))
-    return np.repeat(levels, hold, axis=0)[:T] + 0.05 * amp * rng.standard_normal((T, width))
-
-
 def excitation(
     law: Any,
     steps: int,
@@ -133,48 +121,25 @@ def excitation(
 ) -> tuple[np.ndarray, np.ndarray]:
     """Default reference inputs (Y, R) for ``law`` over ``steps`` steps.
 
-    Output feedback runs in closed loop with the estimator's own plant model (plus small
-    process and measurement noise), so the loop is stable by separation; a state-feedback
-    controller given a discrete ``plant`` runs in closed loop with it (``y = x``); other
-    laws get piecewise-constant random levels with noise (an estimator is a stable filter
-    of bounded inputs). ``faults`` steps get a NaN or an infinity in one input.
+    The law's emitter chooses them (:meth:`rotorlab.codegen.registry.Emitter.excitation`):
+    an output feedback runs in closed loop with its estimator's linear model (or with
+    ``plant``, a discrete StateSpace of the estimator's deviation variables, for an
+    estimator without one), plus small process and measurement noise, so the loop is
+    stable by separation; a controller given a discrete ``plant`` runs in closed loop
+    with it (``y = x``); the tilt correction gets unit quaternions; other laws get
+    piecewise-constant random levels with noise (an estimator is a stable filter of
+    bounded inputs; a nonlinear law is better tested on a recording of its own loop).
+    ``faults`` steps get a NaN or an infinity in one input.
     """
     T = int(steps)
-    ny = law.noutputs if isinstance(law, (Observer, SteadyStateKalman, KalmanFilter)) else law.nin
-    nr = law.ninputs if isinstance(law, (Observer, SteadyStateKalman, KalmanFilter)) else law.nref
-    if isinstance(law, TiltCorrection):
-        q = qnormalize(rng.standard_normal((T, 4)) * [4.0, 1.0, 1.0, 1.0])
-        Y = np.column_stack([q, rng.uniform(0.0, 3.0, T)])
-        Y[rng.choice(T, size=min(2, T), replace=False), 4] = -0.5
-        R = np.zeros((T, 0))
-    elif isinstance(law, OutputFeedback) and hasattr(law.estimator, "sys"):
-        est: Any = law.estimator
-        sys = est.sys
-        R = _steps(rng, T, nr, 1.0, 200)
-        x = 0.1 * rng.standard_normal(sys.nstates)
-        s = law.init()
-        Y = np.zeros((T, ny))
-        for k in range(T):
-            if law.command_needs_y:
-                y = sys.C @ x + 1e-3 * rng.standard_normal(ny)
-            else:
-                u0 = law.command(s, None, R[k])
-                y = sys.C @ x + sys.D @ u0 + 1e-3 * rng.standard_normal(ny)
-            u, s = law.step(s, y, R[k])
-            Y[k] = y
-            x = sys.A @ x + sys.B @ u + 1e-3 * rng.standard_normal(sys.nstates)
-    elif plant is not None:
-        R = _steps(rng, T, nr, 0.25, 200)
-        x = 0.1 * rng.standard_normal(plant.nstates)
-        s = law.init()
-        Y = np.zeros((T, ny))
-        for k in range(T):
-            Y[k] = x
-            u, s = law.step(s, x, R[k])
-            x = plant.A @ x + plant.B @ u + 1e-3 * rng.standard_normal(plant.nstates)
+    em = emitter_for(law)
+    ny, nr, _ = em.sizes()
+    got = em.excitation(T, rng, plant)
+    if got is None:
+        Y = levels(rng, T, ny, 1.0, 50)
+        R = levels(rng, T, nr, 1.0, 300)
     else:
-        Y = _steps(rng, T, ny, 1.0, 50)
-        R = _steps(rng, T, nr, 1.0, 300)
+        Y, R = got
     for j, k in enumerate(rng.choice(np.arange(1, T), size=min(faults, T - 1), replace=False)):
         Y[k, rng.integers(ny)] = (np.nan, np.inf, -np.inf)[j % 3]
     return Y, R

@@ -10,7 +10,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-__all__ = ["QuaternionHelpers", "quaternion_sources"]
+import numpy as np
+
+from rotorlab.codegen.registry import Emitter, register_emitter
+
+__all__ = ["QuaternionEmitter", "QuaternionHelpers", "quaternion_sources"]
 
 
 @dataclass(frozen=True)
@@ -121,3 +125,22 @@ int {P}_qnormalize(const {S} *q, {S} *out)
 }}
 """
     return h, c
+
+
+@register_emitter(QuaternionHelpers)
+class QuaternionEmitter(Emitter):
+    """Writes the helper library itself (no state, no step; its own test program)."""
+
+    product = "quaternion"
+
+    def sizes(self) -> tuple[int, int, int]:
+        return 4, 4, 4
+
+    def safe_output(self) -> np.ndarray:
+        return np.zeros(4)
+
+    def describe(self) -> str:
+        return "quaternion helpers"
+
+    def sources(self, prefix: str, scalar: str) -> tuple[str, str]:
+        return quaternion_sources(prefix, scalar)

@@ -5,8 +5,10 @@ shared library with the C89 flags and loads it with :mod:`ctypes`. It has the sa
 ``init() -> s`` / ``step(s, y, r) -> (u, s')`` protocol (and ``nin``, ``nref``,
 ``nout``) as the Python law, so :func:`rotorlab.sim.simulate` runs it in place of the
 Python law. The state is a copy of the C state struct (a ctypes buffer): ``step``
-copies it before calling ``<name>_step``, so, like the Python law, it is pure.
-Single runs only (no batch axis).
+copies it before calling ``<name>_step``, so, like the Python law, it is pure. A law
+with an estimator also has ``estimate_of`` (the generated ``<name>_estimate``), so
+simulate records its estimates as it does for the Python law. Single runs only (no batch
+axis).
 """
 
 from __future__ import annotations
@@ -64,22 +66,9 @@ class CompiledLaw:
         if gen.kind != "law":
             raise InvalidOptionError("CompiledLaw needs a law with init/step, not helpers.")
         P = gen.prefix
-        # A law with an estimator (OutputFeedback, the course LQG) keeps its estimate in
-        # the state member e_x; export it so simulate can record estimates as it does for
-        # the Python law's estimate_of.
-        n_est = (
-            int(np.asarray(law.estimate_of(law.init())).shape[-1])
-            if hasattr(law, "estimate_of")
-            else 0
-        )
-        estimate_glue = (
-            f"/** Copy the state estimate s->e_x (what the Python law's estimate_of returns). */\n"
-            f"void {P}_sil_estimate(const {P}_state *s, {P}_scalar *out);\n"
-            f"void {P}_sil_estimate(const {P}_state *s, {P}_scalar *out)\n"
-            f"{{ int i; for (i = 0; i < {n_est}; ++i) {{ out[i] = s->e_x[i]; }} }}\n"
-            if n_est
-            else ""
-        )
+        # a law with an estimator exports <P>_estimate (what the Python law's estimate_of
+        # returns), so simulate records estimates as it does for the Python law
+        n_est = gen.nestimate
         glue = gen.directory / f"sil_{P}.c"
         glue.write_text(
             f'#include "{P}.h"\n'
@@ -89,7 +78,7 @@ class CompiledLaw:
             f"{{ return (unsigned long)sizeof({P}_state); }}\n"
             f"/** The fault flag of a state. */\n"
             f"int {P}_sil_fault(const {P}_state *s);\n"
-            f"int {P}_sil_fault(const {P}_state *s) {{ return s->fault; }}\n" + estimate_glue,
+            f"int {P}_sil_fault(const {P}_state *s) {{ return s->fault; }}\n",
             encoding="ascii",
         )
         lib = gen.directory / f"lib{P}_sil.so"
@@ -116,7 +105,7 @@ class CompiledLaw:
         self._r0 = np.zeros(max(gen.nr, 1), dtype=self._dtype)
         if n_est:
             self._n_est = n_est
-            self._estimate = getattr(self._dll, f"{P}_sil_estimate")
+            self._estimate = getattr(self._dll, f"{P}_estimate")
             self._estimate.argtypes = [ctypes.c_void_p, ctypes.c_void_p]
             self._estimate.restype = None
             # an instance attribute: simulate records estimates of laws that have one

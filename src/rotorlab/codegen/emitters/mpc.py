@@ -1,4 +1,4 @@
-"""C89 code for the MPC law: the condensed box QP and a bounded-iteration dense solver.
+"""C emitter of the MPC law: the condensed box QP and a bounded-iteration dense solver.
 
 The generated step is a second implementation of :meth:`rotorlab.laws.MPC.step`:
 
@@ -38,19 +38,30 @@ bounds, state/output constraints (general polytope rows), prestabilized designs 
 input bounds are polytope rows too) and target polytope rows. A reference whose
 unconstrained target violates the hard bounds (where the Python law solves a small
 constrained target QP) is a fault: ``s->fault = 3``, the last valid command is held.
+
+Inside an :class:`~rotorlab.laws.OutputFeedback` (002's wheel pendulum:
+``OutputFeedback(MPC, Observer or SteadyStateKalman, x_eq=..., y_eq=...,
+applied=Saturation(...))``) the MPC acts on the estimate; its state fields and functions
+are prefixed ``c_`` (``s->c_qp_iter``), and a fault-3 step also restores the estimator's
+state (the whole step leaves the state unchanged).
+
+The arrays are read from the design's public condensed QP (``design.condensed.M``,
+``.c``, ``.H``) with the split of :class:`~rotorlab.laws.MPC` into the part from
+``(x, u_prev)`` and the part from the target.
 """
 
 from __future__ import annotations
 
 import math
-from typing import Any
 
 import numpy as np
 
+from rotorlab.codegen.registry import ControllerEmitter, register_emitter
+from rotorlab.codegen.unit import Unit
 from rotorlab.errors import InvalidOptionError
-from rotorlab.laws.mpc import MPC
+from rotorlab.laws import MPC
 
-__all__ = ["MAX_NZ", "check_mpc", "mpc_iteration_cap", "mpc_safe_output", "mpc_signals", "mpc_step"]
+__all__ = ["MAX_NZ", "MPCEmitter", "check_mpc", "mpc_iteration_cap"]
 
 MAX_NZ = 100
 
@@ -89,26 +100,12 @@ def mpc_iteration_cap(H: np.ndarray) -> int:
     return max(10, math.ceil(math.sqrt(kappa) * (2.0 * math.log(1e10) + math.log1p(kappa))))
 
 
-def mpc_safe_output(law: MPC) -> np.ndarray:
-    """``u_eq`` plus the zero move clipped to the input bounds."""
-    d = law.design
-    return np.asarray(law.u_eq, dtype=float) + np.clip(np.zeros(d.ninputs), d.u_min, d.u_max)
-
-
-def mpc_signals(law: MPC) -> tuple[list[str], list[str], list[str]]:
-    """Names of the state (estimate), the tracked references and the commands."""
-    d = law.design
-    return list(d.augmented.states), [f"{t} reference" for t in d.tracked], list(d.sys.inputs)
-
-
 def _finite_rows(v: np.ndarray) -> np.ndarray:
     return np.where(np.isfinite(v), v, 0.0)
 
 
-def mpc_step(unit: Any, law: MPC) -> list[str]:
-    """Emit the MPC functions into ``unit`` and return the public step's body."""
-    from rotorlab.codegen.generator import _func
-
+def _emit(unit: Unit, law: MPC, c: str) -> str:
+    """Emit the MPC functions into ``unit`` (names prefixed ``c``); return the step's name."""
     check_mpc(law)
     P, S = unit.P, f"{unit.P}_scalar"
     Z = f"{P.upper()}_ZERO"
@@ -119,11 +116,17 @@ def mpc_step(unit: Any, law: MPC) -> list[str]:
     nt = n + m
     tg = d.target
     x_eq = np.asarray(law.x_eq, dtype=float)
-    Mxu = np.asarray(law._Mxu, dtype=float)
-    c0 = np.asarray(law._c, dtype=float)
+    # the QP vectors [f; upper; lower] = M theta + c, theta = (x - x_r, x_r, u_r, u_prev),
+    # as M_xu (x - x_eq, u_prev) + M_r (x_r, u_r) + c (the split of MPC.__post_init__)
+    Mq = np.asarray(cq.M, dtype=float)
+    c0 = np.asarray(cq.c, dtype=float)
+    W = np.hstack([Mq[:, :n], Mq[:, 2 * n + m :]])
+    Mr_ = np.hstack([Mq[:, n : 2 * n] - Mq[:, :n], Mq[:, 2 * n : 2 * n + m]])
+    tidx = d.sys.output_index(list(d.tracked))
+    u_eq = np.asarray(law.u_eq, dtype=float)
+    y_eq = d.sys.C[tidx] @ x_eq + d.sys.D[tidx] @ u_eq
     fin = np.isfinite(c0)
     hi_fin, lo_fin = fin[nz : 2 * nz], fin[2 * nz : 3 * nz]
-    W = np.hstack([Mxu[:, :n], Mxu[:, n + nd :]])  # the disturbance columns are zero
     ev = np.linalg.eigvalsh(cq.H)
     L, mu = float(ev[-1]), float(ev[0])
     beta = (math.sqrt(L) - math.sqrt(mu)) / (math.sqrt(L) + math.sqrt(mu))
@@ -134,31 +137,31 @@ def mpc_step(unit: Any, law: MPC) -> list[str]:
     primal_tol = tol if unit.scalar == "double" else max(tol, 1e-5)
     dual_tol = max(1e-12, 100.0 * float(eps) * (L / mu))
 
-    Zy = unit.param("m_Zy", tg.Zy, "target (x_r, u_r) from r - y_eq") if q else ""
-    yeq = unit.param("m_yeq", law._y_eq, "y_eq of the tracked outputs") if q else ""
-    Zd = unit.param("m_Zd", tg.Zd, "target from the disturbance estimate") if nd else ""
-    Wp = unit.param("m_Mxu", W, "QP vectors from (x, u_prev), rows f, upper, lower")
-    Mr = unit.param("m_Mr", law._Mr, "QP vectors from the target (x_r, u_r)")
-    c0p = unit.param("m_c0", _finite_rows(c0), "QP vectors constant part c")
-    xeq = unit.param("m_xeq", x_eq, "x_eq") if np.any(x_eq != 0.0) else ""
-    H = unit.param("m_H", cq.H, "QP Hessian H (row-major)")
-    ueq = unit.param("m_ueq", law.u_eq, "u_eq") if np.any(law.u_eq != 0.0) else ""
+    Zy = unit.param(f"{c}m_Zy", tg.Zy, "target (x_r, u_r) from r - y_eq") if q else ""
+    yeq = unit.param(f"{c}m_yeq", y_eq, "y_eq of the tracked outputs") if q else ""
+    Zd = unit.param(f"{c}m_Zd", tg.Zd, "target from the disturbance estimate") if nd else ""
+    Wp = unit.param(f"{c}m_Mxu", W, "QP vectors from (x, u_prev), rows f, upper, lower")
+    Mr = unit.param(f"{c}m_Mr", Mr_, "QP vectors from the target (x_r, u_r)")
+    c0p = unit.param(f"{c}m_c0", _finite_rows(c0), "QP vectors constant part c")
+    xeq = unit.param(f"{c}m_xeq", x_eq, "x_eq") if np.any(x_eq != 0.0) else ""
+    H = unit.param(f"{c}m_H", cq.H, "QP Hessian H (row-major)")
+    ueq = unit.param(f"{c}m_ueq", u_eq, "u_eq") if np.any(u_eq != 0.0) else ""
     flags_needed = not (np.all(hi_fin) and np.all(lo_fin))
     hlo = (
-        unit.param("m_haslo", lo_fin.astype(float), "1 where z has a lower bound")
+        unit.param(f"{c}m_haslo", lo_fin.astype(float), "1 where z has a lower bound")
         if flags_needed
         else ""
     )
     hhi = (
-        unit.param("m_hashi", hi_fin.astype(float), "1 where z has an upper bound")
+        unit.param(f"{c}m_hashi", hi_fin.astype(float), "1 where z has an upper bound")
         if flags_needed
         else ""
     )
-    up = unit.state("m_uprev", m, "last command u - u_eq (deviation)")
-    zs = unit.state("m_z", nz, "last QP solution (warm start)")
-    act = unit.state("m_act", nz, "last working set: -1 lower, +1 upper, 0 free")
-    unit.state("qp_iter", 1, "QP iterations of the last step (0: warm start exact)", 0, "int")
-    unit.state("qp_status", 1, "0 exact KKT point, 1 iteration cap reached", 0, "int")
+    up = unit.state(f"{c}m_uprev", m, "last command u - u_eq (deviation)")
+    zs = unit.state(f"{c}m_z", nz, "last QP solution (warm start)")
+    act = unit.state(f"{c}m_act", nz, "last working set: -1 lower, +1 upper, 0 free")
+    unit.state(f"{c}qp_iter", 1, "QP iterations of the last step (0: warm start exact)", 0, "int")
+    unit.state(f"{c}qp_status", 1, "0 exact KKT point, 1 iteration cap reached", 0, "int")
 
     def has_lo(i: str) -> str:
         return f"{hlo}[{i}] != {Z} && " if flags_needed else ""
@@ -234,9 +237,8 @@ def mpc_step(unit: Any, law: MPC) -> list[str]:
         "}",
         "return 1;",
     ]
-    _func(
-        unit,
-        f"int {P}_m_polish(const int *act, const {S} *f, const {S} *lo, const {S} *hi, {S} *z)",
+    unit.func(
+        f"int {P}_{c}m_polish(const int *act, const {S} *f, const {S} *lo, const {S} *hi, {S} *z)",
         "exact solution on the working set act (-1 lower, +1 upper, 0 free); 1 if it is a KKT "
         "point to the tolerances, else 0 (z then undefined)",
         [
@@ -258,8 +260,8 @@ def mpc_step(unit: Any, law: MPC) -> list[str]:
         f"for (i = 0; i < {nz}; ++i) {{",
         f"    act[i] = {act}[i] < {Z} ? -1 : ({act}[i] > {Z} ? 1 : 0);",
         "}",
-        "s->qp_status = 0;",
-        f"if ({P}_m_polish(act, f, lo, hi, z)) {{ s->qp_iter = 0; return; }}",
+        f"s->{c}qp_status = 0;",
+        f"if ({P}_{c}m_polish(act, f, lo, hi, z)) {{ s->{c}qp_iter = 0; return; }}",
         "/* accelerated projected gradient from the clipped warm start */",
         f"for (i = 0; i < {nz}; ++i) {{",
         f"    t = {zs}[i];",
@@ -284,19 +286,18 @@ def mpc_step(unit: Any, law: MPC) -> list[str]:
         f"        yk[i] = zn[i] + {lit(beta)} * (zn[i] - z[i]);",
         "        z[i] = zn[i];",
         "    }",
-        f"    if (changed && {P}_m_polish(act, f, lo, hi, zn)) {{",
+        f"    if (changed && {P}_{c}m_polish(act, f, lo, hi, zn)) {{",
         f"        for (i = 0; i < {nz}; ++i) {{ z[i] = zn[i]; }}",
-        "        s->qp_iter = it;",
+        f"        s->{c}qp_iter = it;",
         "        return;",
         "    }",
         "}",
         "/* cap reached: the last projected-gradient iterate (feasible) */",
-        f"s->qp_iter = {maxit};",
-        "s->qp_status = 1;",
+        f"s->{c}qp_iter = {maxit};",
+        f"s->{c}qp_status = 1;",
     ]
-    _func(
-        unit,
-        f"void {P}_m_qp({P}_state *s, const {S} *f, const {S} *lo, const {S} *hi, "
+    unit.func(
+        f"void {P}_{c}m_qp({P}_state *s, const {S} *f, const {S} *lo, const {S} *hi, "
         f"{S} *z, int *act)",
         "box QP min 0.5 z'Hz + f'z, lo <= z <= hi: warm working set, then accelerated "
         "projected gradient with a polish whenever the clipped set changes",
@@ -338,7 +339,7 @@ def mpc_step(unit: Any, law: MPC) -> list[str]:
         unit.mv("=", "v", Wp, "w", 3 * nz, n + m),
         unit.mv("+", "v", Mr, "zt", 3 * nz, nt),
         f"for (i = 0; i < {3 * nz}; ++i) {{ v[i] = v[i] + {c0p}[i]; }}",
-        f"{P}_m_qp(s, v, v + {2 * nz}, v + {nz}, z, act);",
+        f"{P}_{c}m_qp(s, v, v + {2 * nz}, v + {nz}, z, act);",
         f"for (i = 0; i < {nz}; ++i) {{ {zs}[i] = z[i]; {act}[i] = ({S})act[i]; }}",
         f"for (i = 0; i < {m}; ++i) {{",
         f"    {up}[i] = z[i] + zt[{n} + i];",
@@ -346,9 +347,8 @@ def mpc_step(unit: Any, law: MPC) -> list[str]:
         "}",
         "return 0;",
     ]
-    _func(
-        unit,
-        f"int {P}_m_step({P}_state *s, const {S} *x, const {S} *r, {S} *u)",
+    unit.func(
+        f"int {P}_{c}m_step({P}_state *s, const {S} *x, const {S} *r, {S} *u)",
         "MPC step: target, QP vectors, box QP, u = u_eq + u_r + z[0..m); 1 (state "
         "untouched) if the unconstrained target violates the hard bounds",
         [
@@ -362,4 +362,34 @@ def mpc_step(unit: Any, law: MPC) -> list[str]:
         ],
         body,
     )
-    return ["#", f"if ({P}_m_step(s, y, r, u)) {{ {P}_fail(s, u, 3); return; }}"]
+    return f"{P}_{c}m_step"
+
+
+@register_emitter(MPC)
+class MPCEmitter(ControllerEmitter):
+    """The condensed box QP and its bounded-iteration solver (module docstring)."""
+
+    law: MPC
+    fault_code = 3  # the unconstrained target violates the hard bounds
+    top_prefix = ""  # on its own: s->m_z, s->qp_iter, ...; in an OutputFeedback s->c_m_z, ...
+
+    def signals(self) -> tuple[list[str], list[str], list[str]]:
+        """Names of the state (estimate), the tracked references and the commands."""
+        d = self.law.design
+        return list(d.augmented.states), [f"{t} reference" for t in d.tracked], list(d.sys.inputs)
+
+    def safe_output(self) -> np.ndarray:
+        """``u_eq`` plus the zero move clipped to the input bounds."""
+        d = self.law.design
+        return np.asarray(self.law.u_eq, dtype=float) + np.clip(
+            np.zeros(d.ninputs), d.u_min, d.u_max
+        )
+
+    def describe(self) -> str:
+        return f"MPC (condensed box QP, horizon {self.law.design.horizon})"
+
+    def controller(self, unit: Unit, c: str, measured: bool) -> str:
+        if measured:
+            raise InvalidOptionError("MPC has no integrators of measured outputs.")
+        step = _emit(unit, self.law, c)
+        return "if (" + step + "(s, {x}, {r}, {u})) {{ {fail} }}"

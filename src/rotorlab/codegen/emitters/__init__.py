@@ -1,0 +1,43 @@
+"""The C emitters of the runtime laws, one module per concept (importing registers them).
+
+=====================  ===============================================================
+module                 registers
+=====================  ===============================================================
+``state_feedback``     StateFeedback, IntegralStateFeedback
+``pid``                PID
+``estimators``         Observer, SteadyStateKalman, KalmanFilter
+``differentiator``     EncoderDifferentiator
+``nonlinear_kalman``   NonlinearPredictionKalman (model C from rotorlab.codegen.models)
+``filters``            MedianFilter, TiltCorrection
+``mpc``                MPC (condensed box QP)
+``tracking``           TrackingIntegral
+``output_feedback``    OutputFeedback (any registered controller, estimator, applied map)
+``actuators``          Saturation, RotorSaturation (OutputFeedback.applied)
+=====================  ===============================================================
+"""
+
+from rotorlab.codegen.emitters import (
+    actuators,
+    differentiator,
+    estimators,
+    filters,
+    mpc,
+    nonlinear_kalman,
+    output_feedback,
+    pid,
+    state_feedback,
+    tracking,
+)
+
+__all__ = [
+    "actuators",
+    "differentiator",
+    "estimators",
+    "filters",
+    "mpc",
+    "nonlinear_kalman",
+    "output_feedback",
+    "pid",
+    "state_feedback",
+    "tracking",
+]
