@@ -90,6 +90,7 @@ __all__ = [
     "build_controller",
     "campaign_metrics",
     "campaign_scenario",
+    "config_for",
     "course_report",
     "design_course_controllers",
     "load_config",
@@ -311,6 +312,12 @@ def load_config(path: str | Path | None = None) -> QuadCourseConfig:
     except ParameterError as exc:
         msg = str(exc)
         raise ParameterError(msg if msg.startswith(src) else f"{src}: {msg}") from None
+
+
+def config_for(course_file: str | Path | None) -> QuadCourseConfig:
+    """The shipped configuration, flown on the course of ``course_file`` if given."""
+    config = load_config()
+    return config if course_file is None else config.with_course(load_course(course_file))
 
 
 # ---------------------------------------------------------------------------- weights
@@ -763,9 +770,7 @@ def campaign_scenario(
     from rotorlab.campaign import Scenario as CampaignScenario
     from rotorlab.sim import RK4
 
-    config = load_config()
-    if course_file is not None:
-        config = config.with_course(load_course(course_file))
+    config = config_for(course_file)
     est = resolve_estimator(controller, estimator)
     d = design_course_controllers(config, reference)
     sim_model, law, ref, sensors, _ = _closed_loop(config, d, controller, est, reference)
@@ -929,9 +934,7 @@ class QuadCourseScenario:
         """Design, plan, fly and report; write files under ``out`` if given."""
         opts = check_options(self, options)
         note = progress if progress is not None else (lambda _msg: None)
-        config = load_config()
-        if opts["course"] is not None:
-            config = config.with_course(load_course(opts["course"]))
+        config = config_for(opts["course"])
         payload = config.payload_kg if opts["payload"] is None else float(opts["payload"])
         if not (math.isfinite(payload) and payload >= 0.0):
             raise ParameterError(f"the payload must be >= 0 kg, got {payload:g} kg.")
@@ -974,9 +977,7 @@ class QuadCourseScenario:
         if not (math.isfinite(payload) and payload >= 0.0):
             raise ParameterError(f"the payload bound must be >= 0 kg, got {payload:g} kg.")
         resolve_estimator(opts["controller"], opts["estimator"])
-        config = load_config()
-        if opts["course"] is not None:
-            config = config.with_course(load_course(opts["course"]))
+        config = config_for(opts["course"])
         model = Quadrotor6DOF.preset(config.preset)
         c, ref = opts["controller"], opts["reference"]
         return CampaignPlan(
@@ -1003,9 +1004,7 @@ class QuadCourseScenario:
                 "allocation; it has no C generator (it needs a Jacobian and Riccati step on "
                 "board): generate 'lqg' or 'lqi', or 'lqr' with --reference steps."
             )
-        config = load_config()
-        if opts["course"] is not None:
-            config = config.with_course(load_course(opts["course"]))
+        config = config_for(opts["course"])
         est = resolve_estimator(opts["controller"], opts["estimator"])
         payload = config.payload_kg if opts["payload"] is None else float(opts["payload"])
         design = design_course_controllers(config, opts["reference"])
