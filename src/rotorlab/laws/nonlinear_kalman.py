@@ -182,7 +182,7 @@ class NonlinearPredictionKalman:
         x, d = z[..., :n], z[..., n:]
         ua = np.asarray(u, dtype=float)
         if self._bias:
-            ua = ua.copy() if ua.ndim == 1 else np.array(ua)
+            ua = ua.copy()
             for j, ch in enumerate(self._bias):
                 ua[..., ch] = ua[..., ch] + d[..., j]
         f = self.model.f
