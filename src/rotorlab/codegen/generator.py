@@ -321,8 +321,9 @@ def generate_c(
         Any law type with a registered emitter (:func:`rotorlab.codegen.registered_kinds`:
         StateFeedback, IntegralStateFeedback, PID, TrackingIntegral, MPC (input bounds
         only, see :mod:`rotorlab.codegen.emitters.mpc`), Observer, SteadyStateKalman,
-        KalmanFilter, EncoderDifferentiator, NonlinearPredictionKalman (models with a C
-        emitter), OutputFeedback of those, MedianFilter, TiltCorrection) or
+        KalmanFilter, EncoderDifferentiator, NonlinearPredictionKalman,
+        ExtendedKalmanFilter and UnscentedKalmanFilter (models with a C emitter),
+        OutputFeedback of those, MedianFilter, TiltCorrection) or
         QuaternionHelpers. The Python object is the reference.
     name : str
         Prefix of the files, types and functions (sanitized; any text is safe).

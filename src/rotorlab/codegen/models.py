@@ -19,6 +19,9 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Any, TypeVar
 
+import sympy as sp
+from sympy.printing.c import C89CodePrinter
+
 from rotorlab.codegen.unit import Unit
 from rotorlab.errors import InvalidOptionError
 from rotorlab.models import Quadrotor6DOF
@@ -27,6 +30,8 @@ __all__ = [
     "ModelEmitter",
     "Quadrotor6DOFEmitter",
     "model_emitter_for",
+    "quadrotor_f_symbolic",
+    "quadrotor_parameter_values",
     "register_model_emitter",
     "registered_models",
 ]
@@ -53,6 +58,15 @@ class ModelEmitter:
 
     def rotor_inputs(self, unit: Unit) -> str | None:
         """Emit ``<name>(const S *f, S *u)``: inputs of the rotor thrusts (None: no mixer)."""
+        return None
+
+    def jacobian(self, unit: Unit) -> str | None:
+        """Emit ``static void <name>(const S *x, const S *u, S *A)``, ``A = ∂f/∂x (x, u)``
+        row-major (n x n), no disturbance; return ``<name>`` (None: no Jacobian emitter)."""
+        return None
+
+    def h_states(self) -> tuple[int, ...] | None:
+        """State indices ``idx`` with ``h(x, u) = x[idx]`` (None: h is not a selection)."""
         return None
 
 
@@ -129,6 +143,12 @@ class Quadrotor6DOFEmitter(ModelEmitter):
         unit.includes.add("math.h")
         return name
 
+    def jacobian(self, unit: Unit) -> str:
+        return _quadrotor_jacobian(self.model, unit)
+
+    def h_states(self) -> tuple[int, ...]:
+        return (0, 1, 2, 6, 7, 8)  # Quadrotor6DOF.h: (x, y, z, phi, theta, psi)
+
     def rotor_thrusts(self, unit: Unit) -> str:
         pp = self.model.params
         name, new = unit.shared(("Quadrotor6DOF.inputs_to_rotor_thrusts", pp), "rotor_thrusts")
@@ -168,3 +188,123 @@ class Quadrotor6DOFEmitter(ModelEmitter):
                 ],
             )
         return name
+
+
+# ---------------------------------------------------------------- Jacobians (sympy)
+class _C89Printer(C89CodePrinter):
+    """sympy's C89 printer with names mapped (states, inputs, parameter literals), integer
+    powers written as products and numbers through the unit's literal helper."""
+
+    def __init__(self, names: dict[str, str], lit: Callable[[float], str]) -> None:
+        super().__init__()
+        self._names = names
+        self._lit = lit
+
+    def _print_Symbol(self, expr: Any) -> str:
+        return self._names.get(expr.name, expr.name)
+
+    def _print_Integer(self, expr: Any) -> str:
+        return self._lit(float(expr))
+
+    def _print_Rational(self, expr: Any) -> str:
+        return f"({self._lit(float(expr.p))} / {self._lit(float(expr.q))})"
+
+    def _print_Float(self, expr: Any) -> str:  # pragma: no cover - no floats are built
+        return self._lit(float(expr))
+
+    def _print_Pow(self, expr: Any) -> str:
+        base, ex = expr.as_base_exp()
+        if not ex.is_Integer:
+            raise ValueError(f"only integer powers are emitted, got {expr}.")
+        k = int(ex)
+        b = self.parenthesize(base, 100)  # always parenthesized (a product)
+        prod = " * ".join([b] * abs(k))
+        return f"({prod})" if k > 0 else f"({self._lit(1.0)} / ({prod}))"
+
+
+def quadrotor_f_symbolic() -> tuple[Any, Any, Any]:
+    """``(f, x, u)``: Quadrotor6DOF.f without disturbance as sympy expressions, in the
+    NumPy code's terms (parameters ``invm = 1/m``, ``drag``, ``g``, ``dyz = Iyy - Izz``,
+    ``dzx = Izz - Ixx``, ``dxy = Ixx - Iyy``, ``ixx``, ``iyy``, ``izz`` as symbols)."""
+    x = sp.symbols("x0:12", real=True)
+    u = sp.symbols("u0:4", real=True)
+    invm, drag, g, dyz, dzx, dxy, ixx, iyy, izz = sp.symbols(
+        "invm drag g dyz dzx dxy ixx iyy izz", real=True
+    )
+    sph, cph = sp.sin(x[6]), sp.cos(x[6])
+    sth, cth = sp.sin(x[7]), sp.cos(x[7])
+    sps, cps = sp.sin(x[8]), sp.cos(x[8])
+    a = u[0] * invm
+    s = x[10] * sph + x[11] * cph
+    f = sp.Matrix(
+        [
+            x[3],
+            x[4],
+            x[5],
+            a * (cps * sth * cph + sps * sph) + (-drag * x[3]) * invm,
+            a * (sps * sth * cph - cps * sph) + (-drag * x[4]) * invm,
+            a * (cth * cph) + (-drag * x[5]) * invm - g,
+            x[9] + s * (sth / cth),
+            x[10] * cph - x[11] * sph,
+            s / cth,
+            (dyz * x[10] * x[11] + u[1]) / ixx,
+            (dzx * x[11] * x[9] + u[2]) / iyy,
+            (dxy * x[9] * x[10] + u[3]) / izz,
+        ]
+    )
+    return f, sp.Matrix(x), sp.Matrix(u)
+
+
+def quadrotor_parameter_values(pp: Any) -> dict[str, float]:
+    """Values of the parameter symbols of :func:`quadrotor_f_symbolic` (as the NumPy code)."""
+    return {
+        "invm": 1.0 / pp.m,
+        "drag": pp.drag,
+        "g": pp.g,
+        "dyz": pp.Iyy - pp.Izz,
+        "dzx": pp.Izz - pp.Ixx,
+        "dxy": pp.Ixx - pp.Iyy,
+        "ixx": pp.Ixx,
+        "iyy": pp.Iyy,
+        "izz": pp.Izz,
+    }
+
+
+_QUAD_JACOBIAN: list[Any] = []
+
+
+def _quadrotor_jacobian_cse() -> tuple[list[tuple[Any, Any]], list[Any]]:
+    """(common subexpressions, the 144 entries of ∂f/∂x row-major), computed once."""
+    if not _QUAD_JACOBIAN:
+        f, x, _ = quadrotor_f_symbolic()
+        J = f.jacobian(x)
+        temps = sp.numbered_symbols("t")
+        _QUAD_JACOBIAN.extend(sp.cse(list(J), symbols=temps, optimizations=None))
+    subs, entries = _QUAD_JACOBIAN
+    return subs, entries
+
+
+def _quadrotor_jacobian(model: Quadrotor6DOF, unit: Unit) -> str:
+    pp = model.params
+    name, new = unit.shared(("Quadrotor6DOF.jacobian", pp), "quadrotor_jacobian")
+    if not new:
+        return name
+    S = unit.S
+    names = {f"x{i}": f"x[{i}]" for i in range(12)}
+    names.update({f"u{i}": f"u[{i}]" for i in range(4)})
+    names.update({k: unit.lit(v) for k, v in quadrotor_parameter_values(pp).items()})
+    printer = _C89Printer(names, unit.lit)
+    subs, entries = _quadrotor_jacobian_cse()
+    body = [f"{t} = {printer.doprint(e)};" for t, e in subs]
+    for k, e in enumerate(entries):
+        rhs = unit.Z if e == 0 else printer.doprint(e)
+        body.append(f"A[{k}] = {rhs};")
+    unit.func(
+        f"void {name}(const {S} *x, const {S} *u, {S} *A)",
+        "A = df/dx (x, u) of Quadrotor6DOF.f without disturbance, row-major 12 x 12 "
+        "(sympy, from rotorlab.codegen.models.quadrotor_f_symbolic)",
+        [f"{S} {t};" for t, _ in subs],
+        body,
+    )
+    unit.includes.add("math.h")
+    return name

@@ -8,6 +8,8 @@ module                 registers
 ``estimators``         Observer, SteadyStateKalman, KalmanFilter
 ``differentiator``     EncoderDifferentiator
 ``nonlinear_kalman``   NonlinearPredictionKalman (model C from rotorlab.codegen.models)
+``ekf``                ExtendedKalmanFilter (model f and Jacobian C from codegen.models)
+``ukf``                UnscentedKalmanFilter (model f C from rotorlab.codegen.models)
 ``filters``            MedianFilter, TiltCorrection
 ``mpc``                MPC (condensed box QP)
 ``tracking``           TrackingIntegral
@@ -19,6 +21,7 @@ module                 registers
 from rotorlab.codegen.emitters import (
     actuators,
     differentiator,
+    ekf,
     estimators,
     filters,
     mpc,
@@ -27,11 +30,13 @@ from rotorlab.codegen.emitters import (
     pid,
     state_feedback,
     tracking,
+    ukf,
 )
 
 __all__ = [
     "actuators",
     "differentiator",
+    "ekf",
     "estimators",
     "filters",
     "mpc",
@@ -40,4 +45,5 @@ __all__ = [
     "pid",
     "state_feedback",
     "tracking",
+    "ukf",
 ]

@@ -23,16 +23,18 @@ from rotorlab.errors import InvalidOptionError
 from rotorlab.laws import NonlinearPredictionKalman
 from rotorlab.sim.integrators import RK4, Euler, substeps
 
-__all__ = ["NonlinearPredictionKalmanEmitter"]
+__all__ = ["INTEGRATOR_SUBSTEPS", "NonlinearPredictionKalmanEmitter"]
 
 # (unit, f, n, h) -> statements advancing the local xk by one substep h (locals k1..k4, xt)
 _Substep = Callable[[Unit, str, int, float], list[str]]
-_INTEGRATORS: dict[type, _Substep] = {}
+#: One substep of each supported integrator, in the order of rotorlab.sim.integrators
+#: (shared by the nonlinear-prediction filter, the EKF and the UKF emitters).
+INTEGRATOR_SUBSTEPS: dict[type, _Substep] = {}
 
 
 def _register_integrator(t: type) -> Callable[[_Substep], _Substep]:
     def deco(fn: _Substep) -> _Substep:
-        _INTEGRATORS[t] = fn
+        INTEGRATOR_SUBSTEPS[t] = fn
         return fn
 
     return deco
@@ -88,11 +90,11 @@ class NonlinearPredictionKalmanEmitter(EstimatorEmitter):
         est = self.law
         S, P = unit.S, unit.P
         integ = est.integrator
-        substep = _INTEGRATORS.get(type(integ))
+        substep = INTEGRATOR_SUBSTEPS.get(type(integ))
         if substep is None:
             raise InvalidOptionError(
                 f"the C of NonlinearPredictionKalman integrates with "
-                f"{', '.join(t.__name__ for t in _INTEGRATORS)}; its integrator is "
+                f"{', '.join(t.__name__ for t in INTEGRATOR_SUBSTEPS)}; its integrator is "
                 f"{type(integ).__name__} (use RK4(dt=...) or Euler(dt=...))."
             )
         f = model_emitter_for(est.model, "NonlinearPredictionKalman").rhs(unit)
