@@ -15,6 +15,7 @@ from hypothesis import strategies as st
 from scipy.optimize import linear_sum_assignment
 
 from rotorlab.design import acker, faster_poles, observer_gain, place, poles_on_arc
+from rotorlab.design.placement import _mp_pole_errors, _tolerances
 from rotorlab.errors import (
     InvalidOptionError,
     NonFiniteError,
@@ -89,11 +90,20 @@ def test_place_matches_python_control_and_places_the_poles(case):
     except PolePlacementError:
         # place() refuses only when the achieved poles are really off: the oracle's K
         # (the same algorithm) must then miss by more than the documented 1e-6 * scale.
-        lam = np.linalg.eigvals(A - B @ K_ref)
-        scale = max(1.0, np.linalg.norm(A, 2), np.linalg.norm(B @ K_ref, 2))
-        assert _matched_error(lam, p) > 1e-6 * scale
+        # Issue 19: judged on the exact eigenvalues of A - B K (256-bit), not numpy's.
+        err, _ = _mp_pole_errors(A, B, np.asarray(K_ref), np.asarray(p, dtype=complex))
+        _, allowed = _tolerances(A, B, np.asarray(K_ref), np.asarray(p, dtype=complex))
+        assert np.any(err > allowed)
         return
     assert K.shape == (m, n)
+    if m == 1 and not np.allclose(K, K_ref, rtol=0, atol=1e-10 * np.linalg.norm(K_ref)):
+        # Issue 19: for one input place() swaps in the 256-bit Ackermann gain when the
+        # oracle's gain misses 1e-6 * scale; it must then place the poles at least as well.
+        pc = np.asarray(p, dtype=complex)
+        assert np.max(_mp_pole_errors(A, B, K, pc)[0]) <= np.max(
+            _mp_pole_errors(A, B, np.asarray(K_ref), pc)[0]
+        )
+        return
     # Same algorithm on the same pole order: equal up to round-off (1e-10 relative).
     np.testing.assert_allclose(K, K_ref, rtol=0, atol=1e-10 * np.linalg.norm(K_ref))
     _check_placed(A - B @ K, p)

@@ -2,6 +2,13 @@
 
 Each helper turns user input into a float array of a known shape, or raises a
 rotorlab error whose message names the argument and the fix.
+
+Complex input is never cast to real (NumPy's ``dtype=float`` would drop the imaginary
+part, with at most a warning): :func:`real_array` raises
+:class:`~rotorlab.errors.ParameterError` naming the argument when an entry has a
+nonzero imaginary part. ParameterError, not DimensionError: the shape is fine, the
+value is of the wrong kind (a complex number where a real one is required). A complex
+array whose imaginary parts are all exactly zero loses nothing and is accepted.
 """
 
 from __future__ import annotations
@@ -11,7 +18,13 @@ from collections.abc import Iterable
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from rotorlab.errors import DimensionError, InvalidNamesError, InvalidTimeStepError, NonFiniteError
+from rotorlab.errors import (
+    DimensionError,
+    InvalidNamesError,
+    InvalidTimeStepError,
+    NonFiniteError,
+    ParameterError,
+)
 
 __all__ = [
     "as_matrix",
@@ -20,6 +33,7 @@ __all__ = [
     "check_finite",
     "frozen",
     "make_names",
+    "real_array",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -35,6 +49,22 @@ def check_finite(name: str, a: np.ndarray) -> None:
         )
 
 
+def real_array(name: str, value: ArrayLike) -> FloatArray:
+    """``np.array(value, dtype=float)``, but refusing complex entries (module docstring)."""
+    a = np.asarray(value)
+    if np.iscomplexobj(a):
+        if np.any(a.imag != 0):  # (np.argwhere finds nothing in a 0-d array)
+            idx = tuple(int(i) for i in np.argwhere(a.imag != 0)[0]) if a.ndim else ()
+            where = f"{name}[{', '.join(map(str, idx))}]" if idx else name
+            raise ParameterError(
+                f"{name} must be real, but it has complex entries (e.g. {where} = "
+                f"{complex(a[idx]):.6g}); rotorlab does not drop imaginary parts. Pass a real "
+                f"array (take {name}.real yourself only if the imaginary part is round-off)."
+            )
+        a = a.real
+    return np.array(a, dtype=float)
+
+
 def frozen(a: np.ndarray) -> np.ndarray:
     """Return ``a`` marked read-only (shared by frozen result objects)."""
     a.setflags(write=False)
@@ -47,7 +77,7 @@ def as_matrix(name: str, value: ArrayLike, shape: tuple[int | None, int | None])
     A scalar is accepted for a 1 x 1 (or unconstrained) shape. A 1-D array is not
     silently reshaped: its orientation is ambiguous, so the caller must say it.
     """
-    a = np.array(value, dtype=float)
+    a = real_array(name, value)
     if a.ndim == 0:
         a = a.reshape(1, 1)
     if a.ndim != 2:
@@ -64,7 +94,7 @@ def as_matrix(name: str, value: ArrayLike, shape: tuple[int | None, int | None])
 
 def as_vector(name: str, value: ArrayLike, size: int | None = None) -> FloatArray:
     """Convert to a finite 1-D float array (a scalar becomes a length-1 vector)."""
-    a = np.atleast_1d(np.array(value, dtype=float))
+    a = np.atleast_1d(real_array(name, value))
     if a.ndim != 1:
         raise DimensionError(f"{name} must be a 1-D vector, got shape {a.shape}.")
     if size is not None and a.shape[0] != size:

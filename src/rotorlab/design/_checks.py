@@ -9,6 +9,8 @@ symmetric float matrix and its eigendecomposition, or raises:
   for a 1 x 1 weight; a 1-D array is refused (is it a diagonal? a row?), the message
   says to write ``np.diag([...])``.
 - :class:`~rotorlab.errors.NonFiniteError` for NaN / inf.
+- :class:`~rotorlab.errors.ParameterError` for a complex entry (never cast to real; see
+  :func:`rotorlab._arrays.real_array`).
 - :class:`~rotorlab.errors.InvalidWeightError` when the matrix is not symmetric to a
   relative tolerance of ``1e-10`` (largest |M - M^T| entry over the largest |M| entry;
   below that the asymmetry is round-off and the matrix is symmetrized), not positive
@@ -36,9 +38,13 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike
 
-from rotorlab._arrays import check_finite, frozen
+from rotorlab._arrays import check_finite, frozen, real_array
 from rotorlab.errors import DimensionError, InvalidWeightError
-from rotorlab.linear.analysis import controllability, is_stable_eigenvalue
+from rotorlab.linear.analysis import (
+    controllability,
+    is_stable_eigenvalue,
+    stability_margin,
+)
 from rotorlab.linear.statespace import StateSpace
 
 __all__ = [
@@ -46,7 +52,9 @@ __all__ = [
     "check_system",
     "cross_matrix",
     "format_modes",
+    "mode_margin",
     "mode_states",
+    "problem_margin",
     "psd_factor",
     "require_semidefinite",
     "result_array",
@@ -100,7 +108,7 @@ def check_system(func: str, sys: object, *, need_inputs: bool = True) -> StateSp
 
 
 def _as_square(name: str, value: ArrayLike, n: int, what: str) -> np.ndarray:
-    a = np.array(value, dtype=float)
+    a = real_array(name, value)
     if a.ndim == 0:
         if n != 1:
             raise DimensionError(
@@ -178,7 +186,7 @@ def require_semidefinite(name: str, w: Weight, *, what: str, fix: str) -> None:
 
 def cross_matrix(name: str, value: ArrayLike, rows: int, cols: int, what: str) -> np.ndarray:
     """Validate a cross weight / cross covariance of shape (rows, cols), 2-D only."""
-    a = np.array(value, dtype=float)
+    a = real_array(name, value)
     if a.ndim == 0 and rows == cols == 1:
         a = a.reshape(1, 1)
     if a.ndim != 2:
@@ -210,13 +218,36 @@ def result_array(
     return frozen(a)
 
 
-def stability_region(dt: float | None) -> str:
-    """How the stability boundary is said in messages."""
+def stability_region(dt: float | None, margin: float | None = None) -> str:
+    """How the stability boundary is said in messages (with the numerical margin used)."""
+    if margin is None:
+        return (
+            "not in the open left half-plane (Re >= 0)"
+            if dt is None
+            else "not strictly inside the unit circle (|z| >= 1)"
+        )
     return (
-        "not in the open left half-plane (Re >= 0)"
+        f"not in the open left half-plane by the numerical margin (Re >= -{margin:.3g})"
         if dt is None
-        else "not strictly inside the unit circle (|z| >= 1)"
+        else f"not strictly inside the unit circle by the numerical margin "
+        f"(|z| >= 1 - {margin:.3g})"
     )
+
+
+def problem_margin(
+    lam: np.ndarray, dt: float | None, scale: float, condition: np.ndarray | None = None
+) -> float:
+    """Largest stability margin used for ``lam`` at this scale (for messages)."""
+    m = stability_margin(lam, dt, scale, condition)
+    return float(np.max(m)) if m.size else 0.0
+
+
+def mode_margin(A: np.ndarray, modes: np.ndarray, dt: float | None) -> float:
+    """The margin :func:`unstable_uncontrollable_modes` used for ``modes`` of A (messages)."""
+    lam, V = np.linalg.eig(A)
+    kappa = _kappa(V)
+    near = np.argmin(np.abs(modes[:, None] - lam[None, :]), axis=1)
+    return problem_margin(modes, dt, float(np.linalg.norm(A, 2)), kappa[near])
 
 
 def format_modes(modes: np.ndarray) -> str:
@@ -233,20 +264,43 @@ def format_modes(modes: np.ndarray) -> str:
 def unstable_uncontrollable_modes(A: np.ndarray, B: np.ndarray, dt: float | None) -> np.ndarray:
     """Eigenvalues of A, not strictly stable, that B cannot move (PBH); empty if none.
 
+    "Strictly stable" uses the round-off margin of
+    :func:`rotorlab.linear.is_stable_eigenvalue` relative to ``||A||_2`` and to each
+    eigenvalue's condition number (``100 eps ||A|| kappa``), not the absolute 1e-10: a
+    lightly damped mode at Re = -5e-13 of a unit-scale A is stable, a mode on the axis
+    computed as Re = -1e-16 is not.
+
     One ``eig`` of A decides the common case; doubtful modes go to the full PBH test of
     :func:`rotorlab.linear.controllability` (see the module docstring).
     """
     n = A.shape[0]
     lam, V = np.linalg.eig(A)
-    bad = ~is_stable_eigenvalue(lam, dt)
+    kappa = _kappa(V)
+    scale = float(np.linalg.norm(A, 2))
+    bad = ~is_stable_eigenvalue(lam, dt, scale=scale, condition=kappa)
     if not np.any(bad):
         return np.zeros(0, dtype=complex)
     if B.shape[1] == 0 or not np.any(B):
         return lam[bad]
     if _screen_passes(lam, V, B, bad, n):
         return np.zeros(0, dtype=complex)
-    report = controllability(StateSpace(A, B, dt=dt))
-    return np.asarray(report.unstable_modes)
+    modes = np.asarray(controllability(StateSpace(A, B, dt=dt)).modes)
+    # each PBH mode takes the condition number of the nearest eigenvalue of A
+    if not modes.size:
+        return np.zeros(0, dtype=complex)
+    near = np.argmin(np.abs(modes[:, None] - lam[None, :]), axis=1)
+    return modes[~is_stable_eigenvalue(modes, dt, scale=scale, condition=kappa[near])]
+
+
+def _kappa(V: np.ndarray) -> np.ndarray:
+    """Eigenvalue condition numbers from eig's right eigenvectors (inf if V is singular)."""
+    with np.errstate(all="ignore"):
+        try:
+            W = np.linalg.inv(V)  # rows: left eigenvectors with y^H x = 1
+        except np.linalg.LinAlgError:
+            return np.full(V.shape[1], np.inf)
+        kappa = np.linalg.norm(V, axis=0) * np.linalg.norm(W, axis=1)
+    return np.where(np.isfinite(kappa), kappa, np.inf)
 
 
 def _screen_passes(lam: np.ndarray, V: np.ndarray, B: np.ndarray, bad: np.ndarray, n: int) -> bool:

@@ -39,7 +39,9 @@ from rotorlab.design._checks import (
     check_system,
     cross_matrix,
     format_modes,
+    mode_margin,
     mode_states,
+    problem_margin,
     psd_factor,
     require_semidefinite,
     result_array,
@@ -56,7 +58,7 @@ from rotorlab.errors import (
     NotStabilizableError,
     RiccatiError,
 )
-from rotorlab.linear.analysis import is_stable_eigenvalue
+from rotorlab.linear.analysis import eigenvalue_condition, is_stable_eigenvalue
 from rotorlab.linear.augment import with_integral_action
 from rotorlab.linear.statespace import StateSpace
 
@@ -329,18 +331,23 @@ def riccati(
             + np.linalg.norm(cross) * np.linalg.norm(K)
         )
     residual = float(np.linalg.norm(res) / scale) if scale > 0 else 0.0
-    poles = np.linalg.eigvals(A - B @ K)
+    poles, kappa = eigenvalue_condition(A - B @ K)
     if not np.isfinite(residual) or residual > RESIDUAL_RTOL:
         raise RiccatiError(
             f"the {what} Riccati solution does not satisfy its equation: relative residual "
             f"{residual:.3g} > {RESIDUAL_RTOL:g}; the problem is numerically ill-conditioned: "
             "rescale the states and weights to similar magnitudes."
         )
-    stable = is_stable_eigenvalue(poles, dt)
+    # Round-off margin of each closed-loop eigenvalue, 100 eps ||A - B K|| kappa (see
+    # rotorlab.linear.analysis), not absolute: CAREX #14's -5e-13 +- 1j is stable.
+    size = float(np.linalg.norm(A - B @ K, 2))
+    stable = is_stable_eigenvalue(poles, dt, scale=size, condition=kappa)
     if not np.all(stable):
+        margin = problem_margin(poles[~stable], dt, size, kappa[~stable])
         raise RiccatiError(
             f"the {what} Riccati solver returned a non-stabilizing solution: closed-loop "
-            f"eigenvalue(s) {format_modes(poles[~stable])} are {stability_region(dt)}; the "
+            f"eigenvalue(s) {format_modes(poles[~stable])} are "
+            f"{stability_region(dt, margin)}; the "
             "problem is numerically ill-conditioned (modes very close to the stability "
             "boundary, or weights of very different magnitudes): rescale, or move those modes."
         )
@@ -362,10 +369,12 @@ def _check_lqr_pair(sys: StateSpace, q: Weight, r: Weight, N: np.ndarray | None)
     A, B, dt = sys.A, sys.B, sys.dt
     modes = unstable_uncontrollable_modes(A, B, dt)
     if modes.size:
+        margin = mode_margin(A, modes, dt)
         raise NotStabilizableError(
             f"(A, B) is not stabilizable: the eigenvalue(s) {format_modes(modes)} of A are "
-            f"{stability_region(dt)} and no input moves them (PBH test), so no state feedback "
-            "can stabilize them and the Riccati equation has no stabilizing solution. Remedy: "
+            f"{stability_region(dt, margin)} and no input moves them (PBH test), so no state "
+            "feedback can stabilize them and the Riccati equation has no stabilizing solution. "
+            "Remedy: "
             "add an actuator that reaches these modes (a column of B), or remove the "
             "uncontrollable unstable states from the model if they are not physical."
         )
@@ -388,9 +397,10 @@ def _check_lqr_pair(sys: StateSpace, q: Weight, r: Weight, N: np.ndarray | None)
     modes = unstable_uncontrollable_modes(Ae.T, F.T, dt)
     if modes.size:
         states = sorted({s for lam in modes for s in mode_states(Ae, F, lam, sys.states)})
+        margin = mode_margin(Ae.T, modes, dt)
         raise NotDetectableError(
             f"{label} is not detectable: the mode(s) {format_modes(modes)} are "
-            f"{stability_region(dt)} and the state weight does not see them, so the "
+            f"{stability_region(dt, margin)} and the state weight does not see them, so the "
             "optimal control would leave them unstable at zero cost (no stabilizing optimum). "
             f"Remedy: weight those states in Q (give positive weight to {states}, e.g. raise "
             "their diagonal entries of Q)."

@@ -22,12 +22,22 @@ Validation, in this order, each failure raising :class:`PolePlacementError` (or
    ``acker`` has no such limit);
 3. (A, B) is controllable (PBH test of :func:`rotorlab.linear.controllability`);
    for observers (C, A) is observable;
-4. after the gain is computed, the achieved eigenvalues are matched one to one with
-   the requested ones and must agree to ``tol_k * max(1, ||A||_2, ||B K||_2)`` where
-   ``tol_1 = 1e-6`` for a simple pole and ``tol_k = 1e-6 ** (1 / k)`` for a pole
-   requested ``k`` times (a k-fold eigenvalue is only computable to about the k-th
-   root of the perturbation). Larger errors mean the placement is too ill-conditioned
-   to trust.
+4. after the gain is computed, the achieved poles, i.e. the exact eigenvalues of the
+   float matrix ``A - B K`` (numpy's eigenvalues of it can be off by O(1) for an
+   ill-conditioned closed loop, both ways), are matched one to one with the requested
+   ones. They are decided by a float eigendecomposition with eigenvalue condition
+   numbers when that proves the answer, else in 256-bit arithmetic (mpmath: the
+   characteristic polynomial of ``A - B K`` and its roots). With
+   ``s = max(||A||_2, max|p|)`` and, for a pole requested ``k`` times,
+   ``t_k = 1e-6 ** (1 / k)`` (a k-fold eigenvalue moves by about the k-th root of a
+   perturbation), a pole is placed when its error is at most
+   ``min(t_k * max(s, ||B K||_2), c_k * s)`` with ``c_k = 1e-3 ** (1 / k)``: never more
+   than 0.1 % of the problem's scale, however large the gain. For a single input the
+   gain is unique: if the first gain misses ``t_k * s``, the same gain is recomputed by
+   Ackermann's formula in 256-bit arithmetic and correctly rounded (the best float
+   gain there is) and the better one is kept, so :func:`place` and :func:`acker` return
+   the same answer on ill-conditioned single-input problems (integrator chains, 10-18
+   states). Larger errors raise: no double-precision gain places those poles.
 """
 
 from __future__ import annotations
@@ -37,6 +47,7 @@ from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
+import scipy.linalg
 import scipy.optimize
 from numpy.typing import ArrayLike
 
@@ -65,6 +76,7 @@ _METHODS: tuple[str, ...] = ("YT", "KNV0")
 
 _CONJ_RTOL = 1e-9
 _VERIFY_TOL = 1e-6
+_CAP_TOL = 1e-3
 
 
 # ---------------------------------------------------------------------------- gains
@@ -81,7 +93,10 @@ def place(sys: StateSpace, poles: ArrayLike, *, method: PlacementMethod = "YT") 
     method : {"YT", "KNV0"}
         Robust eigenstructure assignment of :func:`scipy.signal.place_poles`: Tits-Yang
         (default, also python-control's ``place``) or Kautsky-Nichols-Van Dooren method
-        0 (real poles only). For a single input the gain is unique and both agree.
+        0 (real poles only). For a single input the gain is unique and both agree;
+        when their gain misses the poles (ill-conditioned, e.g. long integrator
+        chains), the 256-bit Ackermann gain of :func:`acker` is used instead (module
+        docstring, item 4), so for one input ``place`` and ``acker`` are equally good.
         The robustness iteration may stop before its own tolerance is met; that is not
         an error (the poles are still placed) and its warning is not passed on: the
         achieved poles are verified instead.
@@ -142,8 +157,11 @@ def acker(sys: StateSpace, poles: ArrayLike) -> np.ndarray:
     ``K = [0 ... 0 1] ctrb(A, B)^-1 phi(A)`` with ``phi`` the monic polynomial whose
     roots are ``poles``, so ``eig(A - B K) = poles`` for the law ``u = -K x``. Unlike
     :func:`place`, repeated poles are allowed (the closed loop gets a Jordan block).
-    Ackermann's formula is numerically poor for more than a handful of states (it
-    inverts the controllability matrix); prefer :func:`place` there.
+    In double precision Ackermann's formula is numerically poor for more than a handful
+    of states (it inverts the controllability matrix), so when its gain misses the
+    poles (module docstring, item 4) it is recomputed in 256-bit arithmetic and
+    correctly rounded. Use :func:`acker` for repeated single-input poles, :func:`place`
+    otherwise; both return the best float gain for one input.
 
     Parameters
     ----------
@@ -179,9 +197,9 @@ def acker(sys: StateSpace, poles: ArrayLike) -> np.ndarray:
         phi = phi @ A + c * np.eye(n)
     ctrb_mat = np.hstack([np.linalg.matrix_power(A, k) @ B for k in range(n)])
     last_row = np.linalg.solve(ctrb_mat.T, np.eye(n)[:, -1])
-    K = (last_row @ phi).reshape(1, n)
-    _verify(A, B, K, p, _FEEDBACK)
-    return K
+    with np.errstate(all="ignore"):  # overflow here is caught by the check below
+        K = (last_row @ phi).reshape(1, n)
+    return _best_gain(A, B, K, p, _FEEDBACK, "Ackermann's formula in double precision")
 
 
 # ---------------------------------------------------------------------------- patterns
@@ -451,24 +469,259 @@ def _place_pair(
                 f"scipy.signal.place_poles failed for {kind.pair}: {exc}"
             ) from exc
     K = np.asarray(result.gain_matrix, dtype=float).reshape(m, n)
-    _verify(A, B, K, p, kind)
-    return K
+    return _best_gain(A, B, K, p, kind, f"scipy.signal.place_poles method {method!r}")
 
 
-def _verify(A: np.ndarray, B: np.ndarray, K: np.ndarray, p: np.ndarray, kind: _Kind) -> None:
-    """Raise if eig(A - B K) misses the request (tolerance in the module docstring)."""
-    achieved = np.linalg.eigvals(A - B @ K)
+# ---------------------------------------------------------------------------- verification
+# The achieved poles are the exact eigenvalues of the float matrix A - B K (the gain as
+# returned). numpy's eigenvalues of A - B K are only backward stable: for an
+# ill-conditioned closed loop they can be off by O(1) for a correct gain, and look right
+# for a wrong one. So: a float check with eigenvalue condition numbers decides the
+# well-conditioned case; anything else is decided in 256-bit arithmetic (mpmath): the
+# characteristic polynomial of A - B K (formed exactly from the float entries) and its
+# roots, which are the achieved poles to far better than the tolerance.
+_MP_PREC = 256
+_FIRST_ORDER_FRACTION = 0.1  # the float bound must be this small a part of the tolerance
+
+
+def _tolerances(A: np.ndarray, B: np.ndarray, K: np.ndarray, p: np.ndarray) -> tuple:
+    """(strict, accepted) allowed |achieved - requested| per pole (module docstring, item 4)."""
+    scale = max(float(np.linalg.norm(A, 2)) if A.size else 0.0, float(np.max(np.abs(p))))
+    if scale == 0.0:
+        scale = 1.0
+    k = _multiplicities(p)
+    strict = _VERIFY_TOL ** (1.0 / k) * scale
+    gain = float(np.linalg.norm(B @ K, 2)) if np.all(np.isfinite(K)) else np.inf
+    accepted = np.minimum(
+        _VERIFY_TOL ** (1.0 / k) * max(scale, gain), _CAP_TOL ** (1.0 / k) * scale
+    )
+    return strict, np.maximum(strict, accepted)
+
+
+def _matched_errors(achieved: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """One-to-one match achieved <-> requested minimizing the total distance."""
     cost = np.abs(achieved[:, None] - p[None, :])
     rows, cols = scipy.optimize.linear_sum_assignment(cost)
-    err = cost[rows, cols]
-    scale = max(1.0, float(np.linalg.norm(A, 2)), float(np.linalg.norm(B @ K, 2)))
-    tol = _VERIFY_TOL ** (1.0 / _multiplicities(p)[cols]) * scale
-    if np.any(err > tol):
-        i = int(np.argmax(err / tol))
-        raise PolePlacementError(
-            f"the computed {kind.gain} misses the requested pole {p[cols[i]]:.6g} by "
-            f"{err[i]:.3g} (allowed {tol[i]:.3g}): the placement is too ill-conditioned "
-            f"(nearly un{kind.prop} {kind.pair}, or poles far from those of A). Request "
-            f"poles closer to the open-loop ones, spread repeated poles apart, or use "
-            f"{kind.alternative}."
-        )
+    err = np.empty(p.size)
+    got = np.empty(p.size, dtype=complex)
+    err[cols] = cost[rows, cols]
+    got[cols] = achieved[rows]
+    return err, got
+
+
+def _float_check(
+    A: np.ndarray, B: np.ndarray, K: np.ndarray, p: np.ndarray, tol: np.ndarray
+) -> bool:
+    """True when float eigenvalues plus a first-order error bound prove every pole placed.
+
+    The eigenvalues numpy returns are exact for A - B K + E with ||E|| about
+    n eps (||A|| + ||B|| ||K||) (backward stability, including the rounding of B K);
+    a simple eigenvalue moves by at most its condition number times ||E|| (first order).
+    """
+    n = A.shape[0]
+    M = A - B @ K
+    try:
+        lam, vl, vr = scipy.linalg.eig(M, left=True, right=True)
+    except (np.linalg.LinAlgError, ValueError):
+        return False
+    if not np.all(np.isfinite(lam)):
+        return False
+    with np.errstate(divide="ignore"):
+        kappa = 1.0 / np.abs(np.sum(vl.conj() * vr, axis=0))  # unit vectors: 1 / |y^H x|
+    eps = np.finfo(float).eps
+    size = float(np.linalg.norm(A) + np.linalg.norm(B) * np.linalg.norm(K))
+    err, _ = _matched_errors(lam, p)
+    cost = np.abs(lam[:, None] - p[None, :])
+    rows, cols = scipy.optimize.linear_sum_assignment(cost)
+    bound = np.empty(p.size)
+    bound[cols] = kappa[rows] * 4.0 * n * eps * size
+    return bool(np.all(bound <= _FIRST_ORDER_FRACTION * tol) and np.all(err + bound <= tol))
+
+
+def _mp_closed_loop(A: np.ndarray, B: np.ndarray, K: np.ndarray) -> list:
+    """A - B K in mpmath (exact: products of doubles and short sums fit in 256 bits)."""
+    from mpmath import mpf
+
+    n, m = B.shape
+    Am = [[mpf(float(x)) for x in row] for row in A]
+    Bm = [[mpf(float(x)) for x in row] for row in B]
+    Km = [[mpf(float(x)) for x in row] for row in K]
+    return [
+        [Am[i][j] - sum((Bm[i][k] * Km[k][j] for k in range(m)), mpf(0)) for j in range(n)]
+        for i in range(n)
+    ]
+
+
+def _mp_charpoly(M: list) -> list:
+    """Characteristic polynomial (highest degree first) of a real mpmath matrix.
+
+    Similarity reduction to upper Hessenberg form by stabilized elimination (row and
+    column swaps for the largest pivot), then the Hessenberg determinant recurrence.
+    """
+    from mpmath import mpf
+
+    n = len(M)
+    H = [row[:] for row in M]
+    for k in range(n - 2):
+        piv = max(range(k + 1, n), key=lambda i: abs(H[i][k]))
+        if H[piv][k] == 0:
+            continue
+        if piv != k + 1:
+            H[k + 1], H[piv] = H[piv], H[k + 1]
+            for row in H:
+                row[k + 1], row[piv] = row[piv], row[k + 1]
+        for i in range(k + 2, n):
+            f = H[i][k] / H[k + 1][k]
+            if f == 0:
+                continue
+            for j in range(n):
+                H[i][j] -= f * H[k + 1][j]
+            for row in H:
+                row[k + 1] += f * row[i]
+    polys = [[mpf(1)]]  # polys[j]: char poly of the leading j x j block
+    for j in range(n):
+        new = polys[-1] + [mpf(0)]
+        for t, c in enumerate(polys[-1]):
+            new[t + 1] -= H[j][j] * c
+        prod = mpf(1)
+        for i in range(j - 1, -1, -1):
+            prod *= H[i + 1][i]
+            c = H[i][j] * prod
+            off = j + 1 - i
+            for t, q in enumerate(polys[i]):
+                new[off + t] -= c * q
+        polys.append(new)
+    return polys[-1]
+
+
+def _mp_roots(coeffs: list, start: np.ndarray) -> np.ndarray | None:
+    """Roots of a monic polynomial by Aberth's iteration from ``start`` (None: no convergence).
+
+    The starts are the requested poles nudged off the real axis by distinct small
+    amounts (equal or real starts would stay equal or real).
+    """
+    from mpmath import mpc, mpf
+
+    n = len(coeffs) - 1
+    scale = max(1.0, float(np.max(np.abs(start))))
+    nudge = 1e-3 * scale * np.exp(1j * (0.7 + 2.0 * np.pi * np.arange(n) / n))
+    z = [mpc(complex(s)) for s in start + nudge]
+    stop = mpf(2) ** (-_MP_PREC // 2) * scale
+    for _ in range(300):
+        worst = mpf(0)
+        for i in range(n):
+            v, d = mpc(coeffs[0]), mpc(0)
+            for c in coeffs[1:]:
+                d = d * z[i] + v
+                v = v * z[i] + c
+            if v == 0:
+                continue
+            ratio = v / d if d != 0 else mpc(scale)
+            s = sum((1 / (z[i] - z[j]) for j in range(n) if j != i and z[i] != z[j]), mpc(0))
+            step = ratio / (1 - ratio * s)
+            z[i] -= step
+            worst = max(worst, abs(step))
+        if worst <= stop:
+            return np.array([complex(x) for x in z])
+    return None
+
+
+def _mp_pole_errors(
+    A: np.ndarray, B: np.ndarray, K: np.ndarray, p: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """(|achieved - requested| per requested pole, achieved poles), in 256-bit arithmetic."""
+    import mpmath
+
+    with mpmath.workprec(_MP_PREC):
+        coeffs = _mp_charpoly(_mp_closed_loop(A, B, K))
+        roots = _mp_roots(coeffs, p)
+        if roots is None:
+            try:
+                found = mpmath.polyroots(coeffs, maxsteps=2000, extraprec=_MP_PREC)
+            except mpmath.libmp.NoConvergence:
+                return np.full(p.size, np.inf), np.full(p.size, np.nan + 0j)
+            roots = np.array([complex(x) for x in found])
+    return _matched_errors(roots, p)
+
+
+def _mp_ackermann(A: np.ndarray, b: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """Ackermann's gain computed in 256-bit arithmetic, rounded to float (single input).
+
+    ``K = e_n^T C^-1 phi(A)`` with ``C = [b, A b, ..., A^(n-1) b]``, evaluated as
+    ``x^T phi(A) = sum_k c_k x^T A^(n-k)`` where ``C^T x = e_n``: the correctly rounded
+    unique single-input gain, whatever the conditioning of C.
+    """
+    import mpmath
+    from mpmath import mpc, mpf
+
+    n = A.shape[0]
+    with mpmath.workprec(_MP_PREC):
+        Am = mpmath.matrix([[mpf(float(x)) for x in row] for row in A])
+        col = mpmath.matrix([mpf(float(x)) for x in b[:, 0]])
+        cols = [col]
+        for _ in range(n - 1):
+            cols.append(Am * cols[-1])
+        C = mpmath.matrix(n, n)
+        for j, c in enumerate(cols):
+            for i in range(n):
+                C[i, j] = c[i]
+        e = mpmath.matrix([mpf(0)] * (n - 1) + [mpf(1)])
+        x = mpmath.lu_solve(C.T, e)
+        poly = [mpc(1)]
+        for r in p:
+            shifted = zip([*poly, mpc(0)], [mpc(0), *poly], strict=True)
+            poly = [a - mpc(complex(r)) * c for a, c in shifted]
+        coeffs = [mpf(c.real) for c in poly]
+        row = x.T  # x^T A^k, k = 0..n
+        K = row * coeffs[n]
+        for k in range(1, n + 1):
+            row = row * Am
+            K += row * coeffs[n - k]
+        return np.array([[float(K[0, j]) for j in range(n)]])
+
+
+def _placement_check(A: np.ndarray, B: np.ndarray, K: np.ndarray, p: np.ndarray) -> tuple:
+    """(error per pole, achieved poles or nan, strict tolerance, accepted tolerance)."""
+    strict, accepted = _tolerances(A, B, K, p)
+    if not np.all(np.isfinite(K)):
+        return np.full(p.size, np.inf), np.full(p.size, np.nan + 0j), strict, accepted
+    if _float_check(A, B, K, p, strict):
+        return np.zeros(p.size), p.copy(), strict, accepted
+    err, got = _mp_pole_errors(A, B, K, p)
+    return err, got, strict, accepted
+
+
+def _best_gain(
+    A: np.ndarray, B: np.ndarray, K: np.ndarray, p: np.ndarray, kind: _Kind, first: str
+) -> np.ndarray:
+    """Return ``K`` if it places ``p``; for one input try the exact Ackermann gain; else raise.
+
+    A single-input gain is unique, so the extended-precision Ackermann gain (correctly
+    rounded) is the best float gain there is: when it misses too, no float gain can do
+    better and the placement is refused.
+    """
+    err, got, strict, tol = _placement_check(A, B, K, p)
+    if np.all(err <= strict):
+        return K
+    tried = [(first, K, err, got, tol)]
+    if B.shape[1] == 1:
+        K2 = _mp_ackermann(A, B, p)
+        err2, got2, strict2, tol2 = _placement_check(A, B, K2, p)
+        if np.all(err2 <= strict2):
+            return K2
+        tried.append(("Ackermann in 256-bit arithmetic", K2, err2, got2, tol2))
+    _, K, err, got, tol = min(tried, key=lambda t: float(np.max(t[2] / strict)))
+    if np.all(err <= tol):
+        return K
+    i = int(np.argmax(err / tol))
+    where = "" if not np.isfinite(got[i]) else f" (achieved {got[i]:.6g})"
+    methods = " and ".join(t[0] for t in tried)
+    raise PolePlacementError(
+        f"the computed {kind.gain} misses the requested pole {p[i]:.6g} by {err[i]:.3g}"
+        f"{where}, allowed {tol[i]:.3g} (best of {methods}; achieved poles are the exact "
+        f"eigenvalues of the float {kind.loop} matrix): the placement is too "
+        f"ill-conditioned for double precision (nearly un{kind.prop} {kind.pair}, many "
+        f"states, or poles far from those of A). Request poles closer to the open-loop "
+        f"ones, spread repeated poles apart, place fewer states at once, or use "
+        f"{kind.alternative}."
+    )

@@ -17,6 +17,20 @@ Tolerances
   tested once at their mean, which is accurate to round-off.
 - Stability: continuous ``Re(lam) < -margin``, discrete ``|lam| < 1 - margin``, with
   ``margin = 1e-10 * max(1, |lam|)`` so an integrator computed as -1e-17 is not stable.
+  Given the problem's ``scale`` (``||M||_2`` of the matrix M whose eigenvalues they are,
+  as the Riccati designs do) and each eigenvalue's condition number ``kappa`` (see
+  :func:`eigenvalue_condition`), the margin is that eigenvalue's round-off instead:
+  ``margin = 100 * eps * max(scale, |lam|) * max(1, kappa)`` (discrete:
+  ``max(1, scale, |lam|)``), capped at ``sqrt(eps) * max(scale, |lam|)`` (the accuracy of
+  a computed double, defective eigenvalue). ``eps * ||M|| * kappa`` is the first-order
+  error of a computed eigenvalue; the factor 100 covers the dimension-dependent constant
+  of LAPACK's backward error (measured: a mode exactly on the axis, behind random
+  similarities of condition up to 1e4, is computed within 0.6 of that bound). So a mode
+  on the imaginary axis computed as Re = -1e-16 .. -1e-13 is *not* stable, while the
+  CAREX #14 closed loop (exact eigenvalues -5.0e-13 +- 1j, kappa = 1, ||A - B K|| = 4.2;
+  530 times the bound, checked with 60-digit mpmath) is. The two cases are told apart
+  by the margin only because their distance to the axis is resolvable in double
+  precision; a mode closer to the axis than its round-off counts as not stable.
 """
 
 from __future__ import annotations
@@ -27,12 +41,14 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from rotorlab._arrays import as_matrix, frozen
+from rotorlab.errors import DimensionError
 from rotorlab.linear.statespace import StateSpace
 
 __all__ = [
     "ModalReport",
     "controllability",
     "ctrb",
+    "eigenvalue_condition",
     "is_controllable",
     "is_detectable",
     "is_observable",
@@ -42,28 +58,51 @@ __all__ = [
     "observability",
     "obsv",
     "poles",
+    "stability_margin",
 ]
 
 _PBH_TOL = 1e-9
 _STABILITY_MARGIN = 1e-10
+_EPS = float(np.finfo(float).eps)
+_RELATIVE_MARGIN = 100.0 * _EPS
 
 
-def ctrb(A: ArrayLike, B: ArrayLike) -> np.ndarray:
-    """Controllability matrix [B, AB, A^2 B, ..., A^(n-1) B] of shape (n, n m)."""
-    a = as_matrix("A", A, (None, None))
-    n = a.shape[0]
-    b = as_matrix("B", B, (n, None))
+def _square(name: str, A: ArrayLike) -> np.ndarray:
+    a = as_matrix(name, A, (None, None))
+    if a.shape[0] != a.shape[1]:
+        raise DimensionError(
+            f"{name} must be square (n x n, one row and column per state), got shape {a.shape}."
+        )
+    return a
+
+
+def _krylov(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     blocks = [b]
-    for _ in range(n - 1):
+    for _ in range(a.shape[0] - 1):
         blocks.append(a @ blocks[-1])
     return np.hstack(blocks)
 
 
+def ctrb(A: ArrayLike, B: ArrayLike) -> np.ndarray:
+    """Controllability matrix [B, AB, A^2 B, ..., A^(n-1) B] of shape (n, n m).
+
+    Raises DimensionError when A is not square or B has not n rows (the message names
+    the matrix), ParameterError for complex entries.
+    """
+    a = _square("A", A)
+    b = as_matrix("B", B, (a.shape[0], None))
+    return _krylov(a, b)
+
+
 def obsv(A: ArrayLike, C: ArrayLike) -> np.ndarray:
-    """Observability matrix [C; CA; ...; C A^(n-1)] of shape (n p, n)."""
-    a = as_matrix("A", A, (None, None))
+    """Observability matrix [C; CA; ...; C A^(n-1)] of shape (n p, n).
+
+    Raises DimensionError when A is not square or C has not n columns (the message
+    names the matrix), ParameterError for complex entries.
+    """
+    a = _square("A", A)
     c = as_matrix("C", C, (None, a.shape[0]))
-    return ctrb(a.T, c.T).T
+    return _krylov(a.T, c.T).T
 
 
 def poles(sys: StateSpace) -> np.ndarray:
@@ -71,14 +110,57 @@ def poles(sys: StateSpace) -> np.ndarray:
     return np.linalg.eigvals(sys.A)
 
 
-def is_stable_eigenvalue(lam: ArrayLike, dt: float | None) -> np.ndarray:
+def eigenvalue_condition(M: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
+    """Eigenvalues of a square M and their condition numbers ``||x|| ||y|| / |y^H x|``.
+
+    ``x``, ``y``: right and left eigenvectors. A defective M (singular eigenvector
+    matrix) gives ``inf`` condition numbers.
+    """
+    m = np.asarray(M, dtype=float)
+    lam, V = np.linalg.eig(m)
+    with np.errstate(all="ignore"):
+        try:
+            W = np.linalg.inv(V)  # rows: left eigenvectors with y^H x = 1
+            kappa = np.linalg.norm(V, axis=0) * np.linalg.norm(W, axis=1)
+        except np.linalg.LinAlgError:
+            kappa = np.full(lam.shape, np.inf)
+    kappa = np.where(np.isfinite(kappa), kappa, np.inf)
+    return lam, kappa
+
+
+def stability_margin(
+    lam: ArrayLike,
+    dt: float | None,
+    scale: float | None = None,
+    condition: ArrayLike | None = None,
+) -> np.ndarray:
+    """The margin of :func:`is_stable_eigenvalue` for each eigenvalue (module docstring)."""
+    mag = np.abs(np.asarray(lam, dtype=complex))
+    if scale is None:
+        return np.asarray(_STABILITY_MARGIN * np.maximum(1.0, mag))
+    floor = float(scale) if dt is None else max(1.0, float(scale))
+    size = np.maximum(floor, mag)
+    kappa = np.ones_like(mag) if condition is None else np.asarray(condition, dtype=float)
+    with np.errstate(all="ignore"):
+        margin = _RELATIVE_MARGIN * size * np.maximum(1.0, kappa)
+    return np.asarray(np.minimum(np.where(np.isnan(margin), np.inf, margin), np.sqrt(_EPS) * size))
+
+
+def is_stable_eigenvalue(
+    lam: ArrayLike,
+    dt: float | None,
+    *,
+    scale: float | None = None,
+    condition: ArrayLike | None = None,
+) -> np.ndarray:
     """Elementwise: is each eigenvalue strictly inside the stable region?
 
     Continuous (``dt is None``): Re < 0; discrete: |lam| < 1; both with the small
-    relative margin documented in the module docstring.
+    margin documented in the module docstring (relative to ``scale`` and to each
+    eigenvalue's ``condition`` number when given).
     """
     lam = np.asarray(lam, dtype=complex)
-    margin = _STABILITY_MARGIN * np.maximum(1.0, np.abs(lam))
+    margin = stability_margin(lam, dt, scale, condition)
     if dt is None:
         return np.asarray(lam.real < -margin)
     return np.asarray(np.abs(lam) < 1.0 - margin)

@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from rotorlab._arrays import as_matrix, check_dt, frozen, make_names
+from rotorlab._arrays import as_matrix, check_dt, frozen, make_names, real_array
 from rotorlab.errors import DimensionError, InvalidNamesError
 
 if TYPE_CHECKING:
@@ -70,11 +70,11 @@ class StateSpace:
         n = a.shape[0]
         if a.shape != (n, n):
             raise DimensionError(f"A must be square, got shape {a.shape}.")
-        b_in = np.asarray(B, dtype=float)
+        b_in = real_array("B", B)  # refuses complex entries before any float cast
         if b_in.size == 0:
             b = np.zeros((n, 0))
         else:
-            b = as_matrix("B", B, (n, None))
+            b = as_matrix("B", b_in, (n, None))
         m = b.shape[1]
         if C is None:
             c = np.eye(n)
@@ -84,7 +84,7 @@ class StateSpace:
         if D is None:
             d = np.zeros((p, m))
         else:
-            d_in = np.asarray(D, dtype=float)
+            d_in = real_array("D", D)  # a complex scalar D is refused, never zeroed
             if d_in.ndim == 0 and (p, m) != (1, 1):
                 if d_in == 0.0:
                     d = np.zeros((p, m))
@@ -95,7 +95,7 @@ class StateSpace:
                         f"shape ({p}, {m})."
                     )
             else:
-                d = as_matrix("D", D, (p, m))
+                d = as_matrix("D", d_in, (p, m))
         object.__setattr__(self, "A", frozen(a))
         object.__setattr__(self, "B", frozen(b))
         object.__setattr__(self, "C", frozen(c))
