@@ -298,7 +298,7 @@ def test_compiled_batch_equals_numpy_loop(sensors) -> None:
         assert iae(a.run(i), output="z") == pytest.approx(iae(b.run(i), output="z"), rel=1e-10)
 
 
-def test_default_chunks_are_two_per_worker(tmp_path: Path) -> None:
+def test_default_chunks_are_eight_per_worker(tmp_path: Path) -> None:
     from dask.distributed import Client, LocalCluster
 
     seen: list[int] = []
@@ -317,7 +317,7 @@ def test_default_chunks_are_two_per_worker(tmp_path: Path) -> None:
             )
             rep = camp.run()
     assert rep.complete and rep.ran == tuple(range(8))
-    assert sorted(seen) == [2, 4, 6, 8]  # four chunks of two runs each
+    assert sorted(seen) == list(range(1, 9))  # eight per worker, at least one run: 8 of 1
 
 
 def test_run_chunk_sub_batches_equal_one_batch(monkeypatch) -> None:

@@ -33,7 +33,8 @@ def test_unknown_scenario_is_one_clear_line():
 
 def test_negative_payload_is_one_clear_line():
     _one_line_error(
-        runner.invoke(app, ["run", "quad-course", "--payload", "-0.1"]), "--payload must be >= 0"
+        runner.invoke(app, ["run", "quad-course", "--payload", "-0.1"]),
+        "--payload must be a finite number >= 0",
     )
 
 

@@ -140,9 +140,17 @@ def test_reports_equal_those_before_the_parts_moved_to_the_library(name):
     (measured: 4e-15 relative on the maximum tilt)."""
     before = json.loads(BASELINE.read_text())[name]
     after = _numbers(get_scenario(name).run(seed=0, plots=False))
+    # issue 19: a number that does not exist was NaN, it is now null with a "<key>_reason"
+    after = {
+        k: v
+        for k, v in after.items()
+        if not (k.endswith("_reason") and after.get(k.removesuffix("_reason"), 0) is None)
+    }
     assert set(after) == set(before)
     for k, v in before.items():
-        if isinstance(v, float):
+        if isinstance(v, float) and math.isnan(v):
+            assert after[k] is None, k
+        elif isinstance(v, float):
             assert after[k] == pytest.approx(v, rel=1e-9, abs=1e-12, nan_ok=True), k
         else:
             assert after[k] == v, k

@@ -233,7 +233,9 @@ def test_heli_pd_flags_the_gains_that_hit_the_table(S):
     steps = {(r["step_deg"], round(r["omega0"], 3)): r for r in rep["pitch_steps"]}
     # faster omega0 settles faster (001 fig. 2); omega0 = pi/3 does not settle in 4.5 s
     assert steps[(25.0, 3.142)]["settling_time_2pct"] < steps[(25.0, 2.356)]["settling_time_2pct"]
-    assert math.isnan(steps[(25.0, 1.047)]["settling_time_2pct"])
+    # issue 19: no settling time is null with the reason beside it (was NaN)
+    assert steps[(25.0, 1.047)]["settling_time_2pct"] is None
+    assert "did not settle" in steps[(25.0, 1.047)]["settling_time_2pct_reason"]
     # zeta = 1: overshoot only from noise and the sampled law (below 1 %)
     assert all(r["overshoot_percent"] < 1.0 for r in rep["pitch_steps"])
 

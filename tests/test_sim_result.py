@@ -102,7 +102,8 @@ def test_csv_header_has_names_and_units(tmp_path: Path) -> None:
     head = path.read_text().splitlines()[1].split(",")
     assert head[:3] == ["t [s]", "x.pos [m]", "x.vel [m/s]"]
     assert "u.force [N]" in head and "u_cmd.force [N]" in head and "d.push [N]" in head
-    assert "estimates.x0 []" in head  # the estimator's state names (StateSpace defaults)
+    # the estimator's state names (StateSpace defaults x0, x1) take the states' units by position
+    assert "estimates.x0 [m]" in head and "estimates.x1 [m/s]" in head
 
 
 def test_accessors() -> None:

@@ -8,8 +8,12 @@
                              [--db FILE] [--resume] [--payload KG_MAX] [--seed N]
     rotorlab codegen quad-course --out DIR [--float]
 
-User errors (unknown scenario, bad option, invalid course file, negative payload) print one
-line ``error: ...`` on stderr and exit with status 2; no traceback.
+User errors (unknown scenario, bad option, invalid course file, a payload that is negative
+or not finite, a seed outside 0..2**63 - 1, an --out or --db that cannot be written, a
+--resume database that is missing or not a result store, a scheduler address that is
+malformed or does not answer) print one line ``error: ...`` on stderr and exit with status
+2, before any simulation starts; no traceback, and no file or database is left behind. A
+campaign none of whose runs could be stored exits with status 1 (one line).
 """
 
 from __future__ import annotations
@@ -25,7 +29,15 @@ from typing import Annotated, Any
 
 import typer
 from rich.console import Console
-from rich.progress import Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
+from rich.progress import (
+    BarColumn,
+    MofNCompleteColumn,
+    Progress,
+    SpinnerColumn,
+    TextColumn,
+    TimeElapsedColumn,
+    TimeRemainingColumn,
+)
 
 from rotorlab.errors import RotorlabError
 
@@ -40,9 +52,82 @@ app = typer.Typer(
 )
 
 
-def _fail(message: str) -> None:
-    typer.echo(f"error: {message}", err=True)
-    raise typer.Exit(code=2)
+#: Seeds every command accepts (the result store keeps them as signed 64-bit integers).
+SEED_MAX = 2**63 - 1
+
+
+def _fail(message: str, code: int = 2) -> None:
+    typer.echo(f"error: {' '.join(str(message).split())}", err=True)
+    raise typer.Exit(code=code)
+
+
+def _check_seed(seed: int) -> None:
+    if not 0 <= seed <= SEED_MAX:
+        _fail(f"--seed must be in 0..2**63 - 1 ({SEED_MAX}), got {seed}.")
+
+
+def _check_payload(payload: float | None) -> None:
+    import math
+
+    if payload is not None and not (math.isfinite(payload) and payload >= 0):
+        _fail(f"--payload must be a finite number >= 0 kg, got {payload:g}.")
+
+
+def _check_out_dir(out: Path | None, option: str = "--out") -> None:
+    """``out`` can be a directory we write in; probes by creating (then removing) it."""
+    if out is None:
+        return
+    if out.exists() and not out.is_dir():
+        _fail(f"{option} {out} exists and is not a directory.")
+    created: list[Path] = []
+    try:
+        missing = [p for p in [out, *out.parents] if not p.exists()]
+        for p in reversed(missing):
+            p.mkdir()
+            created.append(p)
+        probe = out / ".rotorlab-write-test"
+        probe.write_bytes(b"")
+        probe.unlink()
+    except OSError as exc:
+        _fail(f"cannot write in {option} {out}: {exc.strerror or exc}.")
+    finally:
+        for p in reversed(created):
+            try:
+                p.rmdir()
+            except OSError:
+                pass
+
+
+def _check_db(db: Path, resume: bool) -> None:
+    """``db`` can be created (new campaign) or is a result store (resume)."""
+    from rotorlab.campaign import ResultStore
+
+    if db.is_dir():
+        _fail(f"--db {db} is a directory; give a database file.")
+    if resume:
+        if not db.exists():
+            _fail(f"--resume: there is no database {db}; start the campaign without --resume.")
+        try:
+            ResultStore(db, create=False).close()
+        except RotorlabError as exc:
+            _fail(f"--resume: {exc}")
+        return
+    if db.exists():
+        _fail(f"{db} exists; pass --resume to continue it or choose another --db.")
+    parent = db.parent if str(db.parent) else Path(".")
+    if not parent.is_dir():
+        _fail(f"--db {db}: the directory {parent} does not exist.")
+    try:
+        probe = parent / f".{db.name}.rotorlab-write-test"
+        probe.write_bytes(b"")
+        probe.unlink()
+    except OSError as exc:
+        _fail(f"cannot create --db {db}: {exc.strerror or exc}.")
+
+
+def _remove_db(db: Path) -> None:
+    for p in (db, db.with_name(db.name + "-wal"), db.with_name(db.name + "-shm")):
+        p.unlink(missing_ok=True)
 
 
 @app.command("list")
@@ -63,7 +148,7 @@ def run(
     out: Annotated[
         Path | None, typer.Option(help="write report (text, JSON), trajectory CSV, figures here")
     ] = None,
-    seed: Annotated[int, typer.Option(help="seed of the measurement noise")] = 0,
+    seed: Annotated[int, typer.Option(help="seed of the measurement noise, 0..2**63-1")] = 0,
     payload: Annotated[
         float | None, typer.Option(help="payload in kg the controller does not know")
     ] = None,
@@ -87,8 +172,9 @@ def run(
     try:
         sc = get_scenario(scenario)
         options = _scenario_options(sc, given)
-        if payload is not None and payload < 0:
-            _fail(f"--payload must be >= 0 kg, got {payload:g}.")
+        _check_seed(seed)
+        _check_payload(payload)
+        _check_out_dir(out)
         with Progress(
             SpinnerColumn(),
             TextColumn("{task.description}"),
@@ -161,7 +247,7 @@ def montecarlo(
     resume: Annotated[
         bool, typer.Option("--resume", help="keep stored runs, compute only the missing ones")
     ] = False,
-    seed: Annotated[int, typer.Option(help="root seed of the per-run seeds")] = 0,
+    seed: Annotated[int, typer.Option(help="root seed of the per-run seeds, 0..2**63-1")] = 0,
     payload: Annotated[
         float | None,
         typer.Option(help="quad-course: payloads are drawn uniformly in [0, PAYLOAD] kg"),
@@ -177,30 +263,39 @@ def montecarlo(
 ) -> None:
     """Run a Monte Carlo campaign of a scenario (what varies: each scenario's TOML)."""
     from rotorlab.campaign import Campaign
+    from rotorlab.campaign.campaign import check_scheduler
     from rotorlab.scenarios import campaign_plan, get_scenario
 
     given = _given(payload, controller, estimator, reference, course, equilibrium, task)
+    created = False
     try:
         sc = get_scenario(scenario)
         options = _scenario_options(sc, given)
         if runs < 1:
             _fail(f"--runs must be >= 1, got {runs}.")
-        if payload is not None and payload < 0:
-            _fail(f"--payload must be >= 0 kg, got {payload:g}.")
+        if workers < 1:
+            _fail(f"--workers must be >= 1, got {workers}.")
+        _check_seed(seed)
+        _check_payload(payload)
         plan = campaign_plan(sc, **options)
-        if db.exists() and not resume:
-            _fail(f"{db} exists; pass --resume to continue it or choose another --db.")
+        _check_db(db, resume)
+        if scheduler is not None:
+            scheduler = check_scheduler(scheduler)
         with Progress(
             SpinnerColumn(),
             TextColumn("{task.description}"),
+            BarColumn(),
+            MofNCompleteColumn(),
             TimeElapsedColumn(),
+            TextColumn("eta"),
+            TimeRemainingColumn(),
             console=Console(stderr=True),
             transient=True,
         ) as bar:
-            bar_task = bar.add_task(f"{scenario}: {runs} runs", total=runs)
+            bar_task = bar.add_task(f"{scenario}: runs", total=runs)
 
             def progress(done: int, total: int) -> None:
-                bar.update(bar_task, completed=done, description=f"{scenario}: {done}/{total} runs")
+                bar.update(bar_task, completed=done, total=total)
 
             camp = Campaign(
                 plan.scenario_fn,
@@ -212,32 +307,79 @@ def montecarlo(
                 scheduler=scheduler,
                 n_workers=workers,
                 progress=progress,
+                config={"scenario": sc.name, "options": options, "varies": plan.varies},
             )
+            created = not resume
             result = camp.resume() if resume else camp.run()
-        summary = camp.summary()
+        summary = camp.summary(success=plan.success)
     except RotorlabError as exc:
+        if created and _stored_nothing(db):
+            _remove_db(db)
         _fail(str(exc))
         return
+    except BaseException:
+        if created and _stored_nothing(db):
+            _remove_db(db)
+        raise
     for err in result.errors:
         typer.echo(f"warning: {err}", err=True)
+    if summary.n_stored == 0:
+        if created:
+            _remove_db(db)
+        first = result.errors[0] if result.errors else "no run was stored"
+        _fail(f"the campaign stored no run ({len(result.errors)} failed chunk(s)): {first}", 1)
+    for line in _summary_lines(scenario, plan, summary, db):
+        typer.echo(line)
+
+
+def _stored_nothing(db: Path) -> bool:
+    """True when ``db`` holds no stored run (or is not a readable result store)."""
+    import sqlite3
+
+    if not db.is_file():
+        return False
+    try:
+        con = sqlite3.connect(f"{db.resolve().as_uri()}?mode=ro", uri=True)
+        try:
+            return con.execute("SELECT COUNT(*) FROM runs").fetchone()[0] == 0
+        finally:
+            con.close()
+    except sqlite3.Error:
+        return False
+
+
+def _summary_lines(scenario: str, plan: Any, summary: Any, db: Path) -> list[str]:
+    """The montecarlo summary: outcomes, the scenario's success, metric statistics."""
     c = summary.completed
-    typer.echo(
-        f"{scenario} ({plan.campaign_id}; per run: {plan.varies}): "
-        f"{summary.n_stored}/{summary.n_runs} runs stored in {db}"
-    )
-    typer.echo(
-        "outcomes: " + ", ".join(f"{k} {v}" for k, v in sorted(summary.status_counts.items()))
-    )
     pct = round(100 * c.confidence)
-    typer.echo(
-        f"completed: {c.k}/{c.n} ({100 * c.p:.0f} %, {pct} % interval "
-        f"{100 * c.low:.0f}-{100 * c.high:.0f} %)"
-    )
-    for name, mi in summary.metrics.items():
-        typer.echo(
-            f"{name}: mean {mi.mean:.4g} (std {mi.std:.3g}, {pct} % interval "
-            f"{mi.low:.4g}..{mi.high:.4g}, n = {mi.n})"
+    ci = f"{pct} % confidence interval"
+    counts = summary.status_counts
+    lines = [
+        f"{scenario} ({plan.campaign_id}; per run: {plan.varies}): "
+        f"{summary.n_stored}/{summary.n_runs} runs stored in {db}",
+        "outcomes: " + ", ".join(f"{k} {v}" for k, v in sorted(counts.items())),
+        f"simulation completed (no divergence): {c.k}/{c.n} ({100 * c.p:.0f} %, {ci} "
+        f"{100 * c.low:.0f}-{100 * c.high:.0f} %)",
+    ]
+    s = summary.success
+    if s is not None:
+        lines.append(
+            f"success ({summary.success_metric} = 1; other outcomes count as failures): "
+            f"{s.k}/{s.n} ({100 * s.p:.0f} %, {ci} {100 * s.low:.0f}-{100 * s.high:.0f} %)"
         )
+    not_completed = ", ".join(f"{v} {k}" for k, v in sorted(counts.items()) if k != "completed")
+    for name, mi in summary.metrics.items():
+        left = c.k - mi.n
+        parts = [f"n = {mi.n} completed runs"]
+        if left:
+            parts.append(f"{left} completed without a finite value")
+        if not_completed:
+            parts.append(f"no value: {not_completed}")
+        lines.append(
+            f"{name}: mean {mi.mean:.4g} (std {mi.std:.3g}; {ci} of the mean "
+            f"{mi.low:.4g}..{mi.high:.4g}; {'; '.join(parts)})"
+        )
+    return lines
 
 
 @app.command("codegen")
@@ -264,7 +406,11 @@ def codegen(
     given = _given(payload, controller, estimator, reference, course, equilibrium, task)
     try:
         sc = get_scenario(scenario)
-        fl = flight_law(sc, seed=seed, **_scenario_options(sc, given))
+        options = _scenario_options(sc, given)
+        _check_seed(seed)
+        _check_payload(payload)
+        _check_out_dir(out)
+        fl = flight_law(sc, seed=seed, **options)
         rec = record(fl.law, fl.y, fl.r)
         gen = generate_c(
             fl.law, fl.name, scalar="float" if float_ else "double", out_dir=out, recording=rec

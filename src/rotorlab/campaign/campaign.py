@@ -25,7 +25,10 @@ fraction of completed runs with a Wilson score interval (:func:`wilson_interval`
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
+import pickle
+import socket
 import time
 from collections import Counter
 from collections.abc import Callable, Mapping, Sequence
@@ -41,6 +44,7 @@ from rotorlab.errors import InvalidOptionError
 
 __all__ = [
     "MAX_CHUNK",
+    "MAX_SEED",
     "SUB_BATCH",
     "Campaign",
     "CampaignReport",
@@ -48,17 +52,33 @@ __all__ = [
     "MeanInterval",
     "ProportionInterval",
     "Scenario",
+    "check_scheduler",
+    "describe",
     "mean_interval",
     "run_chunk",
     "wilson_interval",
 ]
 
 
-#: Largest default chunk (runs per Dask task).
-MAX_CHUNK = 500
+#: Largest default chunk (runs per Dask task): small enough that progress moves and a
+#: killed worker loses little; the scenario is built once per worker process and reused
+#: (:func:`run_chunk`), so a chunk costs only its runs.
+MAX_CHUNK = 64
+
+#: Default chunks per worker thread (more chunks: finer progress and load balancing).
+CHUNKS_PER_WORKER = 8
 
 #: Most runs per simulate_batch call inside one chunk (:func:`run_chunk`).
 SUB_BATCH = 64
+
+#: Largest root seed: the result store keeps it as a signed 64-bit SQLite INTEGER.
+MAX_SEED = 2**63 - 1
+
+#: Names of the optional 0/1 metric that says whether a run did the scenario's task
+#: (:meth:`Campaign.summary`), in order of preference.
+SUCCESS_METRICS = ("success", "finished")
+
+_SCENARIOS: dict[bytes, Scenario] = {}  # per worker process: scenarios built by run_chunk
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -112,18 +132,23 @@ def run_chunk(
     batch's recorded arrays are dropped before the next: they stay small enough to be
     reused from the heap instead of being freshly mapped, which on the quadrotor loop
     costs ~40 % more per run for 500-run batches). Each run's row depends only on
-    ``(root_seed, k)``, not on the batching. The chunk's wall time is shared equally by
-    its runs.
+    ``(root_seed, k)``, not on the batching.
+
+    The scenario is built once per process and ``scenario_fn`` (keyed by its pickle) and
+    reused by later chunks, so small chunks do not pay for the design again.
+
+    ``wall_time`` of a run: the wall time of the vectorized ``simulate_batch`` call it ran
+    in, metrics included, divided by the runs of that call (the runs of one call advance
+    together in one loop, so a single run's own time does not exist; building the
+    scenario is not counted).
     """
-    t0 = time.perf_counter()
-    sc = scenario_fn()
-    if not isinstance(sc, Scenario):
-        raise TypeError(f"scenario_fn() must return a Scenario, got {type(sc).__name__}.")
+    sc = _scenario(scenario_fn)
     runs = [int(k) for k in runs]
     if not runs or len(set(runs)) != len(runs):
         raise InvalidOptionError("runs must hold at least one run index, each index once.")
     computed = []
     for start in range(0, len(runs), SUB_BATCH):
+        t0 = time.perf_counter()
         batch = simulate_batch(
             sc.model,
             sc.law,
@@ -140,14 +165,16 @@ def run_chunk(
             stop=sc.stop,
             record_every=sc.record_every,
         )
+        part = []
         for i, k in enumerate(batch.runs):
             outcome = batch.result.outcomes[i]
             values: dict[str, float] = {}
             if outcome.status == "completed":
                 values = {str(n): float(v) for n, v in sc.metrics(batch.run(i)).items()}
-            computed.append((k, outcome, values, batch.specs[i].record()))
+            part.append((k, outcome, values, batch.specs[i].record()))
         del batch
-    wall = (time.perf_counter() - t0) / len(runs)
+        wall = (time.perf_counter() - t0) / len(part)
+        computed.extend((*p, wall) for p in part)
     return [
         RunRecord(
             run=k,
@@ -159,8 +186,119 @@ def run_chunk(
             t_end=outcome.t,
             wall_time=wall,
         )
-        for k, outcome, values, params in computed
+        for k, outcome, values, params, wall in computed
     ]
+
+
+def _scenario(scenario_fn: Callable[[], Scenario]) -> Scenario:
+    """``scenario_fn()``, built once per process for equal (pickled) functions."""
+    try:
+        key: bytes | None = pickle.dumps(scenario_fn)
+    except Exception:  # not picklable here (e.g. a local function in-process): no cache
+        key = None
+    sc = _SCENARIOS.get(key) if key is not None else None
+    if sc is None:
+        sc = scenario_fn()
+        if not isinstance(sc, Scenario):
+            raise TypeError(f"scenario_fn() must return a Scenario, got {type(sc).__name__}.")
+        if key is not None:
+            if len(_SCENARIOS) >= 4:  # a few studies per worker; drop the oldest
+                _SCENARIOS.pop(next(iter(_SCENARIOS)))
+            _SCENARIOS[key] = sc
+    return sc
+
+
+def check_scheduler(address: str, *, timeout: float = 5.0) -> str:
+    """Check that a Dask scheduler answers at ``address``; the address, normalized.
+
+    ``address`` is ``tcp://host:port`` (or ``host:port``; ``tls://`` is only checked to
+    accept connections; other Dask transports such as ``inproc://`` are passed through
+    unchecked). Fails within about ``timeout`` seconds instead of waiting for
+    Dask's own connection retries.
+
+    Raises
+    ------
+    InvalidOptionError
+        One line: a malformed address, a refused or unreachable one, or a peer that does
+        not speak the Dask protocol (a Dask scheduler greets first; silence means it is not
+        one).
+    """
+    text = str(address).strip()
+    scheme, sep, rest = text.partition("://")
+    if not sep:
+        scheme, rest = "tcp", text
+    if scheme in ("inproc", "ucx", "ws", "wss") and rest:
+        return text  # other Dask transports: left to Dask's own connection
+    host, colon, port_text = rest.rpartition(":")
+    host = host.strip("[]")
+    if scheme not in ("tcp", "tls") or not colon or not host or not port_text.isdigit():
+        raise InvalidOptionError(
+            f"--scheduler {address!r} is not a scheduler address; give tcp://HOST:PORT "
+            "(e.g. tcp://127.0.0.1:8786)."
+        )
+    port = int(port_text)
+    if not 0 < port < 65536:
+        raise InvalidOptionError(f"--scheduler {address!r}: the port must be in 1..65535.")
+    try:
+        sock = socket.create_connection((host, port), timeout=timeout)
+    except TimeoutError:
+        raise InvalidOptionError(
+            f"no Dask scheduler at {address}: no answer within {timeout:g} s."
+        ) from None
+    except OSError as exc:
+        reason = exc.strerror or type(exc).__name__
+        raise InvalidOptionError(f"no Dask scheduler at {address}: {reason}.") from None
+    try:
+        if scheme == "tcp":
+            sock.settimeout(timeout)
+            try:
+                greeting = sock.recv(1)
+            except OSError:
+                greeting = b""
+            if not greeting:
+                raise InvalidOptionError(
+                    f"{address} accepts connections but does not answer as a Dask scheduler "
+                    f"(nothing within {timeout:g} s)."
+                )
+    finally:
+        sock.close()
+    return f"{scheme}://{rest}"
+
+
+def describe(obj: Any) -> Any:
+    """A JSON-ready description of a campaign function (what the result store records).
+
+    A ``functools.partial`` gives its function and arguments; a dataclass (e.g.
+    :class:`~rotorlab.campaign.ParameterSpread`) its type and fields; a function its
+    qualified name.
+    """
+
+    def name(f: Any) -> str:
+        return f"{getattr(f, '__module__', '?')}.{getattr(f, '__qualname__', type(f).__name__)}"
+
+    def value(v: Any) -> Any:
+        if v is None or isinstance(v, (bool, int, float, str)):
+            return v
+        if isinstance(v, Mapping):
+            return {str(k): value(x) for k, x in v.items()}
+        if isinstance(v, (list, tuple)):
+            return [value(x) for x in v]
+        return describe(v) if callable(v) or dataclasses.is_dataclass(v) else repr(v)
+
+    if isinstance(obj, functools.partial):
+        return {
+            "function": name(obj.func),
+            "args": value(list(obj.args)),
+            "keywords": value(dict(obj.keywords)),
+        }
+    if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
+        return {
+            "type": name(type(obj)),
+            **{f.name: value(getattr(obj, f.name)) for f in dataclasses.fields(obj)},
+        }
+    if callable(obj) and hasattr(obj, "__qualname__"):
+        return name(obj)
+    return {"type": name(type(obj)), "repr": repr(obj)}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -273,9 +411,16 @@ class CampaignSummary:
     status_counts : Mapping[str, int]
         Runs per outcome status.
     completed : ProportionInterval
-        Fraction of stored runs that completed, with its Wilson interval.
+        Fraction of stored runs whose simulation completed (did not diverge, stop or
+        fail), with its Wilson interval.
     metrics : Mapping[str, MeanInterval]
-        Each metric's mean over the completed runs, with its t-interval.
+        Each metric's mean over the completed runs that have a finite value, with its
+        t-interval (``n`` says how many; diverged runs have no metrics).
+    success_metric : str or None
+        Name of the scenario's 0/1 success metric (:data:`SUCCESS_METRICS`), if any.
+    success : ProportionInterval or None
+        Fraction of *stored* runs that succeeded (value 1 of ``success_metric``; a run
+        that diverged, stopped or failed counts as a failure), with its Wilson interval.
     """
 
     n_runs: int
@@ -283,6 +428,8 @@ class CampaignSummary:
     status_counts: Mapping[str, int]
     completed: ProportionInterval
     metrics: Mapping[str, MeanInterval]
+    success_metric: str | None = None
+    success: ProportionInterval | None = None
 
 
 class Campaign:
@@ -307,15 +454,20 @@ class Campaign:
     n_workers : int
         Workers of the default LocalCluster (default 2).
     chunk_size : int, optional
-        Runs per task; default ``min(ceil(missing / (2 workers)), MAX_CHUNK)``: two large
-        chunks per worker thread. Each chunk is one :func:`simulate_batch` call (one
-        compiled call where ``rotorlab.sim._fast`` supports the loop, else the vectorized
-        NumPy loop, whose per-call overhead makes large chunks cheaper per run), and two
-        per worker let a worker that is slowed by other load on its core hand work to
-        the other; the cap (500 runs) bounds a task's memory (recorded arrays) and what
-        a killed worker loses.
+        Runs per task; default ``min(ceil(missing / (CHUNKS_PER_WORKER workers)),
+        MAX_CHUNK)``: eight chunks per worker thread, at most 64 runs each. Each chunk is
+        one :func:`simulate_batch` call (one compiled call where ``rotorlab.sim._fast``
+        supports the loop, else the vectorized NumPy loop); many chunks make the progress
+        move and let a worker slowed by other load hand work to the others, and the cap
+        bounds a task's memory and what a killed worker loses. The scenario is built once
+        per worker process, not per chunk.
     progress : callable ``(done, total)``, optional
         Called after each stored chunk with the number of stored runs.
+    config : Mapping, optional
+        What the study is, recorded in the result store beside the descriptions of
+        ``scenario_fn`` and ``distribution`` and the rotorlab version (e.g. the scenario
+        name, its options and what varies; the CLI passes them). Resuming needs the same
+        config (the rotorlab version may differ).
     """
 
     def __init__(
@@ -331,6 +483,7 @@ class Campaign:
         n_workers: int = 2,
         chunk_size: int | None = None,
         progress: Callable[[int, int], None] | None = None,
+        config: Mapping[str, Any] | None = None,
     ) -> None:
         if not callable(scenario_fn) or not callable(distribution):
             raise InvalidOptionError(
@@ -345,6 +498,8 @@ class Campaign:
             raise InvalidOptionError(f"chunk_size must be >= 1, got {chunk_size}.")
         if isinstance(root_seed, bool) or not isinstance(root_seed, (int, np.integer)):
             raise InvalidOptionError(f"root_seed must be a non-negative int, got {root_seed!r}.")
+        if not 0 <= root_seed <= MAX_SEED:
+            raise InvalidOptionError(f"root_seed must be in 0..2**63 - 1, got {root_seed}.")
         self.scenario_fn = scenario_fn
         self.distribution = distribution
         self.n_runs = int(n_runs)
@@ -355,12 +510,18 @@ class Campaign:
         self.n_workers = int(n_workers)
         self.chunk_size = chunk_size
         self.progress = progress
+        self.config = dict(config or {})
 
-    def _config(self) -> dict[str, str]:
-        def name(f: Any) -> str:
-            return f"{getattr(f, '__module__', '?')}.{getattr(f, '__qualname__', type(f).__name__)}"
+    def _config(self) -> dict[str, Any]:
+        from rotorlab import __version__
 
-        return {"scenario": name(self.scenario_fn), "distribution": name(self.distribution)}
+        return {
+            **self.config,
+            "campaign_id": self.campaign_id,
+            "scenario_fn": describe(self.scenario_fn),
+            "distribution": describe(self.distribution),
+            "rotorlab_version": __version__,
+        }
 
     def _store(self) -> ResultStore:
         store = ResultStore(self.db)
@@ -381,7 +542,12 @@ class Campaign:
 
     def resume(self) -> CampaignReport:
         """Run only the missing runs of a campaign already in the database."""
-        with ResultStore(self.db) as store:
+        if not self.db.exists():
+            raise InvalidOptionError(
+                f"there is no database {self.db} to resume campaign {self.campaign_id!r} "
+                "from; start it with run()."
+            )
+        with ResultStore(self.db, create=False) as store:
             if self.campaign_id not in store.campaigns():
                 raise InvalidOptionError(
                     f"there is no campaign {self.campaign_id!r} in {self.db} to resume; "
@@ -400,6 +566,8 @@ class Campaign:
             if not todo:
                 return CampaignReport((), (), (), time.perf_counter() - t0)
             cluster = None
+            if self.scheduler is not None:
+                check_scheduler(self.scheduler)
             if self.scheduler is None:
                 cluster = LocalCluster(
                     n_workers=self.n_workers,
@@ -409,10 +577,12 @@ class Campaign:
                 )
                 client = Client(cluster)
             else:
-                client = Client(self.scheduler)
+                client = Client(self.scheduler, timeout=10)
             try:
                 workers = max(1, sum(client.nthreads().values()))
-                size = self.chunk_size or min(MAX_CHUNK, math.ceil(len(todo) / (2 * workers)))
+                size = self.chunk_size or min(
+                    MAX_CHUNK, math.ceil(len(todo) / (CHUNKS_PER_WORKER * workers))
+                )
                 chunks = [todo[i : i + size] for i in range(0, len(todo), size)]
                 futures = {
                     client.submit(
@@ -451,8 +621,14 @@ class Campaign:
             tuple(sorted(ran)), tuple(missing), tuple(errors), time.perf_counter() - t0
         )
 
-    def summary(self, *, confidence: float = 0.95) -> CampaignSummary:
-        """Statistics of the stored runs (module docstring)."""
+    def summary(self, *, confidence: float = 0.95, success: str | None = None) -> CampaignSummary:
+        """Statistics of the stored runs (module docstring).
+
+        ``success`` names the scenario's 0/1 metric that says whether a run did its task;
+        default the first of :data:`SUCCESS_METRICS` that the runs report (none: no
+        success rate). A run succeeded when that metric is 1; every other stored run
+        (diverged, stopped, failed, or 0) counts as a failure.
+        """
         recs = self.records()
         counts = Counter(r.status for r in recs)
         done = [r for r in recs if r.status == "completed"]
@@ -460,10 +636,18 @@ class Campaign:
         metrics = {
             n: mean_interval([r.metrics.get(n) for r in done], confidence=confidence) for n in names
         }
+        if success is None:
+            success = next((n for n in SUCCESS_METRICS if n in names), None)
+        rate = None
+        if success is not None:
+            k = sum(1 for r in recs if r.metrics.get(success) == 1)
+            rate = wilson_interval(k, len(recs), confidence=confidence)
         return CampaignSummary(
             n_runs=self.n_runs,
             n_stored=len(recs),
             status_counts=dict(counts),
             completed=wilson_interval(len(done), len(recs), confidence=confidence),
             metrics=metrics,
+            success_metric=success,
+            success=rate,
         )

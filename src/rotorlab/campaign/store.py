@@ -69,6 +69,17 @@ def _clean(value: Any) -> Any:
     return f if math.isfinite(f) else None
 
 
+def _comparable(config_json: str) -> str:
+    """A stored config without the keys that may differ on resume (the rotorlab version)."""
+    try:
+        cfg = json.loads(config_json)
+    except ValueError:
+        return config_json
+    if isinstance(cfg, dict):
+        cfg.pop("rotorlab_version", None)
+    return json.dumps(cfg, sort_keys=True)
+
+
 @dataclasses.dataclass(frozen=True)
 class RunRecord:
     """One finished run as stored.
@@ -89,8 +100,8 @@ class RunRecord:
     t_end : float
         Simulated time reached, s.
     wall_time : float
-        Wall-clock seconds attributed to the run (a vectorized chunk's time divided by its
-        number of runs).
+        Wall-clock seconds attributed to the run: the time of the vectorized batch it ran
+        in divided by that batch's runs (:func:`rotorlab.campaign.run_chunk`).
     """
 
     run: int
@@ -113,16 +124,58 @@ class ResultStore:
     Parameters
     ----------
     path : str or Path
-        Database file (created if missing), or ``":memory:"``.
+        Database file, or ``":memory:"``.
+    create : bool
+        Create the file if it is missing (default). With ``create=False`` the file must
+        exist and already be a result store (e.g. to resume); nothing is created.
+
+    Raises
+    ------
+    InvalidOptionError
+        One line: the path is a directory, cannot be opened, is not an SQLite database,
+        or (``create=False``) is missing or not a rotorlab result store.
     """
 
-    def __init__(self, path: str | Path) -> None:
+    def __init__(self, path: str | Path, *, create: bool = True) -> None:
         self.path = str(path)
-        self._con = sqlite3.connect(self.path, timeout=30.0)
-        self._con.execute("PRAGMA journal_mode=WAL")
-        self._con.execute("PRAGMA synchronous=NORMAL")
-        self._con.executescript(_SCHEMA)
-        self._con.commit()
+        memory = self.path == ":memory:"
+        p = Path(self.path)
+        if not memory and p.is_dir():
+            raise InvalidOptionError(f"{self.path} is a directory, not a result database.")
+        if not memory and not create and not p.is_file():
+            raise InvalidOptionError(f"there is no result database {self.path} to open.")
+        try:
+            if create or memory:
+                self._con = sqlite3.connect(self.path, timeout=30.0)
+            else:  # mode=rw: never creates the file
+                self._con = sqlite3.connect(
+                    f"{p.resolve().as_uri()}?mode=rw", uri=True, timeout=30.0
+                )
+        except sqlite3.Error as exc:
+            raise InvalidOptionError(
+                f"cannot open the result database {self.path}: {exc}."
+            ) from None
+        try:
+            tables = {
+                r[0] for r in self._con.execute("SELECT name FROM sqlite_master WHERE type='table'")
+            }
+            if (tables and not {"campaigns", "runs"} <= tables) or (not create and not tables):
+                raise InvalidOptionError(
+                    f"{self.path} is an SQLite database but not a rotorlab result store "
+                    "(no campaigns and runs tables)."
+                )
+            self._con.execute("PRAGMA journal_mode=WAL")
+            self._con.execute("PRAGMA synchronous=NORMAL")
+            self._con.executescript(_SCHEMA)
+            self._con.commit()
+        except sqlite3.Error as exc:
+            self._con.close()
+            raise InvalidOptionError(
+                f"{self.path} is not a rotorlab result database (SQLite): {exc}."
+            ) from None
+        except InvalidOptionError:
+            self._con.close()
+            raise
 
     def close(self) -> None:
         """Close the connection (every write is already committed)."""
@@ -147,6 +200,8 @@ class ResultStore:
             config (resuming it would mix two different studies).
         """
         cfg = json.dumps(_clean(config), sort_keys=True)
+        if not 0 <= int(root_seed) <= 2**63 - 1:
+            raise InvalidOptionError(f"root_seed must be in 0..2**63 - 1, got {root_seed}.")
         row = self._con.execute(
             "SELECT n_runs, root_seed, config FROM campaigns WHERE id = ?", (campaign,)
         ).fetchone()
@@ -157,7 +212,7 @@ class ResultStore:
                     (campaign, int(n_runs), int(root_seed), time.time(), cfg),
                 )
             return
-        if (row[0], row[1], row[2]) != (int(n_runs), int(root_seed), cfg):
+        if (row[0], row[1], _comparable(row[2])) != (int(n_runs), int(root_seed), _comparable(cfg)):
             raise InvalidOptionError(
                 f"campaign {campaign!r} already exists in {self.path} with n_runs={row[0]}, "
                 f"root_seed={row[1]}, config={row[2]}; resuming needs the same settings "

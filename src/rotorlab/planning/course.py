@@ -16,6 +16,11 @@ TOML layout (a ``[course]`` table; unknown keys are rejected)::
     volume_max = [3.0, 3.0, 3.0]
     checkpoints = [[-2.0, 0.0, 1.5], ...]
     radii_m = [...]                    # optional, one radius per checkpoint
+
+Limits (:data:`MAX_CHECKPOINTS`, :data:`MAX_TIME_LIMIT_S`, :data:`MIN_SEGMENT_M`): at most
+100 checkpoints, a time limit of at most 3600 s (a run records every law step), and each
+checkpoint at least 1 mm from the previous one (or from the start): a segment of zero
+length has no direction to fly.
 """
 
 from __future__ import annotations
@@ -32,7 +37,24 @@ from numpy.typing import ArrayLike
 from rotorlab._arrays import frozen
 from rotorlab.errors import ParameterError
 
-__all__ = ["Course", "course_from_dict", "load_course", "random_course"]
+__all__ = [
+    "MAX_CHECKPOINTS",
+    "MAX_TIME_LIMIT_S",
+    "MIN_SEGMENT_M",
+    "Course",
+    "course_from_dict",
+    "load_course",
+    "random_course",
+]
+
+#: Most checkpoints of a course.
+MAX_CHECKPOINTS = 100
+
+#: Longest time limit of a course, s (a run's recorded arrays grow with it).
+MAX_TIME_LIMIT_S = 3600.0
+
+#: Shortest distance between consecutive points (start, checkpoints), m.
+MIN_SEGMENT_M = 1e-3
 
 _KEYS = {
     "name",
@@ -107,6 +129,10 @@ class Course:
                 "checkpoints must be a non-empty list of [x, y, z] positions in m, got shape "
                 f"{cps.shape}."
             )
+        if cps.shape[0] > MAX_CHECKPOINTS:
+            raise ParameterError(
+                f"a course has at most {MAX_CHECKPOINTS} checkpoints, got {cps.shape[0]}."
+            )
         if not np.all(np.isfinite(cps)):
             raise ParameterError("checkpoint positions must be finite numbers (m).")
         start = _point("start", self.start)
@@ -117,12 +143,27 @@ class Course:
                 f"the flight volume is empty: volume_max {hi.tolist()} must exceed volume_min "
                 f"{lo.tolist()} on every axis."
             )
-        radii = np.broadcast_to(np.array(self.radii, dtype=float), (cps.shape[0],)).copy()
+        try:
+            radii = np.array(self.radii, dtype=float)
+        except (TypeError, ValueError):
+            raise ParameterError(
+                f"checkpoint radii must be numbers (m), got {self.radii!r}."
+            ) from None
+        if radii.ndim > 1 or (radii.ndim == 1 and radii.shape[0] != cps.shape[0]):
+            raise ParameterError(
+                f"radii_m must give one radius per checkpoint ({cps.shape[0]}), got "
+                f"{radii.size} value(s); or give one radius_m for all."
+            )
+        radii = np.broadcast_to(radii, (cps.shape[0],)).copy()
         if not np.all(np.isfinite(radii)) or np.any(radii <= 0.0):
             raise ParameterError(f"checkpoint radii must be positive (m), got {radii.tolist()}.")
         tl = float(self.time_limit)
         if not (math.isfinite(tl) and tl > 0.0):
             raise ParameterError(f"time_limit_s must be a positive number of seconds, got {tl}.")
+        if tl > MAX_TIME_LIMIT_S:
+            raise ParameterError(
+                f"time_limit_s must be at most {MAX_TIME_LIMIT_S:g} s (one hour), got {tl:g} s."
+            )
         axes = "xyz"
         for label, p in [("start", start)] + [
             (f"checkpoint {i + 1}", c) for i, c in enumerate(cps)
@@ -134,6 +175,15 @@ class Course:
                         f"{p[j]:g} m is not in [{lo[j]:g}, {hi[j]:g}] m."
                     )
         pts = np.vstack([start, cps])
+        seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)
+        for i, length in enumerate(seg):
+            if length < MIN_SEGMENT_M:
+                prev = "the start" if i == 0 else f"checkpoint {i}"
+                raise ParameterError(
+                    f"checkpoint {i + 1} {cps[i].tolist()} is {length:g} m from {prev}; "
+                    f"consecutive points must be at least {MIN_SEGMENT_M * 1e3:g} mm apart "
+                    "(remove the repeated checkpoint)."
+                )
         set_ = object.__setattr__
         set_(self, "checkpoints", frozen(cps))
         set_(self, "start", frozen(start))
@@ -142,7 +192,7 @@ class Course:
         set_(self, "volume_max", frozen(hi))
         set_(self, "time_limit", tl)
         set_(self, "name", str(self.name))
-        set_(self, "segment_lengths", frozen(np.linalg.norm(np.diff(pts, axis=0), axis=1)))
+        set_(self, "segment_lengths", frozen(seg))
 
     @property
     def n_checkpoints(self) -> int:

@@ -1,6 +1,21 @@
 """Reports: text and JSON from one report dict, and matplotlib figures (Agg, never shown)."""
 
 from rotorlab.report.figures import course_figure
-from rotorlab.report.text import COURSE_REPORT_FIELDS, format_report, write_json
+from rotorlab.report.text import (
+    COURSE_REPORT_FIELDS,
+    format_report,
+    jsonable,
+    number_or_reason,
+    to_json,
+    write_json,
+)
 
-__all__ = ["COURSE_REPORT_FIELDS", "course_figure", "format_report", "write_json"]
+__all__ = [
+    "COURSE_REPORT_FIELDS",
+    "course_figure",
+    "format_report",
+    "jsonable",
+    "number_or_reason",
+    "to_json",
+    "write_json",
+]

@@ -50,7 +50,8 @@ def course_figure(
     start : (3,) array_like
         Start position (m).
     max_rotor_thrust : float
-        Rotor thrust limit (N), drawn as a dashed line.
+        Rotor thrust limit (N), drawn as a dashed line (and 0 N, dotted) in the rotor
+        panel; the checkpoints' heights are dotted lines in the position panel.
     paths : dict, optional
         Label -> (M, 3) positions of other paths (time-optimal reference, plan) for the
         top view.
@@ -89,8 +90,30 @@ def course_figure(
     top.grid(True, alpha=0.3)
 
     xyz = ax[0, 1]
-    for j, name in enumerate("xyz"):
-        xyz.plot(ts, p[:, j], label=name)
+    lines = [xyz.plot(ts, p[:, j], label=name)[0] for j, name in enumerate("xyz")]
+    # the heights the flight must reach: one dotted line per distinct checkpoint height,
+    # in the z line's colour, numbered like the top view
+    heights: dict[float, list[int]] = {}
+    for i, c in enumerate(cps):
+        heights.setdefault(round(float(c[2]), 6), []).append(i + 1)
+    for k, (zc, ids) in enumerate(sorted(heights.items())):
+        xyz.axhline(
+            zc,
+            color=lines[2].get_color(),
+            ls=":",
+            lw=0.9,
+            label="checkpoint heights (z)" if k == 0 else None,
+        )
+        xyz.annotate(
+            ",".join(map(str, ids)),
+            (1.0, zc),
+            xycoords=("axes fraction", "data"),
+            textcoords="offset points",
+            xytext=(-4, 2),
+            ha="right",
+            fontsize="x-small",
+            color=lines[2].get_color(),
+        )
     xyz.set_xlabel("t [s]")
     xyz.set_ylabel("position [m]")
     xyz.set_title("Position")
@@ -98,10 +121,11 @@ def course_figure(
     xyz.grid(True, alpha=0.3)
 
     u = ax[1, 0]
+    styles = ("-", "--", "-.", ":")
     for j in range(f.shape[1]):
-        u.plot(ts, f[:, j], lw=1.0, label=f"rotor {j + 1}")
-    u.axhline(max_rotor_thrust, color="k", ls="--", lw=0.8, label="limit")
-    u.axhline(0.0, color="k", ls=":", lw=0.8)
+        u.plot(ts, f[:, j], lw=1.0, ls=styles[j % len(styles)], label=f"rotor {j + 1}")
+    u.axhline(max_rotor_thrust, color="k", ls="--", lw=0.8, label=f"limit {max_rotor_thrust:g} N")
+    u.axhline(0.0, color="0.4", ls=":", lw=0.8, label="limit 0 N")
     u.set_xlabel("t [s]")
     u.set_ylabel("rotor thrust command [N]")
     u.set_title("Control actions")

@@ -79,14 +79,18 @@ def _tracking(runs: Mapping[str, Any], path: Path, written: list[str], title: st
     for label, res in runs.items():
         line = a1.plot(res.t, np.degrees(res.x[:, 0]), label=label)[0]
         a2.plot(res.t, np.degrees(res.x[:, 3]), color=line.get_color())
-        a3.plot(res.t, res.u[:, 0], color=line.get_color(), lw=0.6)
-        a3.plot(res.t, res.u[:, 1], color=line.get_color(), lw=0.6, ls=":")
+        # one colour per run; V_f solid, V_b dashed (two styles, both legible at lw 1)
+        a3.plot(res.t, res.u[:, 0], color=line.get_color(), lw=1.0, ls="-")
+        a3.plot(res.t, res.u[:, 1], color=line.get_color(), lw=1.0, ls="--")
     res0 = next(iter(runs.values()))
     a1.plot(res0.t, np.degrees(res0.r[:, 0]), "k--", lw=0.8, label="reference")
     a2.plot(res0.t, np.degrees(res0.r[:, 1]), "k--", lw=0.8)
     a1.set_ylabel("pitch [deg]")
     a2.set_ylabel("elevation rate [deg/s]")
-    a3.set_ylabel("V_f (solid), V_b (dotted) [V]")
+    a3.plot([], [], "k-", lw=1.0, label="V_f (front)")
+    a3.plot([], [], "k--", lw=1.0, label="V_b (back)")
+    a3.legend(fontsize=7, loc="best")
+    a3.set_ylabel("motor voltage [V]")
     a3.set_xlabel("t [s]")
     a1.set_title(title)
     a1.legend(fontsize=7)
@@ -95,22 +99,33 @@ def _tracking(runs: Mapping[str, Any], path: Path, written: list[str], title: st
     _save(fig, path, written)
 
 
-def _estimates(res: Any, path: Path, written: list[str], title: str) -> None:
+def _estimates(
+    res: Any, path: Path, written: list[str], title: str, used: Sequence[str] | None = None
+) -> None:
+    """True state, estimate and, for the encoders the estimator reads (``used``, default
+    all of the result's measurements), the measurement."""
     if res.estimates is None:
         return
     plt = _plt()
     fig, axes = plt.subplots(3, 2, figsize=(9, 7), sharex=True)
-    meas = {0: 0, 2: 1, 4: 2}  # state index -> measurement column (p, e, lam)
+    # state index -> measurement column, by name: only the encoders the estimator reads
+    # are drawn as "measured" (heli-observer-2's (e, lam) loop has no pitch measurement)
+    measured = tuple(getattr(res, "measurements", ()))
+    read = measured if used is None else tuple(used)
+    meas = {
+        k: measured.index(n) for k, n in enumerate(_STATE_LABELS) if n in measured and n in read
+    }
     for i, ax in enumerate(axes.T.ravel()):
         k = [0, 2, 4, 1, 3, 5][i]
         ax.plot(res.t, np.degrees(res.x[:, k]), "k", lw=0.8, label="true")
-        if k in meas and res.y.shape[1] == 3:
+        if k in meas:
             ax.plot(res.t, np.degrees(res.y[:, meas[k]]), color="0.6", lw=0.6, label="measured")
         ax.plot(res.t, np.degrees(res.estimates[:, k]), "r", lw=0.8, label="estimate")
         unit = "deg/s" if k % 2 else "deg"
         ax.set_ylabel(f"{_STATE_LABELS[k]} [{unit}]")
         ax.grid(True, alpha=0.3)
-    axes[0, 0].legend(fontsize=7)
+    for ax in axes.ravel():  # each panel says which traces it has
+        ax.legend(fontsize=6, loc="best")
     axes[0, 0].set_title(title)
     for ax in axes[-1]:
         ax.set_xlabel("t [s]")
@@ -158,7 +173,8 @@ def write(kind: str, outdir: Path, **data: Any) -> list[str]:
 
     ``kind`` is ``"pd"`` (``steps``, ``travel``), ``"lqr"``/``"lqi"`` (``runs``,
     ``poles``), ``"observer"`` (``runs``, ``poles``, ``sweep``) or ``"observer2"``
-    (``runs``, ``poles``); the values are the scenario's SimResults by label.
+    (``runs``, ``poles``, optional ``measured``: label -> the encoders that observer
+    reads); the values are the scenario's SimResults by label.
     """
     outdir = Path(outdir)
     written: list[str] = []
@@ -178,7 +194,8 @@ def write(kind: str, outdir: Path, **data: Any) -> list[str]:
     elif kind == "observer2":
         for label, res in data["runs"].items():
             name = label.replace(" ", "_")
-            _estimates(res, outdir / f"estimates_{name}.png", written, f"observer, {label}")
+            used = data.get("measured", {}).get(label)
+            _estimates(res, outdir / f"estimates_{name}.png", written, f"observer, {label}", used)
         _poles(data["poles"], outdir / "poles.png", written)
     else:
         raise InvalidOptionError(

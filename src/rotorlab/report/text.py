@@ -31,16 +31,34 @@ Course report schema (``schema = "rotorlab.course-report/1"``; JSON types in bra
 ``outcome`` [str]                 simulator outcome and reason
 ``files`` [dict]                  written files (name -> path), when ``--out`` is given
 ================================  ==============================================================
+
+Every report is strict JSON (:func:`to_json`, ``allow_nan=False``): a number that does not
+exist is ``null``, with the reason in a sibling ``<key>_reason`` string
+(:func:`number_or_reason`); :func:`jsonable` turns what is left (NumPy scalars and arrays,
+complex numbers, tuples, paths, a stray NaN or infinity) into JSON values.
 """
 
 from __future__ import annotations
 
 import json
+import math
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-__all__ = ["COURSE_REPORT_FIELDS", "format_report", "write_json"]
+import numpy as np
+
+__all__ = [
+    "COURSE_REPORT_FIELDS",
+    "format_report",
+    "jsonable",
+    "number_or_reason",
+    "to_json",
+    "write_json",
+]
+
+#: Suffix of the sibling key that says why a number is null.
+REASON_SUFFIX = "_reason"
 
 COURSE_REPORT_FIELDS = (
     "schema",
@@ -146,6 +164,78 @@ def _key_values(lines: list[str], data: Mapping[str, Any], depth: int) -> None:
             lines.append(f"{pad}{key}: {value}")
 
 
+def number_or_reason(report: dict[str, Any], key: str, value: Any, reason: str) -> dict[str, Any]:
+    """Set ``report[key] = value`` if it is a finite number, else ``None`` and
+    ``report[key + "_reason"] = reason`` (why there is no number); returns ``report``."""
+    v = None if value is None else float(value)
+    if v is not None and math.isfinite(v):
+        report[key] = v
+        report.pop(key + REASON_SUFFIX, None)
+    else:
+        report[key] = None
+        report[key + REASON_SUFFIX] = reason
+    return report
+
+
+def _not_finite(v: float) -> str:
+    return "not a number (nan)" if math.isnan(v) else f"not finite ({v})"
+
+
+def jsonable(value: Any) -> Any:
+    """A copy of ``value`` made of JSON values only, strict (no NaN, no infinity).
+
+    Mappings (keys as str), lists and tuples are copied; NumPy scalars and arrays become
+    numbers and lists, complex numbers ``[re, im]``, paths strings. A non-finite float
+    becomes ``None``; inside a mapping it also gets a ``<key>_reason`` sibling (unless
+    the report already says why) naming what it was, so every null says why it is null.
+    """
+    if isinstance(value, Mapping):
+        out: dict[str, Any] = {}
+        for k, v in value.items():
+            key = str(k)
+            out[key] = jsonable(v)
+            f = _as_float(v)
+            if f is not None and not math.isfinite(f):
+                reason = key + REASON_SUFFIX
+                if reason not in value:
+                    out[reason] = f"{_not_finite(f)}: the computation gave no number"
+        return out
+    if isinstance(value, (list, tuple)):
+        return [jsonable(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return jsonable(value.tolist())
+    if isinstance(value, (bool, np.bool_)):
+        return bool(value)
+    if isinstance(value, (int, np.integer)):
+        return int(value)
+    if isinstance(value, (complex, np.complexfloating)):
+        return [jsonable(float(value.real)), jsonable(float(value.imag))]
+    f = _as_float(value)
+    if f is not None:
+        return f if math.isfinite(f) else None
+    if isinstance(value, Path):
+        return str(value)
+    if value is None or isinstance(value, str):
+        return value
+    raise TypeError(
+        f"cannot write a {type(value).__name__} to a JSON report; convert it to numbers, "
+        "strings, lists or dicts first."
+    )
+
+
+def _as_float(v: Any) -> float | None:
+    if isinstance(v, (bool, np.bool_, int, np.integer)):
+        return None
+    if isinstance(v, (float, np.floating)):
+        return float(v)
+    return None
+
+
+def to_json(report: Mapping[str, Any], *, indent: int | None = 2) -> str:
+    """The report as strict JSON text (:func:`jsonable`, then ``allow_nan=False``)."""
+    return json.dumps(jsonable(report), indent=indent, sort_keys=False, allow_nan=False)
+
+
 def write_json(report: Mapping[str, Any], path: str | Path) -> None:
-    """Write the report as indented JSON (UTF-8)."""
-    Path(path).write_text(json.dumps(report, indent=2, sort_keys=False) + "\n", encoding="utf-8")
+    """Write the report as indented, strict JSON (UTF-8; :func:`to_json`)."""
+    Path(path).write_text(to_json(report) + "\n", encoding="utf-8")

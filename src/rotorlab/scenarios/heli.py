@@ -38,7 +38,6 @@ observer error dynamics A - L C. The designs are in 001's (V_s, V_d) and the pla
 
 from __future__ import annotations
 
-import json
 import math
 import time
 import tomllib
@@ -77,6 +76,7 @@ from rotorlab.metrics import rms, step_info
 from rotorlab.modeling import linearize, trim
 from rotorlab.models import Helicopter3DOF
 from rotorlab.models.helicopter import SUM_DIFF_TO_FRONT_BACK
+from rotorlab.report import jsonable, number_or_reason, write_json
 from rotorlab.scenarios.registry import (
     CampaignPlan,
     FlightLaw,
@@ -449,62 +449,115 @@ def _mean(a: np.ndarray) -> float:
     return float(np.mean(a)) if a.size else float("nan")
 
 
+def _no_window_reason(res: SimResult, window: tuple[float, float]) -> str:
+    """Why a steady-window mean is missing (the run stopped before or inside it)."""
+    t0, t1 = float(window[0]), float(window[1])
+    o = res.outcome
+    if not o.ok:
+        return (
+            f"run ended ({o.status}: {o.reason}) at t = {o.t:g} s, before the steady "
+            f"window [{t0:g}, {t1:g}] s"
+        )
+    return f"no finite samples in the steady window [{t0:g}, {t1:g}] s"
+
+
+def _settling_reason(res: SimResult) -> str:
+    o = res.outcome
+    if not o.ok:
+        return f"run ended ({o.status}: {o.reason}) at t = {o.t:g} s before settling"
+    return f"did not settle within 2 % before the end of the run (t = {float(res.t[-1]):g} s)"
+
+
 def _summary_row(
     name: str, controller: str, observer: str, res: SimResult, window: tuple[float, float]
 ) -> dict[str, Any]:
-    """The heli-all row: RMS pitch / elevation-rate errors, steady-state error, peak volts."""
+    """The heli-all row: RMS pitch / elevation-rate errors, steady-state error, peak volts.
+
+    A steady-state error the run does not reach (it diverged or stopped before the window)
+    is null, with the reason in ``<key>_reason``.
+    """
     x, r = res.x, res.r
     e_p = r[:, 0] - x[:, 0]
     e_e = r[:, 1] - x[:, 3]
     w = _window(res, *window)
-    return {
+    why = _no_window_reason(res, window)
+    row: dict[str, Any] = {
         "scenario": name,
         "controller": controller,
         "observer": observer,
         "rms_pitch_error_deg": _deg(rms(res.t, e_p)),
         "rms_elevation_rate_error_deg_s": _deg(rms(res.t, e_e)),
-        "steady_state_elevation_rate_error_deg_s": _deg(_mean(e_e[w])),
-        "steady_state_pitch_error_deg": _deg(_mean(e_p[w])),
-        "peak_voltage": float(np.nanmax(np.abs(res.u))),
-        "outcome": res.outcome.status,
     }
+    number_or_reason(row, "steady_state_elevation_rate_error_deg_s", _deg(_mean(e_e[w])), why)
+    number_or_reason(row, "steady_state_pitch_error_deg", _deg(_mean(e_p[w])), why)
+    row["peak_voltage"] = float(np.nanmax(np.abs(res.u)))
+    row["outcome"] = res.outcome.status
+    return row
 
 
 def _finish(
     report: dict[str, Any], kind: str, outdir: str | Path | None, plots: bool, **data: Any
 ) -> dict[str, Any]:
-    """With ``outdir``: write ``report.json``, ``report.txt`` and (``plots``) the figures."""
+    """With ``outdir``: write ``report.json``, ``report.txt``, one trajectory CSV per run
+    (``trajectory_<label>.csv``) and (``plots``) the figures; the report is made strict
+    JSON (:func:`rotorlab.report.jsonable`) either way."""
     report["figures"] = []
     if outdir is None:
-        return report
+        return jsonable(report)  # type: ignore[no-any-return]
     out = Path(outdir)
     out.mkdir(parents=True, exist_ok=True)
     if plots:
         from rotorlab.report import heli_figures
 
         report["figures"] = heli_figures.write(kind, out, **data)
-    _write_reports(report, out)
+    trajectories: dict[str, str] = {}
+    for group, runs in data.items():
+        if not isinstance(runs, Mapping):
+            continue
+        units = _reference_units(kind, group)
+        for label, res in runs.items():
+            if not isinstance(res, SimResult):
+                continue
+            path = out / f"trajectory_{_slug(label)}.csv"
+            res.to_csv(path, units=units)
+            trajectories[f"trajectory_{_slug(label)}"] = str(path)
+    report = jsonable(report)
+    _write_reports(report, out, trajectories)
     return report
 
 
-def _write_reports(report: dict[str, Any], out: Path) -> None:
-    """``report.json`` and ``report.txt`` in ``out``; ``report["files"]`` lists every file."""
-    files = {Path(f).stem: str(f) for f in report.get("figures", [])}
-    files["report.json"] = str(out / "report.json")
-    files["report.txt"] = str(out / "report.txt")
+#: What the helicopter references are (001): r = (pitch p_c, elevation e_c) in the PD pitch
+#: steps, (travel rate, elevation e_c) in the P travel loop, else the profile's (pitch,
+#: elevation rate) of :meth:`HeliSetup.profile`.
+_REFERENCE_UNITS = {
+    ("pd", "steps"): {"r.r0": "rad", "r.r1": "rad"},
+    ("pd", "travel"): {"r.r0": "rad/s", "r.r1": "rad"},
+}
+
+
+def _reference_units(kind: str, group: str) -> dict[str, str]:
+    return _REFERENCE_UNITS.get((kind, group), {"r.r0": "rad", "r.r1": "rad/s"})
+
+
+def _slug(label: str) -> str:
+    """A file-name part from a run label (``"K_rp = 2"`` -> ``K_rp_2``)."""
+    keep = "".join(c if c.isalnum() or c in "._-" else "_" for c in label.replace("=", ""))
+    return "_".join(p for p in keep.split("_") if p)
+
+
+def _write_reports(
+    report: dict[str, Any], out: Path, trajectories: Mapping[str, str] | None = None
+) -> None:
+    """``report.json`` and ``report.txt`` in ``out``; ``report["files"]`` lists every file
+    (keys ``report_json``, ``report_text``, ``trajectory_<run>``, ``figure_<name>``, as
+    the other scenarios)."""
+    files = {f"figure_{Path(f).stem}": str(f) for f in report.get("figures", [])}
+    files.update(trajectories or {})
+    files["report_json"] = str(out / "report.json")
+    files["report_text"] = str(out / "report.txt")
     report["files"] = files
-    (out / "report.json").write_text(json.dumps(report, indent=2, default=_json_default))
-    (out / "report.txt").write_text(format_report(report) + "\n")
-
-
-def _json_default(v: Any) -> Any:
-    if isinstance(v, complex):
-        return [v.real, v.imag]
-    if isinstance(v, np.ndarray):
-        return v.tolist()
-    if isinstance(v, np.generic):
-        return v.item()
-    raise TypeError(f"cannot write {type(v).__name__} to JSON")
+    write_json(report, out / "report.json")
+    (out / "report.txt").write_text(format_report(report) + "\n", encoding="utf-8")
 
 
 # ============================================================================ scenarios
@@ -585,6 +638,7 @@ def heli_pd(
                 "outcome": res.outcome.status,
             }
         )
+        number_or_reason(steps[-1], "settling_time_2pct", info.settling_time, _settling_reason(res))
         runs[f"pitch {amp_deg:g} deg, omega0 {w0:.3f}"] = res
     # travel-rate P loop
     w0 = float(cfg["travel_omega0_over_pi"]) * math.pi
@@ -622,6 +676,12 @@ def heli_pd(
                 "travel_rate_settling_time_2pct": info.settling_time,
                 "outcome": res.outcome.status,
             }
+        )
+        number_or_reason(
+            travel[-1],
+            "travel_rate_settling_time_2pct",
+            info.settling_time,
+            _settling_reason(res),
         )
         travel_runs[f"K_rp = {krp:g}"] = res
     report = {
@@ -695,12 +755,13 @@ def _steady(S: HeliSetup, res: SimResult) -> dict[str, float]:
     e_e = res.r[w, 1] - res.x[w, 3]
     e_p = res.r[w, 0] - res.x[w, 0]
     p, e = res.x[w, 0], res.x[w, 2]
-    return {
-        "pitch_error_deg": _deg(_mean(e_p)),
-        "elevation_rate_error_deg_s": _deg(_mean(e_e)),
-        "mean_pitch_deg": _deg(_mean(p)),
-        "mean_elevation_deg": _deg(_mean(e)),
-    }
+    why = _no_window_reason(res, (float(t0), float(t1)))
+    out: dict[str, Any] = {}
+    number_or_reason(out, "pitch_error_deg", _deg(_mean(e_p)), why)
+    number_or_reason(out, "elevation_rate_error_deg_s", _deg(_mean(e_e)), why)
+    number_or_reason(out, "mean_pitch_deg", _deg(_mean(p)), why)
+    number_or_reason(out, "mean_elevation_deg", _deg(_mean(e)), why)
+    return out
 
 
 def heli_lqr(
@@ -757,8 +818,8 @@ def heli_lqi(
     res_lqr = S.run(_lqr_law(S, S.differentiator()), ref, T)
     res = S.run(_lqi_law(S, S.differentiator()), ref, T)
     st_lqr, st = _steady(S, res_lqr), _steady(S, res)
-    dev_lqr = abs(st_lqr["elevation_rate_error_deg_s"])
-    dev = abs(st["elevation_rate_error_deg_s"])
+    dev_lqr = abs(st_lqr["elevation_rate_error_deg_s"] or 0.0)  # None: no steady window
+    dev = abs(st["elevation_rate_error_deg_s"] or math.nan)
     report = {
         "scenario": "heli-lqi",
         "dt_law": S.dt,
@@ -771,9 +832,15 @@ def heli_lqi(
         "fastest_pole": float(np.min(d.poles.real)),
         "steady_state_lqr": st_lqr,
         "steady_state_lqi": st,
-        "deviation_removed_percent": 100.0 * (1.0 - dev / dev_lqr) if dev_lqr > 0 else float("nan"),
+        "deviation_removed_percent": None,
         "summary": _summary_row("heli-lqi", "LQI + P", "differentiator", res, window),
     }
+    number_or_reason(
+        report,
+        "deviation_removed_percent",
+        100.0 * (1.0 - dev / dev_lqr) if dev_lqr > 0 else None,
+        "the LQR run has no steady-state deviation to remove (or it is not finite)",
+    )
     return _finish(
         report, "lqi", outdir, plots, runs={"LQR": res_lqr, "LQI": res}, poles={"LQI": d.poles}
     )
@@ -974,7 +1041,15 @@ def heli_observer_2(
     e2 = _estimation_metrics(base, 1.0, _replay(obs2, base, [1, 2], S.u_trim))
     out["same_data"] = {"3 measurements": e3, "2 measurements": e2}
     out["margin"] = {k.replace("rms_", "").replace("_error_deg", ""): e2[k] / e3[k] for k in e2}
-    return _finish(out, "observer2", outdir, plots, runs=results, poles={"observer (e, lam)": pol})
+    return _finish(
+        out,
+        "observer2",
+        outdir,
+        plots,
+        runs=results,
+        poles={"observer (e, lam)": pol},
+        measured={label: tuple(out[label]["outputs"]) for label in results},
+    )
 
 
 def build_two_measurement_observer(
@@ -1036,6 +1111,7 @@ def heli_all(
         "reports": reports,
         "run_seconds": times,
     }
+    report = jsonable(report)
     if outdir is not None:
         out = Path(outdir)
         out.mkdir(parents=True, exist_ok=True)

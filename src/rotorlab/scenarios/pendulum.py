@@ -657,9 +657,11 @@ def _write(
     runs: Mapping[str, Any],
     details: Mapping[str, Any] | None,
 ) -> None:
+    """report.txt, report.json (strict JSON), ``<run>_trajectory.csv`` per run, runs.json
+    (compare) and (``plots``) the figures of the completed runs under ``out``."""
     if out is None:
         return
-    import json
+    from rotorlab.report import format_report, write_json
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -678,17 +680,21 @@ def _write(
             files["figure_compare"] = str(path)
     for name, run in runs.items():
         path = out / f"{name}_trajectory.csv"
-        run.result.to_csv(path)
+        run.result.to_csv(path, units=TRAJECTORY_UNITS)
         files[f"trajectory_{name}"] = str(path)
     if details is not None:
         files["runs_json"] = str(out / "runs.json")
-        (out / "runs.json").write_text(json.dumps(details, indent=2) + "\n", encoding="utf-8")
+        write_json(details, out / "runs.json")
     files["report_json"] = str(out / "report.json")
     files["report_text"] = str(out / "report.txt")
     report["files"] = files
-    (out / "report.json").write_text(json.dumps(report, indent=2) + "\n", encoding="utf-8")
-    text = report.get("table") or "\n".join(f"{k}: {v}" for k, v in report.items())
-    (out / "report.txt").write_text(str(text) + "\n", encoding="utf-8")
+    write_json(report, out / "report.json")
+    (out / "report.txt").write_text(format_report(report), encoding="utf-8")
+
+
+#: Units of the trajectory CSV columns the model does not name: the law's reference r0 is
+#: the first arm's angle alpha (rad); the rest come from the rig table of SimResult.
+TRAJECTORY_UNITS = {"r.r0": "rad"}
 
 
 _COMMON_OPTIONS = (
@@ -747,6 +753,9 @@ class PendulumScenario:
             runs = {self.controller: run}
             report = {"scenario": self.name, "seed": seed, **run.report()}
             details = None
+        from rotorlab.report import jsonable
+
+        report = jsonable(report)
         _write(report, out, plots, runs, details)
         if progress is not None:
             progress(f"{self.name}: done")

@@ -90,6 +90,7 @@ __all__ = [
     "build_controller",
     "campaign_metrics",
     "campaign_scenario",
+    "check_payload",
     "config_for",
     "course_report",
     "design_course_controllers",
@@ -312,6 +313,18 @@ def load_config(path: str | Path | None = None) -> QuadCourseConfig:
     except ParameterError as exc:
         msg = str(exc)
         raise ParameterError(msg if msg.startswith(src) else f"{src}: {msg}") from None
+
+
+def check_payload(model: Quadrotor6DOF, payload: float) -> None:
+    """ParameterError unless ``payload`` (kg) is >= 0 and the rotors can lift it."""
+    if not (math.isfinite(payload) and payload >= 0.0):
+        raise ParameterError(f"the payload must be >= 0 kg, got {payload:g} kg.")
+    pp = model.params
+    if 4.0 * pp.max_rotor_thrust <= (pp.m + payload) * pp.g:
+        raise ParameterError(
+            f"a payload of {payload:g} kg is too heavy: the rotors lift at most "
+            f"{4.0 * pp.max_rotor_thrust / pp.g - pp.m:.3g} kg of payload."
+        )
 
 
 def config_for(course_file: str | Path | None) -> QuadCourseConfig:
@@ -623,16 +636,10 @@ def run_course(
             f"unknown reference {reference!r}; choose one of {', '.join(REFERENCES)}."
         )
     payload = config.payload_kg if payload_kg is None else float(payload_kg)
-    if not (math.isfinite(payload) and payload >= 0.0):
-        raise ParameterError(f"the payload must be >= 0 kg, got {payload:g} kg.")
     d = design_course_controllers(config, reference) if design is None else design
     model = d.model
     pp = model.params
-    if 4.0 * pp.max_rotor_thrust <= (pp.m + payload) * pp.g:
-        raise ParameterError(
-            f"a payload of {payload:g} kg is too heavy: the rotors lift at most "
-            f"{4.0 * pp.max_rotor_thrust / pp.g - pp.m:.3g} kg of payload."
-        )
+    check_payload(model, payload)
     course = config.course
     # the time-optimal reference: full thrust, the true (loaded) mass
     ref_path = plan_for(config, model, margin=1.0, mass=pp.m + payload, radius=course.radii)
@@ -870,7 +877,9 @@ def write_outputs(run: CourseRun, report: dict[str, Any], out: Path, *, plots: b
         "report_json": out / "report.json",
         "trajectory_csv": out / "trajectory.csv",
     }
-    run.result.to_csv(files["trajectory_csv"])
+    # the filter's 13th state is its thrust-bias estimate (N), see NonlinearPredictionKalman
+    units = {"estimates.xhat12": "N"} if run.result.estimates is not None else None
+    run.result.to_csv(files["trajectory_csv"], units=units)
     if plots:
         files["figure"] = out / "course.png"
         res = run.result
@@ -974,11 +983,10 @@ class QuadCourseScenario:
 
         opts = check_options(self, options)
         payload = 0.1 if opts["payload"] is None else float(opts["payload"])
-        if not (math.isfinite(payload) and payload >= 0.0):
-            raise ParameterError(f"the payload bound must be >= 0 kg, got {payload:g} kg.")
         resolve_estimator(opts["controller"], opts["estimator"])
         config = config_for(opts["course"])
         model = Quadrotor6DOF.preset(config.preset)
+        check_payload(model, payload)
         c, ref = opts["controller"], opts["reference"]
         return CampaignPlan(
             scenario_fn=partial(campaign_scenario, c, ref, opts["course"], opts["estimator"]),
@@ -991,6 +999,7 @@ class QuadCourseScenario:
             ),
             campaign_id=f"quad-course-{c}-{opts['estimator']}-{ref}-{payload:g}",
             varies=f"payload U[0, {payload:g}] kg, sensor noise per run",
+            success="finished",
         )
 
     def flight_law(self, *, seed: int = 0, **options: Any) -> FlightLaw:

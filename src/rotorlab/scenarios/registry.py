@@ -96,12 +96,17 @@ class CampaignPlan:
         Name of the study in the result store (the options it depends on are in it).
     varies : str
         One line saying what is drawn per run (printed by the CLI).
+    success : str, optional
+        The 0/1 metric that says a run did the scenario's task (e.g. "finished" for a
+        course, "captured" for a swing-up), reported as a success rate; None: the
+        convention of :meth:`rotorlab.campaign.Campaign.summary`.
     """
 
     scenario_fn: Callable[[], Any]
     distribution: Callable[..., Any]
     campaign_id: str
     varies: str
+    success: str | None = None
 
 
 @dataclass(frozen=True, eq=False)

@@ -223,6 +223,7 @@ class SwingUpScenario:
             distribution=spread,
             campaign_id=f"{self.name}-{opts['controller']}-{spread.spread_pct:g}",
             varies=f"{', '.join(cc['parameters'])} within ±{spread.spread_pct:g} %, noise per run",
+            success="captured",
         )
 
     def flight_law(self, *, seed: int = 0, **options: Any) -> FlightLaw:
@@ -244,15 +245,17 @@ class SwingUpScenario:
         progress: Callable[[str], None] | None = None,
         **options: Any,
     ) -> dict[str, Any]:
-        """Run the swing-up; files (figure, trajectory, report) only under ``out``."""
+        """Run the swing-up; files only under ``out``: report.txt, report.json (strict JSON),
+        swingup_trajectory.csv and (``plots``) swingup.png."""
+        from rotorlab.report import format_report, jsonable, write_json
+        from rotorlab.scenarios.pendulum import TRAJECTORY_UNITS
+
         opts = check_options(self, options)
         if progress is not None:
             progress(f"{self.name}: swinging up, then {opts['controller']}")
         run = run_swingup(opts["controller"], seed=seed)
-        report: dict[str, Any] = {"scenario": self.name, "seed": seed, **run.report()}
+        report: dict[str, Any] = jsonable({"scenario": self.name, "seed": seed, **run.report()})
         if out is not None:
-            import json
-
             outp = Path(out)
             outp.mkdir(parents=True, exist_ok=True)
             files: dict[str, str] = {}
@@ -261,11 +264,13 @@ class SwingUpScenario:
 
                 run_figure(outp / "swingup.png", run, title=f"swing-up, then {run.controller}")
                 files["figure"] = str(outp / "swingup.png")
-            run.result.to_csv(outp / "swingup_trajectory.csv")
+            run.result.to_csv(outp / "swingup_trajectory.csv", units=TRAJECTORY_UNITS)
             files["trajectory"] = str(outp / "swingup_trajectory.csv")
             files["report_json"] = str(outp / "report.json")
+            files["report_text"] = str(outp / "report.txt")
             report["files"] = files
-            (outp / "report.json").write_text(json.dumps(report, indent=2) + "\n")
+            write_json(report, outp / "report.json")
+            (outp / "report.txt").write_text(format_report(report), encoding="utf-8")
         if progress is not None:
             progress(f"{self.name}: done")
         return report

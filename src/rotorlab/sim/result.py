@@ -14,12 +14,16 @@ are NaN, ``outcomes`` has one entry per run and :meth:`SimResult.run` extracts o
 a single-run result (equal to simulating that run alone).
 
 Both export formats are lossless (CSV writes every float with ``repr``, which round-trips
-exactly) and carry names, units, events and the outcome.
+exactly) and carry names, units, events and the outcome. The CSV header gives every column a
+unit (:meth:`SimResult.column_units`: the caller's, the model's, rotorlab's rig tables, then
+name conventions; ``?`` only when none applies) and its metadata line is plain JSON with
+decimal times.
 """
 
 from __future__ import annotations
 
 import json
+import re
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -30,7 +34,7 @@ import numpy as np
 from rotorlab._arrays import frozen
 from rotorlab.errors import DimensionError, InvalidNamesError, InvalidOptionError
 
-__all__ = ["STATUSES", "Event", "Outcome", "SimResult"]
+__all__ = ["RIG_UNITS", "STATUSES", "Event", "Outcome", "SimResult"]
 
 STATUSES = ("completed", "diverged", "stopped")
 
@@ -45,6 +49,80 @@ _FIELDS: tuple[tuple[str, str], ...] = (
     ("d", "disturbances"),
     ("estimates", "estimate_names"),
 )
+#: Units of the signals of rotorlab's rigs, by rig, keyed by the rig's state names (names
+#: repeat across rigs with different meanings: ``p`` is the helicopter's pitch angle but the
+#: quadrotor's roll rate). From the models' docstrings and parameter units
+#: (models/helicopter.py, pendulum.py, quadrotor.py, eagle.py); ``1`` is dimensionless.
+RIG_UNITS: dict[tuple[str, ...], dict[str, str]] = {
+    # Helicopter3DOF: angles in rad, rates in rad/s, motor voltages in V (V_min, V_max).
+    ("p", "p_dot", "e", "e_dot", "lam", "lam_dot"): {
+        "p": "rad",
+        "p_dot": "rad/s",
+        "e": "rad",
+        "e_dot": "rad/s",
+        "lam": "rad",
+        "lam_dot": "rad/s",
+        "V_f": "V",
+        "V_b": "V",
+    },
+    # WheelPendulum: arm angles in rad, rates in rad/s, torque u (u_max) and tau_* in N m.
+    ("alpha", "beta", "alpha_dot", "beta_dot"): {
+        "alpha": "rad",
+        "beta": "rad",
+        "alpha_dot": "rad/s",
+        "beta_dot": "rad/s",
+        "u": "N m",
+        "tau_alpha": "N m",
+        "tau_beta": "N m",
+    },
+    # Quadrotor6DOF: position m, velocity m/s, Euler angles rad, body rates rad/s; thrust N,
+    # torques N m; aerodynamic force A_* N, payload kg, torque disturbances N m.
+    ("x", "y", "z", "vx", "vy", "vz", "phi", "theta", "psi", "p", "q", "r"): {
+        **dict.fromkeys(("x", "y", "z"), "m"),
+        **dict.fromkeys(("vx", "vy", "vz"), "m/s"),
+        **dict.fromkeys(("phi", "theta", "psi"), "rad"),
+        **dict.fromkeys(("p", "q", "r"), "rad/s"),
+        "thrust": "N",
+        **dict.fromkeys(("tau_x", "tau_y", "tau_z"), "N m"),
+        **dict.fromkeys(("A_x", "A_y", "A_z"), "N"),
+        "m_payload": "kg",
+        **dict.fromkeys(("tau_dx", "tau_dy", "tau_dz"), "N m"),
+    },
+    # EagleQuadcopter: quaternion and relative motor voltages are dimensionless; motor
+    # speeds n1..n4 in rev/s; disturbance forces N and torques N m.
+    (
+        "x",
+        "y",
+        "z",
+        "vx",
+        "vy",
+        "vz",
+        "q0",
+        "q1",
+        "q2",
+        "q3",
+        "wx",
+        "wy",
+        "wz",
+        "n1",
+        "n2",
+        "n3",
+        "n4",
+    ): {
+        **dict.fromkeys(("x", "y", "z"), "m"),
+        **dict.fromkeys(("vx", "vy", "vz"), "m/s"),
+        **dict.fromkeys(("q0", "q1", "q2", "q3"), "1"),
+        **dict.fromkeys(("wx", "wy", "wz"), "rad/s"),
+        **dict.fromkeys(("n1", "n2", "n3", "n4"), "rev/s"),
+        **dict.fromkeys(("v1", "v2", "v3", "v4"), "1"),
+        **dict.fromkeys(("F_x", "F_y", "F_z"), "N"),
+        **dict.fromkeys(("tau_x", "tau_y", "tau_z"), "N m"),
+    },
+}
+
+#: Unit of a column no rule gives a unit to.
+UNKNOWN_UNIT = "?"
+
 _NAME_GROUPS = (
     "states",
     "inputs",
@@ -252,7 +330,7 @@ class SimResult:
             "batch": self._batch,
             "names": {g: list(getattr(self, g)) for g in _NAME_GROUPS},
             "units": dict(self.units),
-            "events": [[e.t.hex(), e.kind, e.detail, e.run] for e in self.events],
+            "events": [[e.t, e.kind, e.detail, e.run] for e in self.events],
             "outcome": _outcome_json(self.outcome),
             "outcomes": [_outcome_json(o) for o in self.outcomes],
             "lengths": list(self.lengths),
@@ -270,7 +348,7 @@ class SimResult:
             **arrays,
             **names,
             units=meta["units"],
-            events=tuple(Event(float.fromhex(t), k, d, r) for t, k, d, r in meta["events"]),
+            events=tuple(Event(_time_load(t), k, d, r) for t, k, d, r in meta["events"]),
             outcome=_outcome_load(meta["outcome"]),
             outcomes=tuple(_outcome_load(o) for o in meta["outcomes"]),
             lengths=tuple(meta["lengths"]),
@@ -283,26 +361,95 @@ class SimResult:
         }
         np.savez(path, t=self.t, meta=np.array(json.dumps(self._meta())), **arrays)
 
-    def _columns(self) -> list[tuple[str, str, np.ndarray]]:
+    def column_units(self, units: Mapping[str, str] | None = None) -> dict[str, str]:
+        """The unit of every exported column (``"x.p"``, ``"r.r0"``, ...), first rule wins:
+
+        1. ``units`` (the caller, e.g. a scenario naming its references), by column
+           (``"r.r0"``) or by signal name (``"r0"``);
+        2. the result's own ``units`` (from the model), by column or signal name;
+        3. :data:`RIG_UNITS`, the table of the rig whose state names this result has;
+        4. position: estimates named ``xhat<i>`` / ``x<i>`` (or any names, when there are as
+           many as states) take state i's unit; references ``r<i>`` when there are
+           ``len(states) + len(inputs)`` of them take state i's, then input i's unit (the
+           ``r = (x_ref, u_ref)`` convention of the course laws);
+        5. name conventions: ``t`` s, ``*_deg`` deg, ``*_dot`` the base name's unit per s,
+           ``<signal>_bias`` the signal's unit;
+        6. ``?`` (:data:`UNKNOWN_UNIT`) otherwise.
+        """
+        given = dict(units or {})
+        own = dict(self.units)
+        table = RIG_UNITS.get(self.states, {})
+
+        def named(col: str, sig: str) -> str | None:
+            for m in (given, own):
+                for key in (col, sig):
+                    if key in m:
+                        return m[key]
+            return table.get(sig)
+
+        state_units = [named(f"x.{s}", s) for s in self.states]
+        input_units = [named(f"u.{s}", s) for s in self.inputs]
+        known = {
+            **table,
+            **{k: v for k, v in zip(self.inputs, input_units, strict=True) if v},
+            **{k: v for k, v in zip(self.states, state_units, strict=True) if v},
+        }
+
+        def positional(name: str, sig: str, j: int, count: int) -> str | None:
+            m = _INDEXED.match(sig)
+            if name == "estimates":
+                i = int(m.group(1)) if m and not sig.startswith("r") else None
+                if i is None and count == len(self.states):
+                    i = j
+                return state_units[i] if i is not None and i < len(state_units) else None
+            if name == "r" and m and sig.startswith("r"):
+                i = int(m.group(1))
+                if count == len(self.states) + len(self.inputs):
+                    return (state_units + input_units)[i]
+            return None
+
+        out: dict[str, str] = {"t": "s"}
+        for name, group in _FIELDS:
+            if getattr(self, name) is None:
+                continue
+            sigs = getattr(self, group)
+            for j, sig in enumerate(sigs):
+                col = f"{name}.{sig}"
+                unit = (
+                    named(col, sig)
+                    or positional(name, sig, j, len(sigs))
+                    or _convention_unit(sig, known)
+                    or UNKNOWN_UNIT
+                )
+                out[col] = unit
+        return out
+
+    def _columns(self, units: Mapping[str, str] | None = None) -> list[tuple[str, str, np.ndarray]]:
+        resolved = self.column_units(units)
         cols = []
         for name, group in _FIELDS:
             a = getattr(self, name)
             if a is None:
                 continue
             for j, sig in enumerate(getattr(self, group)):
-                cols.append((f"{name}.{sig}", self.units.get(sig, ""), a[..., j]))
+                col = f"{name}.{sig}"
+                cols.append((col, resolved[col], a[..., j]))
         return cols
 
-    def to_csv(self, path: str | Path) -> None:
-        """Write a CSV: ``#`` metadata lines (JSON), a header ``t [s],x.z [m],...``, rows.
+    def to_csv(self, path: str | Path, *, units: Mapping[str, str] | None = None) -> None:
+        """Write a CSV: one ``#`` metadata line (JSON), a header ``t [s],x.z [m],...``, rows.
 
-        Every float is written with ``repr`` (shortest exact round trip). A batch is
-        written in long form with a ``run`` column after ``t``.
+        Every column's unit is in the header (:meth:`column_units`; ``units`` adds or
+        overrides units by column, e.g. ``{"r.r0": "rad"}``, or by signal name), and the
+        metadata line also lists them under ``column_units``. Every float is written with
+        ``repr`` (shortest exact round trip). A batch is written in long form with a ``run``
+        column after ``t``.
         """
-        cols = self._columns()
+        cols = self._columns(units)
         head = ["t [s]"] + (["run"] if self._batch else [])
         head += [f"{c} [{u}]" for c, u, _ in cols]
-        lines = ["# " + json.dumps(self._meta()), ",".join(head)]
+        meta = {**self._meta(), "column_units": {"t": "s", **{c: u for c, u, _ in cols}}}
+        lines = ["# " + json.dumps(meta), ",".join(head)]
         K = self.t.shape[0]
         for k in range(K):
             tk = repr(float(self.t[k]))
@@ -359,8 +506,34 @@ class SimResult:
 
 
 def _outcome_json(o: Outcome) -> list[Any]:
-    return [o.status, o.reason, o.t.hex()]
+    return [o.status, o.reason, o.t]
+
+
+def _time_load(v: Any) -> float:
+    """A time of the metadata: a JSON number (``repr`` round-trips exactly), or the hex
+    string of files written before the metadata became decimal."""
+    return float.fromhex(v) if isinstance(v, str) else float(v)
 
 
 def _outcome_load(v: list[Any]) -> Outcome:
-    return Outcome(v[0], v[1], float.fromhex(v[2]))
+    return Outcome(v[0], v[1], _time_load(v[2]))
+
+
+_INDEXED = re.compile(r"^(?:xhat|x|r)(\d+)$")
+
+
+def _convention_unit(sig: str, known: Mapping[str, str]) -> str | None:
+    """Unit from a name convention: ``t`` is s, ``*_deg`` deg, ``*_dot`` the base's unit / s,
+    ``<signal>_bias`` / ``bias_<signal>`` / ``b_<signal>`` (an estimated bias) the signal's."""
+    if sig == "t":
+        return "s"
+    if sig.endswith("_deg"):
+        return "deg"
+    for base in (sig.removesuffix("_bias"), sig.removeprefix("bias_"), sig.removeprefix("b_")):
+        if base != sig and base in known:
+            return known[base]
+    if sig.endswith("_dot"):
+        base = known.get(sig[: -len("_dot")])
+        if base:
+            return "1/s" if base == "1" else f"{base}/s"
+    return None
