@@ -568,6 +568,15 @@ def _pd_gains(S: HeliSetup, omega0: float) -> tuple[Any, Any]:
     return pitch, elev
 
 
+def _pd_law(S: HeliSetup, omega0: float) -> OutputFeedback:
+    """heli-pd's PD pitch law (001 eq. 21, zeta from the data) at ``omega0`` (rad/s), with
+    the elevation PD, on the differentiated encoders."""
+    pitch, elev = _pd_gains(S, omega0)
+    K_sd = np.array([[0.0, 0.0, elev.Kp, elev.Kd, 0.0, 0.0], [pitch.Kp, pitch.Kd, 0, 0, 0, 0]])
+    N_sd = np.array([[0.0, elev.Kp], [pitch.Kp, 0.0]])
+    return S.law(S.differentiator(), S.state_feedback(S.embed(K_sd, _STATES), S.to_fb(N_sd)))
+
+
 def pd_table(S: HeliSetup) -> list[dict[str, Any]]:
     """001 table 1: K_pp, K_pd and the closed-loop eigenvalues for each omega0 (zeta = 1).
 
@@ -614,13 +623,7 @@ def heli_pd(
     for amp_deg, frac in cfg["pitch_steps"]:
         amp = math.radians(float(amp_deg))
         w0 = float(frac) * math.pi
-        pitch, elev = _pd_gains(S, w0)
-        K_sd = np.array([[0.0, 0.0, elev.Kp, elev.Kd, 0.0, 0.0], [pitch.Kp, pitch.Kd, 0, 0, 0, 0]])
-        N_sd = np.array([[0.0, elev.Kp], [pitch.Kp, 0.0]])
-        law = S.law(
-            S.differentiator(),
-            S.state_feedback(S.embed(K_sd, _STATES), S.to_fb(N_sd)),
-        )
+        law = _pd_law(S, w0)
         ref = StepReference([t_step], [[amp, 0.0]], initial=[0.0, 0.0])
         res = S.run(law, ref, T)
         info = step_info(res.t, res.x[:, 0], target=amp, initial=0.0, t_start=t_step)
@@ -1120,14 +1123,6 @@ def heli_all(
 
 
 # ============================================================================ campaigns, C
-def _pd_law(S: HeliSetup, amp_deg: float, frac: float) -> OutputFeedback:
-    """The PD pitch law of heli-pd for one table-1 frequency ``omega0 = frac pi``."""
-    pitch, elev = _pd_gains(S, float(frac) * math.pi)
-    K_sd = np.array([[0.0, 0.0, elev.Kp, elev.Kd, 0.0, 0.0], [pitch.Kp, pitch.Kd, 0, 0, 0, 0]])
-    N_sd = np.array([[0.0, elev.Kp], [pitch.Kp, 0.0]])
-    return S.law(S.differentiator(), S.state_feedback(S.embed(K_sd, _STATES), S.to_fb(N_sd)))
-
-
 def flagship(S: HeliSetup, name: str) -> tuple[OutputFeedback, Any, float, np.ndarray]:
     """(law, reference, duration in s, x0) of the main closed loop of scenario ``name``.
 
@@ -1143,7 +1138,7 @@ def flagship(S: HeliSetup, name: str) -> tuple[OutputFeedback, Any, float, np.nd
         amp_deg, frac = cfg["pitch_steps"][0]
         amp = math.radians(float(amp_deg))
         ref = StepReference([float(cfg["step_time"])], [[amp, 0.0]], initial=[0.0, 0.0])
-        return _pd_law(S, amp_deg, frac), ref, float(cfg["step_duration"]), zero
+        return _pd_law(S, float(frac) * math.pi), ref, float(cfg["step_duration"]), zero
     if name == "heli-lqr":
         return _lqr_law(S, S.differentiator()), prof, float(S.config["lqr"]["duration"]), zero
     if name in ("heli-lqi", "heli-all"):
