@@ -183,3 +183,58 @@ def test_discrete_riccati_matches_scipy():
         K = np.linalg.solve(R + B.T @ X @ B, B.T @ X @ A)
         np.testing.assert_allclose(design.K, K, rtol=1e-8, atol=1e-9 * np.abs(K).max())
         assert np.all(np.abs(design.poles) < 1)
+
+
+# ---------------------------------------------------------------- library boundary
+def test_definite_weight_message_says_definite():
+    from rotorlab.design import lqr
+    from rotorlab.errors import InvalidWeightError
+    from rotorlab.linear import StateSpace
+
+    sys = StateSpace([[0, 1], [0, 0]], [[0], [1]], [[1, 0]])
+    with pytest.raises(InvalidWeightError, match="must be positive definite"):
+        lqr(sys, np.eye(2), [[-1.0]])
+
+
+class _ConstantLaw:
+    """A law returning a fixed command (for the loop's boundary checks)."""
+
+    nin, nref = 4, 1
+
+    def __init__(self, u):
+        self.u = np.asarray(u, dtype=float)
+        self.nout = 1
+
+    def init(self):
+        return None
+
+    def step(self, s, y, r):
+        return self.u, s
+
+
+def test_simulate_names_a_wrong_size_command_and_a_non_finite_one():
+    from rotorlab.errors import DimensionError
+    from rotorlab.models import WheelPendulum
+    from rotorlab.sim import FullStateOutput, simulate
+
+    plant = FullStateOutput(WheelPendulum())
+    with pytest.raises(DimensionError, match="command of shape"):
+        simulate(plant, _ConstantLaw([1.0, 2.0]), x0=np.zeros(4), t_final=0.1, dt_law=0.01)
+    res = simulate(plant, _ConstantLaw([np.inf]), x0=np.zeros(4), t_final=0.1, dt_law=0.01)
+    assert res.outcome.status == "diverged"
+    assert "non-finite command (NaN or inf)" in res.outcome.reason
+
+
+def test_simulate_refuses_a_result_that_cannot_be_recorded():
+    from rotorlab.errors import InvalidOptionError
+    from rotorlab.models import WheelPendulum
+    from rotorlab.sim import FullStateOutput, simulate
+
+    with pytest.raises(InvalidOptionError, match="record_every"):
+        simulate(
+            FullStateOutput(WheelPendulum()),
+            _ConstantLaw([0.0]),
+            x0=np.zeros(4),
+            t_final=1e12,
+            dt_law=0.01,
+        )

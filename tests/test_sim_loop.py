@@ -337,9 +337,12 @@ def test_nan_law_stops_with_its_time() -> None:
     cmds = np.array([0.0] * 5 + [np.nan])
     res = simulate(plant, Recorder(cmds), x0=[1.0, 0.0], t_final=2.0, dt_law=DT)
     assert res.outcome.status == "diverged"
-    assert res.outcome.reason == "law produced NaN at t = 0.5 s"
+    assert res.outcome.reason == "law produced a non-finite command (NaN or inf) at t = 0.5 s"
     assert res.t[-1] == pytest.approx(0.5) and np.isnan(res.u_cmd[-1, 0])
-    assert Event(0.5, "diverged", "law produced NaN at t = 0.5 s") in res.events
+    assert (
+        Event(0.5, "diverged", "law produced a non-finite command (NaN or inf) at t = 0.5 s")
+        in res.events
+    )
 
 
 # ---------------------------------------------------------------- batches

@@ -158,7 +158,10 @@ def weight_matrix(name: str, value: ArrayLike, n: int, *, definite: bool, what: 
     ``what`` is a short description used in messages (e.g. "input weight").
     """
     w = symmetric_eig(name, _as_square(name, value, n, what))
-    require_semidefinite(name, w, what=what, fix=f"use a positive semidefinite {what}")
+    need = "definite" if definite else "semidefinite"
+    require_semidefinite(
+        name, w, what=what, fix=f"use a positive {need} {what}", need=f"positive {need}"
+    )
     if definite and not w.is_definite:
         lam = w.eigenvalues
         raise InvalidWeightError(
@@ -169,8 +172,11 @@ def weight_matrix(name: str, value: ArrayLike, n: int, *, definite: bool, what: 
     return w
 
 
-def require_semidefinite(name: str, w: Weight, *, what: str, fix: str) -> None:
-    """Raise InvalidWeightError if ``w`` has an eigenvalue clearly below zero."""
+def require_semidefinite(
+    name: str, w: Weight, *, what: str, fix: str, need: str = "positive semidefinite"
+) -> None:
+    """Raise InvalidWeightError if ``w`` has an eigenvalue clearly below zero (the message
+    says ``name`` must be ``need``)."""
     lam = w.eigenvalues
     if lam.size == 0:
         return
@@ -178,7 +184,7 @@ def require_semidefinite(name: str, w: Weight, *, what: str, fix: str) -> None:
     if lam[0] < -SEMIDEFINITE_RTOL * scale:
         k = int(np.sum(lam < -SEMIDEFINITE_RTOL * scale))
         raise InvalidWeightError(
-            f"{name} ({what}) must be positive semidefinite: its smallest eigenvalue is "
+            f"{name} ({what}) must be {need}: its smallest eigenvalue is "
             f"{lam[0]:.3g} ({k} negative eigenvalue(s), largest eigenvalue {lam[-1]:.3g}); "
             f"{fix}."
         )

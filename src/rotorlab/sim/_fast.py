@@ -982,7 +982,11 @@ def _compiled_endings(
         t = k_end * dt
         xe = out["x_end"][i]
         if code == 1:
-            status, why, phase = "diverged", f"law produced NaN at t = {t:g} s", 2
+            status, why, phase = (
+                "diverged",
+                f"law produced a non-finite command (NaN or inf) at t = {t:g} s",
+                2,
+            )
         elif code == 2:
             c = bound.stops[plan.b_owner[int(out["which"][i])]]
             status, why, phase = c.status, c.reason(t, xe, zero_u, None), 2

@@ -302,7 +302,27 @@ def bind(
         names=names,
         fast=fast,
     )
+    _check_record_size(bound)
     return _choose_backend(bound)
+
+
+#: The largest recorded result :func:`bind` accepts, in bytes (the arrays of a SimResult).
+MAX_RECORD_BYTES = 8 * 2**30
+
+
+def _check_record_size(b: BoundLoop) -> None:
+    """InvalidOptionError when the recorded arrays would not fit (t_final / dt_law huge)."""
+    nm = b.names
+    width = 1 + len(nm.states) + 2 * len(nm.inputs) + len(nm.outputs) + len(nm.measurements)
+    width += len(nm.disturbances) + len(nm.references) + len(nm.estimate_names)
+    need = float(b.n_records) * width * 8.0 * max(1, b.n_runs)
+    if need > MAX_RECORD_BYTES:
+        raise InvalidOptionError(
+            f"recording {b.n_records:.3g} samples of {width} signals "
+            f"({b.n_runs} run(s)) needs {need / 2**30:.3g} GiB, more than "
+            f"{MAX_RECORD_BYTES / 2**30:g} GiB: shorten t_final ({b.t_final:g} s), or record "
+            f"every k-th sample (record_every, now {b.record_every})."
+        )
 
 
 # ---------------------------------------------------------------- the backend

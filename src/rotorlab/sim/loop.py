@@ -38,6 +38,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from rotorlab.errors import DimensionError
 from rotorlab.sim._assemble import assemble_result, saturation_event
 from rotorlab.sim.bind import BoundLoop, bind
 from rotorlab.sim.integrators import RK4, Euler, Integrator
@@ -310,6 +311,12 @@ class _NumpyLoop:
             self.ends.events.extend(revents)
         est = b.law.estimate_of(self.lstate) if b.has_estimate else None  # 5. law
         u_cmd, self.lstate = b.law.step(self.lstate, y, r)
+        if np.shape(u_cmd)[-1:] != self.u_prev.shape[-1:]:
+            raise DimensionError(
+                f"the law returned a command of shape {np.shape(u_cmd)} at t = {t:g} s; the "
+                f"model takes {self.u_prev.shape[-1]} inputs {b.names.inputs}: check the law's "
+                "nout and its gains."
+            )
         if b.is_batch and u_cmd.shape != self.u_prev.shape:  # a law state without batch axis
             u_cmd = np.broadcast_to(u_cmd, self.u_prev.shape)
         u_app = self._actuate(u_cmd, t)  # 6. actuators and input bounds
@@ -377,7 +384,13 @@ class _NumpyLoop:
         stop_masks = [(c, c.check(t, x, u_cmd)) for c in self.b.stops]
         for row in ends.rows():
             if bad_u if row is None else bad_u[row]:
-                ends.end(row, "diverged", f"law produced NaN at t = {t:g} s", t, nrec)
+                ends.end(
+                    row,
+                    "diverged",
+                    f"law produced a non-finite command (NaN or inf) at t = {t:g} s",
+                    t,
+                    nrec,
+                )
                 continue
             for c, mask in stop_masks:
                 if mask if row is None else mask[row]:

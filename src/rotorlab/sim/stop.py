@@ -10,7 +10,8 @@ as ``StopConditionLike`` and ``BoundStopCondition``)::
     bound.reason(t, x, u, i) -> str               # why run ``i`` (None: single run) stops
 
 :class:`NonFinite` is always on in :func:`~rotorlab.sim.simulate` (a NaN or inf in the
-state gives ``"diverged"``; in the command ``"law produced NaN at t = ..."``).
+state gives ``"diverged"``; in the command, ``"diverged"`` with the reason
+``"law produced a non-finite command (NaN or inf) at t = ..."``).
 """
 
 from __future__ import annotations
