@@ -385,7 +385,8 @@ def test_singular_r() -> None:
         lqr(sys, np.eye(2), [[1.0, 1.0], [1.0, 1.0]])
     with pytest.raises(
         # R must be definite: the message says so for a negative eigenvalue too (issue 19)
-        InvalidWeightError, match=r"R .*positive definite: its smallest eigenvalue is -0\.3"
+        InvalidWeightError,
+        match=r"R .*positive definite: its smallest eigenvalue is -0\.3",
     ):
         lqr(sys, np.eye(2), np.diag([1.0, -0.3]))
 
