@@ -19,6 +19,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from rotorlab.errors import (
+    ArgumentTypeError,
     DimensionError,
     InvalidNamesError,
     InvalidTimeStepError,
@@ -28,6 +29,7 @@ from rotorlab.errors import (
 
 __all__ = [
     "as_matrix",
+    "as_number",
     "as_vector",
     "check_dt",
     "check_finite",
@@ -49,9 +51,50 @@ def check_finite(name: str, a: np.ndarray) -> None:
         )
 
 
+_NUMERIC_KINDS = "biufc"
+
+
 def real_array(name: str, value: ArrayLike) -> FloatArray:
-    """``np.array(value, dtype=float)``, but refusing complex entries (module docstring)."""
-    a = np.asarray(value)
+    """``np.array(value, dtype=float)``, but refusing complex entries (module docstring).
+
+    Ragged nested sequences raise DimensionError; strings, bytes, dates, ``None`` and
+    other non-numbers raise ParameterError; integers too large for a float raise
+    NonFiniteError. Each message names the argument.
+    """
+    if isinstance(value, (str, bytes, dict, set, frozenset)) or value is None:
+        raise ParameterError(
+            f"{name} must be a number or an array of numbers, got {type(value).__name__} "
+            f"{_short(value)}; pass e.g. a float or a nested list / NumPy array of floats."
+        )
+    try:
+        a = np.asarray(value)
+    except (ValueError, TypeError) as exc:
+        raise DimensionError(
+            f"{name} must be a rectangular array of numbers (every row the same length), "
+            f"got {_short(value)} ({exc}); fix the row lengths."
+        ) from None
+    except OverflowError:
+        raise NonFiniteError(
+            f"{name} holds an integer too large for a float ({_short(value)}); give finite floats."
+        ) from None
+    if a.dtype.kind not in _NUMERIC_KINDS:
+        if a.dtype.kind != "O":
+            raise ParameterError(
+                f"{name} must hold real numbers, got an array of dtype {a.dtype} "
+                f"({_short(value)}); convert it to floats first."
+            )
+        try:  # object arrays: accepted only when every entry is a number
+            a = np.array(a, dtype=complex if _any_complex(a) else float)
+        except OverflowError:
+            raise NonFiniteError(
+                f"{name} holds an integer too large for a float ({_short(value)}); give "
+                "finite floats."
+            ) from None
+        except (ValueError, TypeError):
+            raise ParameterError(
+                f"{name} must hold only numbers, got {_short(value)} (an entry is not a "
+                "number, or the rows have different lengths); pass an array of floats."
+            ) from None
     if np.iscomplexobj(a):
         if np.any(a.imag != 0):  # (np.argwhere finds nothing in a 0-d array)
             idx = tuple(int(i) for i in np.argwhere(a.imag != 0)[0]) if a.ndim else ()
@@ -63,6 +106,31 @@ def real_array(name: str, value: ArrayLike) -> FloatArray:
             )
         a = a.real
     return np.array(a, dtype=float)
+
+
+def _any_complex(a: np.ndarray) -> bool:
+    return any(isinstance(v, (complex, np.complexfloating)) for v in a.flat)
+
+
+def _short(value: object) -> str:
+    try:
+        text = repr(value)
+    except Exception:
+        text = f"<{type(value).__name__}>"
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+def as_number(name: str, value: object, what: str = "a number") -> float:
+    """A finite real Python float from a real scalar (bool, str, arrays refused)."""
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
+        raise ArgumentTypeError(f"{name} must be {what}, got {_short(value)}.")
+    try:
+        v = float(value)
+    except OverflowError:
+        raise NonFiniteError(f"{name} = {_short(value)} is too large for a float.") from None
+    if not np.isfinite(v):
+        raise NonFiniteError(f"{name} must be finite, got {v}.")
+    return v
 
 
 def frozen(a: np.ndarray) -> np.ndarray:
@@ -111,7 +179,10 @@ def check_dt(dt: float | None) -> float | None:
         raise InvalidTimeStepError(
             f"dt must be None (continuous) or a positive number of seconds, got {dt!r}."
         )
-    dtf = float(dt)
+    try:
+        dtf = float(dt)
+    except OverflowError:
+        dtf = float("inf")
     if not np.isfinite(dtf) or dtf <= 0.0:
         raise InvalidTimeStepError(
             f"dt must be None (continuous) or a positive number of seconds, got {dtf}; "
@@ -129,7 +200,13 @@ def make_names(kind: str, names: Iterable[str] | None, count: int, prefix: str) 
             f"{kind} names must be a sequence of strings, got the single string {names!r}; "
             f"write [{names!r}]."
         )
-    out = tuple(names)
+    try:
+        out = tuple(names)
+    except TypeError:
+        raise InvalidNamesError(
+            f"{kind} names must be a sequence of strings, got {_short(names)}; write e.g. "
+            f"[{prefix + '0'!r}, ...]."
+        ) from None
     if not all(isinstance(n, str) and n for n in out):
         raise InvalidNamesError(f"{kind} names must be non-empty strings, got {out!r}.")
     if len(out) != count:

@@ -8,6 +8,7 @@ everything the toolkit raises on purpose. Messages say what was wrong and what t
 from __future__ import annotations
 
 __all__ = [
+    "ArgumentTypeError",
     "CapabilityError",
     "DimensionError",
     "DomainError",
@@ -94,3 +95,11 @@ class NoEquilibriumError(RotorlabError, ValueError):
 class CapabilityError(RotorlabError, ValueError):
     """A scenario or law lacks a capability asked for (a campaign, generated C); the
     message says why and what to use instead."""
+
+
+class ArgumentTypeError(ParameterError, TypeError):
+    """An argument of the wrong Python type (e.g. a list where a StateSpace is needed).
+
+    A :class:`ParameterError` (so a RotorlabError) that is also a
+    ``TypeError``, so callers catching the builtin keep working.
+    """

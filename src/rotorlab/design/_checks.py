@@ -39,7 +39,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from rotorlab._arrays import check_finite, frozen, real_array
-from rotorlab.errors import DimensionError, InvalidWeightError
+from rotorlab.errors import ArgumentTypeError, DimensionError, InvalidWeightError
 from rotorlab.linear.analysis import (
     controllability,
     is_stable_eigenvalue,
@@ -94,7 +94,7 @@ def _definite_threshold(w: Weight) -> float:
 def check_system(func: str, sys: object, *, need_inputs: bool = True) -> StateSpace:
     """Require a rotorlab StateSpace (with at least one input when ``need_inputs``)."""
     if not isinstance(sys, StateSpace):
-        raise TypeError(
+        raise ArgumentTypeError(
             f"{func} expects a rotorlab.linear.StateSpace, got {type(sys).__name__}; build one "
             "with StateSpace(A, B, C, D, dt) or convert with rotorlab.linear.from_control(...)."
         )

@@ -55,6 +55,7 @@ from rotorlab.design.lqr import riccati
 from rotorlab.errors import (
     DimensionError,
     InvalidWeightError,
+    NonFiniteError,
     NotDetectableError,
     NotStabilizableError,
 )
@@ -197,10 +198,17 @@ def kalman(
         re, S = rv, None
     else:
         hq = np.zeros((p, nw)) if h is None else h
-        WN = qw.matrix @ hq.T + (0.0 if nm is None else nm)  # E[w e^T]
-        re_m = rv.matrix + hq @ qw.matrix @ hq.T
-        if nm is not None:
-            re_m = re_m + hq @ nm + nm.T @ hq.T
+        with np.errstate(all="ignore"):  # overflow is reported just below
+            WN = qw.matrix @ hq.T + (0.0 if nm is None else nm)  # E[w e^T]
+            re_m = rv.matrix + hq @ qw.matrix @ hq.T
+            if nm is not None:
+                re_m = re_m + hq @ nm + nm.T @ hq.T
+        if not (np.all(np.isfinite(WN)) and np.all(np.isfinite(re_m))):
+            raise NonFiniteError(
+                "the total measurement noise H w + v (Rv + H Qw H^T + H N + N^T H^T) overflows "
+                "the float range; scale H, N and the covariances so that their products are "
+                "moderate."
+            )
         re = symmetric_eig("Rv + H Qw H^T + H N + N^T H^T", re_m)
         if not re.is_definite:
             raise InvalidWeightError(
@@ -209,12 +217,23 @@ def kalman(
                 f"eigenvalue is {re.eigenvalues[0]:.3g}; the correlation N cancels the "
                 "measurement noise in some direction: reduce N."
             )
-        S = g @ WN
+        with np.errstate(all="ignore"):
+            S = g @ WN
+        if not np.all(np.isfinite(S)):
+            raise NonFiniteError(
+                "G E[w e^T] overflows the float range; scale G, H, N and the covariances."
+            )
     if G is None:
         qx = qw.matrix
     else:
-        qx = g @ qw.matrix @ g.T
-        qx = 0.5 * (qx + qx.T)
+        with np.errstate(all="ignore"):  # overflow is reported just below
+            qx = g @ qw.matrix @ g.T
+            qx = 0.5 * (qx + qx.T)
+        if not np.all(np.isfinite(qx)):
+            raise NonFiniteError(
+                "G Qw G^T (the process-noise covariance on the states) overflows the float "
+                "range; scale G and Qw so that their product is moderate."
+            )
     # Detectability of (C, A): stabilizability of the dual pair (A^T, C^T).
     modes = unstable_uncontrollable_modes(A.T, C.T, dt)
     if modes.size:

@@ -51,7 +51,7 @@ import scipy.linalg
 import scipy.optimize
 from numpy.typing import ArrayLike
 
-from rotorlab._arrays import check_dt
+from rotorlab._arrays import check_dt, real_array
 from rotorlab.errors import (
     DimensionError,
     InvalidOptionError,
@@ -60,7 +60,7 @@ from rotorlab.errors import (
     PolePlacementError,
 )
 from rotorlab.linear.analysis import controllability, observability
-from rotorlab.linear.statespace import StateSpace
+from rotorlab.linear.statespace import StateSpace, require_statespace
 
 __all__ = [
     "PlacementMethod",
@@ -115,6 +115,7 @@ def place(sys: StateSpace, poles: ArrayLike, *, method: PlacementMethod = "YT") 
     InvalidOptionError
         Unknown method, or KNV0 with complex poles.
     """
+    require_statespace("place", sys)
     return _place_pair(sys.A, sys.B, poles, method, _FEEDBACK, sys)
 
 
@@ -148,6 +149,7 @@ def observer_gain(
     InvalidOptionError
         Unknown method, or KNV0 with complex poles.
     """
+    require_statespace("observer_gain", sys)
     return _place_pair(sys.A.T, sys.C.T, poles, method, _OBSERVER, sys).T
 
 
@@ -180,6 +182,7 @@ def acker(sys: StateSpace, poles: ArrayLike) -> np.ndarray:
         More than one input, wrong pole count, an unpaired complex pole, an
         uncontrollable (A, B), or achieved poles that miss the request.
     """
+    require_statespace("acker", sys)
     A, B = sys.A, sys.B
     n, m = B.shape
     if m != 1:
@@ -362,9 +365,26 @@ def _positive_finite(name: str, value: float) -> float:
     return v
 
 
+def _complex_array(name: str, value: ArrayLike) -> np.ndarray:
+    """A complex array of numbers, or the RotorlabError of :func:`real_array` for junk."""
+    try:
+        a = np.asarray(value)
+    except (ValueError, TypeError, OverflowError):
+        a = None
+    if a is not None and a.dtype.kind in "biufc":
+        return np.array(a, dtype=complex)
+    if a is not None and a.dtype.kind == "O":
+        try:
+            return np.array(a, dtype=complex)
+        except (ValueError, TypeError, OverflowError):
+            pass
+    real_array(name, value)  # raises the RotorlabError that names the problem
+    raise PolePlacementError(f"{name} must be a sequence of numbers, got {value!r}.")
+
+
 def _validated_poles(poles: ArrayLike, n: int, kind: _Kind) -> np.ndarray:
     """Finite, n of them, conjugate-paired (partners snapped to exact conjugates)."""
-    p = np.atleast_1d(np.array(poles, dtype=complex))
+    p = np.atleast_1d(_complex_array("poles", poles))
     if p.ndim != 1:
         raise DimensionError(f"poles must be a 1-D sequence, got shape {p.shape}.")
     if not np.all(np.isfinite(p)):
@@ -427,7 +447,7 @@ def _place_pair(
     kind: _Kind,
     sys: StateSpace,
 ) -> np.ndarray:
-    if method not in _METHODS:
+    if not isinstance(method, str) or method not in _METHODS:
         raise InvalidOptionError(f"method must be one of {list(_METHODS)}, got {method!r}.")
     n, m = B.shape
     p = _validated_poles(poles, n, kind)

@@ -50,7 +50,7 @@ from rotorlab.errors import (
     RankDeficientTrackingError,
 )
 from rotorlab.linear.analysis import is_stable_eigenvalue
-from rotorlab.linear.statespace import StateSpace
+from rotorlab.linear.statespace import StateSpace, require_statespace
 
 __all__ = [
     "TrackingGains",
@@ -120,6 +120,7 @@ def tracking_gains(sys: StateSpace, outputs: Sequence[str] | None = None) -> Tra
         When some reference cannot be reached by any equilibrium; the message names the
         outputs that cannot be tracked independently.
     """
+    require_statespace("tracking_gains", sys)
     idx = _output_indices(sys, outputs)
     names = tuple(sys.outputs[i] for i in idx)
     n, m = sys.nstates, sys.ninputs
@@ -244,7 +245,14 @@ def _output_indices(sys: StateSpace, outputs: Sequence[str] | None) -> list[int]
                 f"outputs must be a sequence of names, got the string {outputs!r}; write "
                 f"[{outputs!r}]."
             )
-        idx = sys.output_index(list(outputs))
+        try:
+            outputs = list(outputs)
+        except TypeError:
+            raise InvalidNamesError(
+                f"outputs must be a sequence of output names, got {type(outputs).__name__}; "
+                f"the outputs are {list(sys.outputs)}."
+            ) from None
+        idx = sys.output_index(outputs)
         if len(set(idx)) != len(idx):
             raise InvalidNamesError(f"outputs must not repeat names, got {list(outputs)}.")
     if not idx:

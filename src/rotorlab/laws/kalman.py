@@ -36,8 +36,8 @@ from rotorlab.laws.base import (
     require_discrete,
     ro,
 )
-from rotorlab.laws.observer import _GainEstimator
-from rotorlab.linear.statespace import StateSpace
+from rotorlab.laws.observer import _form, _GainEstimator
+from rotorlab.linear.statespace import StateSpace, require_statespace
 
 __all__ = ["KalmanFilter", "KalmanState", "SteadyStateKalman"]
 
@@ -67,8 +67,8 @@ class SteadyStateKalman(_GainEstimator):
     form: str = "current"
 
     def __post_init__(self) -> None:
-        s = require_discrete(self.sys, "SteadyStateKalman")
-        check_form(self.form)
+        s = require_discrete(require_statespace("SteadyStateKalman", self.sys), "SteadyStateKalman")
+        check_form(_form(self.form))
         shape = (s.nstates, s.noutputs)
         L = matrix("L", self.L, shape)
         M = None if self.M is None else matrix("M", self.M, shape)
@@ -135,7 +135,7 @@ class KalmanFilter(EstimatorSizes):
     _needs_u: bool = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
-        s = require_discrete(self.sys, "KalmanFilter")
+        s = require_discrete(require_statespace("KalmanFilter", self.sys), "KalmanFilter")
         check_form(self.form)
         n, p = s.nstates, s.noutputs
         G = ro(np.eye(n)) if self.G is None else matrix("G", self.G, (n, None))

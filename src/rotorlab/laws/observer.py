@@ -23,9 +23,9 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike
 
-from rotorlab.errors import DimensionError, DomainError
+from rotorlab.errors import DimensionError, DomainError, InvalidOptionError
 from rotorlab.laws.base import EstimatorSizes, check_form, matrix, require_discrete, ro
-from rotorlab.linear.statespace import StateSpace
+from rotorlab.linear.statespace import StateSpace, require_statespace
 
 __all__ = ["AffineEstimator", "EstimatorState", "Observer"]
 
@@ -159,8 +159,8 @@ class Observer(_GainEstimator):
     M: np.ndarray | None = field(init=False)
 
     def __post_init__(self) -> None:
-        s = require_discrete(self.sys, "Observer")
-        check_form(self.form)
+        s = require_discrete(require_statespace("Observer", self.sys), "Observer")
+        check_form(_form(self.form))
         g = matrix("gain", self.gain, (s.nstates, s.noutputs))
         object.__setattr__(self, "gain", g)
         if self.form == "predictor":
@@ -170,3 +170,12 @@ class Observer(_GainEstimator):
         object.__setattr__(self, "L", L)
         object.__setattr__(self, "M", M)
         self._set_gains(L, M)
+
+
+def _form(form: object) -> str:
+    """``form`` if it is a string (check_form then validates the choice)."""
+    if not isinstance(form, str):
+        raise InvalidOptionError(
+            f"form must be 'predictor' (estimate x̂[k|k-1]) or 'current' (x̂[k|k]), got {form!r}."
+        )
+    return form

@@ -6,15 +6,15 @@ Reference 000 writes u = K x with A + B K; pass ``K = -K_000``.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from rotorlab._arrays import frozen, make_names
-from rotorlab.errors import DimensionError, DomainError, InvalidOptionError
+from rotorlab._arrays import frozen, make_names, real_array
+from rotorlab.errors import DimensionError, DomainError, InvalidOptionError, NonFiniteError
 from rotorlab.laws.base import limits, matrix, require_discrete, ro, vec_or_default
 from rotorlab.linear.statespace import StateSpace
 
@@ -95,8 +95,8 @@ class StateFeedback:
     def __post_init__(self) -> None:
         K = matrix("K", self.K, (None, None))
         m, n = K.shape
-        x_eq = vec_or_default("x_eq", self.x_eq, n)
-        u_eq = vec_or_default("u_eq", self.u_eq, m)
+        x_eq = vec_or_default("x_eq", _numeric("x_eq", self.x_eq), n)
+        u_eq = vec_or_default("u_eq", _numeric("u_eq", self.u_eq), m)
         q = None
         Nx = Nu = None
         if self.Nx is not None:
@@ -108,7 +108,7 @@ class StateFeedback:
         q = 0 if q is None else q
         Nx = ro(np.zeros((n, q))) if Nx is None else Nx
         Nu = ro(np.zeros((m, q))) if Nu is None else Nu
-        lo, hi, sat = limits(self.u_min, self.u_max, m)
+        lo, hi, sat = _limits(self.u_min, self.u_max, m)
         set_ = object.__setattr__
         set_(self, "K", K)
         set_(self, "x_eq", x_eq)
@@ -120,9 +120,9 @@ class StateFeedback:
         set_(self, "states", make_names("state", self.states, n, "x"))
         set_(self, "inputs", make_names("input", self.inputs, m, "u"))
         set_(self, "references", make_names("reference", self.references, q, "r"))
-        set_(self, "_c0", ro(u_eq + K @ x_eq))
+        set_(self, "_c0", _finite("u_eq + K x_eq", lambda: u_eq + K @ x_eq))
         set_(self, "_KT", ro(-K.T))  # negated: u = c0 + x @ (-K^T) saves a subtraction
-        set_(self, "_RT", ro((Nu + K @ Nx).T))
+        set_(self, "_RT", _finite("Nu + K Nx", lambda: (Nu + K @ Nx).T))
         set_(self, "_has_c0", bool(np.any(self._c0 != 0.0)))
         set_(self, "_has_ref", q > 0)
         set_(self, "_lo", lo)
@@ -256,23 +256,25 @@ class IntegralStateFeedback:
         q = Kz.shape[1]
         Cs = matrix("C_s", self.C_s, (q, n))
         Ds = ro(np.zeros((q, m))) if self.D_s is None else matrix("D_s", self.D_s, (q, m))
-        x_eq = vec_or_default("x_eq", self.x_eq, n)
-        u_eq = vec_or_default("u_eq", self.u_eq, m)
+        x_eq = vec_or_default("x_eq", _numeric("x_eq", self.x_eq), n)
+        u_eq = vec_or_default("u_eq", _numeric("u_eq", self.u_eq), m)
         y_eq = (
-            ro(Cs @ x_eq + Ds @ u_eq) if self.y_eq is None else vec_or_default("y_eq", self.y_eq, q)
+            _finite("C_s x_eq + D_s u_eq", lambda: Cs @ x_eq + Ds @ u_eq)
+            if self.y_eq is None
+            else vec_or_default("y_eq", _numeric("y_eq", self.y_eq), q)
         )
-        if self.anti_windup not in ANTI_WINDUP:
+        if not isinstance(self.anti_windup, str) or self.anti_windup not in ANTI_WINDUP:
             raise InvalidOptionError(
                 f"anti_windup must be one of {ANTI_WINDUP}, got {self.anti_windup!r}."
             )
-        lo, hi, sat = limits(self.u_min, self.u_max, m)
+        lo, hi, sat = _limits(self.u_min, self.u_max, m)
         if self.anti_windup != "none" and not sat:
             raise InvalidOptionError(
                 f"anti_windup={self.anti_windup!r} needs actuator limits: give u_min and/or "
                 "u_max, or use anti_windup='none'."
             )
         if self.Kb is None:
-            Kb = ro(-np.linalg.pinv(Kz))
+            Kb = _finite("-pinv(Kz)", lambda: -np.linalg.pinv(Kz))
         else:
             if self.anti_windup != "back-calculation":
                 raise InvalidOptionError(
@@ -304,7 +306,7 @@ class IntegralStateFeedback:
         if self.measured_index is None:
             set_(self, "_midx", None)
         else:
-            midx = tuple(int(i) for i in self.measured_index)
+            midx = _index_tuple(self.measured_index, q)
             if len(midx) != q or any(i < 0 for i in midx):
                 raise DimensionError(
                     f"measured_index must give {q} non-negative positions of the tracked "
@@ -315,8 +317,10 @@ class IntegralStateFeedback:
         set_(self, "_DsT", ro(Ds.T))
         set_(self, "_KbT", ro(Kb.T))
         set_(self, "_negKz", ro(-Kz))
-        set_(self, "_c0", ro(u_eq + Kx @ x_eq))
-        set_(self, "_cy", ro(y_eq - Cs @ x_eq - Ds @ u_eq))
+        set_(self, "_c0", _finite("u_eq + Kx x_eq", lambda: u_eq + Kx @ x_eq))
+        set_(
+            self, "_cy", _finite("y_eq - C_s x_eq - D_s u_eq", lambda: y_eq - Cs @ x_eq - Ds @ u_eq)
+        )
         set_(self, "_m", m)
         set_(self, "_lo", lo)
         set_(self, "_hi", hi)
@@ -444,3 +448,52 @@ class IntegralStateFeedback:
             push = ((s[..., :, None] * self._negKz) * e[..., None, :] > 0.0).any(axis=-2)
             return u, IntegralState(np.where(push, z, z + e))
         return u, IntegralState(z + e + (u - v) @ self._KbT)
+
+
+def _numeric(name: str, value: ArrayLike | None) -> np.ndarray | None:
+    """``value`` as a float array (None kept), refusing non-numbers with a RotorlabError
+    that names the argument (before :func:`~rotorlab.laws.base.vec_or_default` /
+    :func:`~rotorlab.laws.base.limits` cast it)."""
+    return None if value is None else real_array(name, value)
+
+
+def _limits(
+    u_min: ArrayLike | None, u_max: ArrayLike | None, m: int
+) -> tuple[np.ndarray, np.ndarray, bool]:
+    return limits(_numeric("u_min", u_min), _numeric("u_max", u_max), m)
+
+
+def _index_tuple(value: object, q: int) -> tuple[int, ...]:
+    """``measured_index`` as a tuple of ints, or DimensionError saying what to pass."""
+    bad = DimensionError(
+        f"measured_index must be a sequence of {q} non-negative integer positions of the "
+        f"tracked outputs in y, got {value!r}."
+    )
+    if isinstance(value, (str, bytes)):
+        raise bad
+    try:
+        items = list(value)  # type: ignore[call-overload]
+    except TypeError:
+        raise bad from None
+    out = []
+    for i in items:
+        if isinstance(i, bool) or not isinstance(i, (int, np.integer)):
+            raise bad
+        out.append(int(i))
+    return tuple(out)
+
+
+def _finite(what: str, compute: Callable[[], np.ndarray]) -> np.ndarray:
+    """``ro(compute())``, or NonFiniteError when the law's offsets overflow the float range
+    (gains and equilibria that are finite but huge, e.g. 1e300)."""
+    with np.errstate(all="ignore"):
+        try:
+            a = np.asarray(compute(), dtype=float)
+        except np.linalg.LinAlgError:
+            a = np.full(1, np.nan)
+    if not np.all(np.isfinite(a)):
+        raise NonFiniteError(
+            f"{what} is not finite (the gains or equilibria are too large for floats); "
+            "scale the states and inputs so that the gains are moderate."
+        )
+    return ro(a)

@@ -40,9 +40,9 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from rotorlab._arrays import as_matrix, frozen
-from rotorlab.errors import DimensionError
-from rotorlab.linear.statespace import StateSpace
+from rotorlab._arrays import as_matrix, as_number, frozen
+from rotorlab.errors import DimensionError, NonFiniteError, ParameterError
+from rotorlab.linear.statespace import StateSpace, require_statespace
 
 __all__ = [
     "ModalReport",
@@ -78,9 +78,16 @@ def _square(name: str, A: ArrayLike) -> np.ndarray:
 
 def _krylov(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     blocks = [b]
-    for _ in range(a.shape[0] - 1):
-        blocks.append(a @ blocks[-1])
-    return np.hstack(blocks)
+    with np.errstate(over="ignore", invalid="ignore"):  # overflow is reported below
+        for _ in range(a.shape[0] - 1):
+            blocks.append(a @ blocks[-1])
+    out = np.hstack(blocks)
+    if not np.all(np.isfinite(out)):
+        raise NonFiniteError(
+            "the controllability/observability matrix overflows the float range (powers of "
+            "A grow past 1e308); scale the states so that ||A|| is moderate."
+        )
+    return out
 
 
 def ctrb(A: ArrayLike, B: ArrayLike) -> np.ndarray:
@@ -242,9 +249,19 @@ def _pbh_modes(A: np.ndarray, B: np.ndarray, pbh_tol: float) -> np.ndarray:
     return np.array(out, dtype=complex)
 
 
+def _nonnegative(name: str, value: object) -> float:
+    v = as_number(name, value, "a non-negative finite number (a singular-value threshold)")
+    if v < 0.0:
+        raise ParameterError(f"{name} must be >= 0 (a singular-value threshold), got {v}.")
+    return v
+
+
 def _report(
     kind: str, A: np.ndarray, B: np.ndarray, dt: float | None, tol: float | None, pbh_tol: float
 ) -> ModalReport:
+    if tol is not None:
+        tol = _nonnegative("tol", tol)
+    pbh_tol = _nonnegative("pbh_tol", pbh_tol)
     n = A.shape[0]
     K = ctrb(A, B) if B.shape[1] else np.zeros((n, 0))
     sv = np.linalg.svd(K, compute_uv=False) if K.size else np.zeros(0)
@@ -273,6 +290,7 @@ def controllability(
     ``tol`` is the absolute singular-value threshold of the rank (default numpy's
     ``max(shape) * eps * sigma_max``); ``pbh_tol`` the relative PBH threshold.
     """
+    require_statespace("controllability", sys)
     return _report("controllability", sys.A, sys.B, sys.dt, tol, pbh_tol)
 
 
@@ -280,6 +298,7 @@ def observability(
     sys: StateSpace, tol: float | None = None, *, pbh_tol: float = _PBH_TOL
 ) -> ModalReport:
     """Observability report of (C, A), by duality with (A^T, C^T)."""
+    require_statespace("observability", sys)
     return _report("observability", sys.A.T, sys.C.T, sys.dt, tol, pbh_tol)
 
 

@@ -18,6 +18,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from rotorlab.errors import InvalidNamesError
 from rotorlab.linear.statespace import StateSpace
 
 __all__ = ["with_input_disturbance", "with_integral_action", "with_output_disturbance"]
@@ -40,7 +41,7 @@ def with_integral_action(sys: StateSpace, outputs: Sequence[str] | None = None) 
         (references named ``<output>_ref``), outputs ``[y, z]``.
         Discrete: ``z+ = z + r - y_s``; continuous: ``z' = y_s - r``.
     """
-    names = list(sys.outputs) if outputs is None else list(outputs)
+    names = list(sys.outputs) if outputs is None else _names(outputs, sys)
     idx = sys.output_index(names)
     n, m, p, q = sys.nstates, sys.ninputs, sys.noutputs, len(idx)
     Cs, Ds = sys.C[idx, :], sys.D[idx, :]
@@ -81,7 +82,7 @@ def with_output_disturbance(sys: StateSpace, outputs: Sequence[str] | None = Non
     Discrete ``d+ = d``, continuous ``d' = 0``; the biased outputs become ``y = C x + D u + d``.
     Bias states are named ``d_<output>``. Inputs are unchanged.
     """
-    names = list(sys.outputs) if outputs is None else list(outputs)
+    names = list(sys.outputs) if outputs is None else _names(outputs, sys)
     idx = sys.output_index(names)
     n, p, q = sys.nstates, sys.noutputs, len(idx)
     A = np.zeros((n + q, n + q))
@@ -130,3 +131,18 @@ def with_input_disturbance(sys: StateSpace, inputs: Sequence[str] | None = None)
         inputs=sys.inputs,
         outputs=sys.outputs,
     )
+
+
+def _names(outputs: object, sys: StateSpace) -> list[str]:
+    """``outputs`` as a list of names (InvalidNamesError for a string or a non-sequence)."""
+    if isinstance(outputs, str):
+        raise InvalidNamesError(
+            f"outputs must be a sequence of names, got the string {outputs!r}; write [{outputs!r}]."
+        )
+    try:
+        return list(outputs)  # type: ignore[call-overload]
+    except TypeError:
+        raise InvalidNamesError(
+            f"outputs must be a sequence of output names, got {type(outputs).__name__}; the "
+            f"outputs are {list(sys.outputs)}."
+        ) from None

@@ -26,7 +26,7 @@ import scipy.linalg as sla
 
 from rotorlab._arrays import check_dt
 from rotorlab.errors import DomainError, InvalidOptionError, InvalidTimeStepError
-from rotorlab.linear.statespace import StateSpace
+from rotorlab.linear.statespace import StateSpace, require_statespace
 
 __all__ = ["METHODS", "Method", "discretize"]
 
@@ -58,6 +58,9 @@ def discretize(sys: StateSpace, dt: float, method: Method = "zoh") -> StateSpace
     InvalidTimeStepError, InvalidOptionError
         For a bad ``dt`` or an unknown method.
     """
+    require_statespace("discretize", sys)
+    if not isinstance(method, str) or method not in METHODS:
+        raise InvalidOptionError(f"unknown discretization method {method!r}; use one of {METHODS}.")
     if sys.dt is not None:
         raise DomainError(
             f"the system is already discrete (dt={sys.dt} s); discretize its continuous "

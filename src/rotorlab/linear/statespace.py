@@ -13,13 +13,19 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from rotorlab._arrays import as_matrix, check_dt, frozen, make_names, real_array
-from rotorlab.errors import DimensionError, InvalidNamesError
+from rotorlab._arrays import (
+    as_matrix,
+    check_dt,
+    frozen,
+    make_names,
+    real_array,
+)
+from rotorlab.errors import ArgumentTypeError, DimensionError, InvalidNamesError
 
 if TYPE_CHECKING:
     from rotorlab.linear.discretize import Method
 
-__all__ = ["StateSpace"]
+__all__ = ["StateSpace", "require_statespace"]
 
 
 @dataclass(frozen=True, eq=False, init=False)
@@ -216,12 +222,29 @@ class StateSpace:
     __hash__ = None  # type: ignore[assignment]
 
 
+def require_statespace(func: str, sys: object) -> StateSpace:
+    """Return ``sys`` if it is a StateSpace, else raise ArgumentTypeError saying the fix."""
+    if not isinstance(sys, StateSpace):
+        raise ArgumentTypeError(
+            f"{func} expects a rotorlab.linear.StateSpace, got {type(sys).__name__}; build one "
+            "with StateSpace(A, B, C, D, dt) or convert with rotorlab.linear.from_control(...)."
+        )
+    return sys
+
+
 def _indices(kind: str, names: tuple[str, ...], wanted: str | Sequence[str]) -> list[int]:
     if isinstance(wanted, str):
         wanted = [wanted]
+    try:
+        wanted = list(wanted)
+    except TypeError:
+        raise InvalidNamesError(
+            f"{kind} names must be a sequence of strings, got {type(wanted).__name__}; the "
+            f"{kind}s are {list(names)}."
+        ) from None
     out = []
     for w in wanted:
-        if w not in names:
+        if not isinstance(w, str) or w not in names:
             raise InvalidNamesError(f"unknown {kind} {w!r}; the {kind}s are {list(names)}.")
         out.append(names.index(w))
     return out

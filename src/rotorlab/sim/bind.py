@@ -25,6 +25,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from rotorlab._arrays import real_array
 from rotorlab.errors import (
     DimensionError,
     InvalidNamesError,
@@ -349,7 +350,10 @@ def _choose_backend(bound: BoundLoop) -> BoundLoop:
 def _number(name: str, value: object) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
         raise InvalidTimeStepError(f"{name} must be a positive number of seconds, got {value!r}.")
-    v = float(value)
+    try:
+        v = float(value)
+    except OverflowError:
+        v = math.inf
     if not math.isfinite(v) or v <= 0.0:
         raise InvalidTimeStepError(f"{name} must be a positive finite number of seconds, got {v}.")
     return v
@@ -358,6 +362,11 @@ def _number(name: str, value: object) -> float:
 def _multiple(name: str, T: float, dt: float) -> int:
     """``T / dt`` as an integer, or raise (within 1e-9 relative)."""
     ratio = T / dt
+    if not math.isfinite(ratio) or ratio > 2.0**53:
+        raise InvalidTimeStepError(
+            f"{name} = {T:g} s is {ratio:.3g} periods of dt_law = {dt:g} s, too many to count "
+            f"exactly; shorten {name} or lengthen dt_law."
+        )
     k = round(ratio)
     if k < 1 or abs(ratio - k) > 1e-9 * max(1.0, ratio):
         raise InvalidTimeStepError(
@@ -376,7 +385,7 @@ def _as_list(value: object) -> list[Any]:
 
 
 def _state_array(name: str, value: ArrayLike, n: int, names: Sequence[str]) -> np.ndarray:
-    a = np.array(value, dtype=float)
+    a = real_array(name, value)
     if a.ndim not in (1, 2) or a.shape[-1] != n:
         raise DimensionError(
             f"{name} must have shape ({n},) or (N, {n}) for the {n} entries {list(names)}, got "
@@ -429,7 +438,12 @@ def _timing(dt_law: float, t_final: float, record_every: int) -> tuple[float, fl
         raise InvalidOptionError(f"record_every must be a positive int, got {record_every!r}.")
     if record_every < 1:
         raise InvalidOptionError(f"record_every must be >= 1, got {record_every}.")
-    return dt, T, K, int(record_every)
+    every = int(record_every)
+    if every > 2**53:
+        # Past K every run records only its first sample, so clamping changes nothing but
+        # keeps record_every * dt a float for an absurd value such as 10**400.
+        every = K + 1
+    return dt, T, K, every
 
 
 def _integrator(integrator: Integrator | None, dt: float) -> Integrator:
