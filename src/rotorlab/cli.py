@@ -1,19 +1,21 @@
 """The ``rotorlab`` command: list and run the scenarios.
 
-    rotorlab list
+    rotorlab list [--verbose]
     rotorlab run quad-course [--out DIR] [--seed N] [--payload KG] [--controller lqr|lqi|lqg]
                              [--estimator auto|none|kalman] [--reference steps|planned]
                              [--course FILE] [--no-plots] [--json]
+    rotorlab run heli-lqi [--dt-law S]
     rotorlab montecarlo quad-course --runs N [--workers K | --scheduler ADDRESS]
                              [--db FILE] [--resume] [--payload KG_MAX] [--seed N]
     rotorlab codegen quad-course --out DIR [--float]
 
 User errors (unknown scenario, bad option, invalid course file, a payload that is negative
-or not finite, a seed outside 0..2**63 - 1, an --out or --db that cannot be written, a
---resume database that is missing or not a result store, a scheduler address that is
-malformed or does not answer) print one line ``error: ...`` on stderr and exit with status
-2, before any simulation starts; no traceback, and no file or database is left behind. A
-campaign none of whose runs could be stored exits with status 1 (one line).
+or not finite, a --dt-law that is not a finite number > 0, a seed outside 0..2**63 - 1, an
+--out or --db that cannot be written, a --resume database that is missing or not a result
+store, a scheduler address that is malformed or does not answer) print one line
+``error: ...`` on stderr and exit with status 2, before any simulation starts; no
+traceback, and no file or database is left behind. A campaign none of whose runs could be
+stored exits with status 1 (one line).
 """
 
 from __future__ import annotations
@@ -29,6 +31,7 @@ from typing import Annotated, Any
 
 import typer
 from rich.console import Console
+from rich.markup import escape
 from rich.progress import (
     BarColumn,
     MofNCompleteColumn,
@@ -56,6 +59,29 @@ app = typer.Typer(
 SEED_MAX = 2**63 - 1
 
 
+class _FlagHelpCommand(typer.core.TyperCommand):
+    """A command whose help shows boolean flags as flags (no ``<bool>`` value column)."""
+
+    def get_params(self, ctx: Any) -> list[Any]:
+        params = super().get_params(ctx)
+        for p in params:
+            if getattr(p, "is_flag", False) and p.metavar is None:
+                p.metavar = ""
+        return params
+
+
+# Help strings are rich markup: a literal "[" is escaped (escape()), or rich swallows "[course]".
+_SCENARIO_HELP = "scenario name (see `rotorlab list`; `rotorlab list --verbose` for its options)"
+_COURSE_HELP = escape("quad-course: course TOML file ([course] table)")
+_CONTROLLER_HELP = "quad-course: lqr, lqi or lqg; pendulum-swingup: lqr or mpc"
+_ESTIMATOR_HELP = (
+    "quad-course: auto, none or kalman; pendulum-lqr, -mpc, -compare: luenberger, kalman or none"
+)
+_EQUILIBRIUM_HELP = "pendulum-lqr, -mpc, -compare: down-down, up-down, down-up or up-up"
+_TASK_HELP = "pendulum-lqr, -mpc, -compare: regulate or track"
+_DT_LAW_HELP = "heli-*: law period in s (default: the data's run.dt_law, 0.002 s)"
+
+
 def _fail(message: str, code: int = 2) -> None:
     typer.echo(f"error: {' '.join(str(message).split())}", err=True)
     raise typer.Exit(code=code)
@@ -71,6 +97,13 @@ def _check_payload(payload: float | None) -> None:
 
     if payload is not None and not (math.isfinite(payload) and payload >= 0):
         _fail(f"--payload must be a finite number >= 0 kg, got {payload:g}.")
+
+
+def _check_dt_law(dt_law: float | None) -> None:
+    import math
+
+    if dt_law is not None and not (math.isfinite(dt_law) and dt_law > 0):
+        _fail(f"--dt-law must be a finite number of seconds > 0, got {dt_law:g}.")
 
 
 def _check_out_dir(out: Path | None, option: str = "--out") -> None:
@@ -130,21 +163,48 @@ def _remove_db(db: Path) -> None:
         p.unlink(missing_ok=True)
 
 
-@app.command("list")
-def list_scenarios() -> None:
-    """Show the scenarios, one line each."""
+@app.command("list", cls=_FlagHelpCommand)
+def list_scenarios(
+    verbose: Annotated[
+        bool,
+        typer.Option(
+            "--verbose", "-v", help="also each scenario's options: default, accepted values, help"
+        ),
+    ] = False,
+) -> None:
+    """Show the scenarios, one line each (with --verbose, their `run` options too)."""
     from rotorlab.scenarios import get_scenario, scenario_names
 
     console = Console()
     for name in scenario_names():
+        sc = get_scenario(name)
         console.print(
-            f"[bold]{name:<16}[/] {get_scenario(name).description}", highlight=False, soft_wrap=True
+            f"[bold]{escape(name):<16}[/] {escape(sc.description)}", highlight=False, soft_wrap=True
         )
+        if verbose:
+            for line in _option_lines(sc):
+                console.print(escape(line), highlight=False, soft_wrap=True)
 
 
-@app.command("run")
+def _option_lines(sc: Any) -> list[str]:
+    """One line per option of ``sc``: the flag, its help, its default and accepted values."""
+    if not sc.options:
+        return ["    (no options)"]
+    lines = []
+    for o in sc.options:
+        extra = []
+        if o.choices is not None:
+            extra.append("one of: " + ", ".join(map(str, o.choices)))
+        if o.default is not None:
+            extra.append(f"default: {o.default}")
+        tail = f" [{'; '.join(extra)}]" if extra else ""
+        lines.append(f"    --{o.name.replace('_', '-'):<13} {o.help}{tail}")
+    return lines
+
+
+@app.command("run", cls=_FlagHelpCommand)
 def run(
-    scenario: Annotated[str, typer.Argument(help="scenario name (see `rotorlab list`)")],
+    scenario: Annotated[str, typer.Argument(help=_SCENARIO_HELP)],
     out: Annotated[
         Path | None, typer.Option(help="write report (text, JSON), trajectory CSV, figures here")
     ] = None,
@@ -152,14 +212,13 @@ def run(
     payload: Annotated[
         float | None, typer.Option(help="payload in kg the controller does not know")
     ] = None,
-    controller: Annotated[str | None, typer.Option(help="lqr, lqi or lqg")] = None,
-    estimator: Annotated[str | None, typer.Option(help="auto, none or kalman")] = None,
-    reference: Annotated[str | None, typer.Option(help="steps or planned")] = None,
-    course: Annotated[Path | None, typer.Option(help="course TOML file ([course] table)")] = None,
-    equilibrium: Annotated[
-        str | None, typer.Option(help="pendulum: down-down, up-down, down-up or up-up")
-    ] = None,
-    task: Annotated[str | None, typer.Option(help="pendulum: regulate or track")] = None,
+    controller: Annotated[str | None, typer.Option(help=_CONTROLLER_HELP)] = None,
+    estimator: Annotated[str | None, typer.Option(help=_ESTIMATOR_HELP)] = None,
+    reference: Annotated[str | None, typer.Option(help="quad-course: steps or planned")] = None,
+    course: Annotated[Path | None, typer.Option(help=_COURSE_HELP)] = None,
+    equilibrium: Annotated[str | None, typer.Option(help=_EQUILIBRIUM_HELP)] = None,
+    task: Annotated[str | None, typer.Option(help=_TASK_HELP)] = None,
+    dt_law: Annotated[float | None, typer.Option("--dt-law", help=_DT_LAW_HELP)] = None,
     no_plots: Annotated[bool, typer.Option("--no-plots", help="do not draw figures")] = False,
     json_out: Annotated[
         bool, typer.Option("--json", help="print the machine-readable report on stdout")
@@ -168,12 +227,13 @@ def run(
     """Run one scenario and print its report."""
     from rotorlab.scenarios import get_scenario, report_text
 
-    given = _given(payload, controller, estimator, reference, course, equilibrium, task)
+    given = _given(payload, controller, estimator, reference, course, equilibrium, task, dt_law)
     try:
         sc = get_scenario(scenario)
         options = _scenario_options(sc, given)
         _check_seed(seed)
         _check_payload(payload)
+        _check_dt_law(dt_law)
         _check_out_dir(out)
         with Progress(
             SpinnerColumn(),
@@ -208,6 +268,7 @@ def _given(
     course: Path | None,
     equilibrium: str | None,
     task: str | None,
+    dt_law: float | None = None,
 ) -> dict[str, Any]:
     """The scenario options of the command line (None: not given)."""
     return {
@@ -218,6 +279,7 @@ def _given(
         "course": None if course is None else str(course),
         "equilibrium": equilibrium,
         "task": task,
+        "dt_law": dt_law,
     }
 
 
@@ -229,15 +291,15 @@ def _scenario_options(sc: Any, given: dict[str, Any]) -> dict[str, Any]:
     if unsupported:
         _fail(
             f"scenario {sc.name!r} has no option(s) "
-            + ", ".join(f"--{k}" for k in unsupported)
+            + ", ".join(f"--{k.replace('_', '-')}" for k in unsupported)
             + "."
         )
     return options
 
 
-@app.command("montecarlo")
+@app.command("montecarlo", cls=_FlagHelpCommand)
 def montecarlo(
-    scenario: Annotated[str, typer.Argument(help="scenario name (see `rotorlab list`)")],
+    scenario: Annotated[str, typer.Argument(help=_SCENARIO_HELP)],
     runs: Annotated[int, typer.Option(help="number of runs")] = 20,
     workers: Annotated[int, typer.Option(help="local Dask workers")] = 2,
     scheduler: Annotated[
@@ -252,21 +314,20 @@ def montecarlo(
         float | None,
         typer.Option(help="quad-course: payloads are drawn uniformly in [0, PAYLOAD] kg"),
     ] = None,
-    controller: Annotated[str | None, typer.Option(help="the scenario's controller")] = None,
-    estimator: Annotated[str | None, typer.Option(help="the scenario's estimator")] = None,
+    controller: Annotated[str | None, typer.Option(help=_CONTROLLER_HELP)] = None,
+    estimator: Annotated[str | None, typer.Option(help=_ESTIMATOR_HELP)] = None,
     reference: Annotated[str | None, typer.Option(help="quad-course: steps or planned")] = None,
-    course: Annotated[Path | None, typer.Option(help="course TOML file ([course] table)")] = None,
-    equilibrium: Annotated[
-        str | None, typer.Option(help="pendulum: down-down, up-down, down-up or up-up")
-    ] = None,
-    task: Annotated[str | None, typer.Option(help="pendulum: regulate or track")] = None,
+    course: Annotated[Path | None, typer.Option(help=_COURSE_HELP)] = None,
+    equilibrium: Annotated[str | None, typer.Option(help=_EQUILIBRIUM_HELP)] = None,
+    task: Annotated[str | None, typer.Option(help=_TASK_HELP)] = None,
+    dt_law: Annotated[float | None, typer.Option("--dt-law", help=_DT_LAW_HELP)] = None,
 ) -> None:
     """Run a Monte Carlo campaign of a scenario (what varies: each scenario's TOML)."""
     from rotorlab.campaign import Campaign
     from rotorlab.campaign.campaign import check_scheduler
     from rotorlab.scenarios import campaign_plan, get_scenario
 
-    given = _given(payload, controller, estimator, reference, course, equilibrium, task)
+    given = _given(payload, controller, estimator, reference, course, equilibrium, task, dt_law)
     created = False
     try:
         sc = get_scenario(scenario)
@@ -277,6 +338,7 @@ def montecarlo(
             _fail(f"--workers must be >= 1, got {workers}.")
         _check_seed(seed)
         _check_payload(payload)
+        _check_dt_law(dt_law)
         plan = campaign_plan(sc, **options)
         _check_db(db, resume)
         if scheduler is not None:
@@ -382,33 +444,33 @@ def _summary_lines(scenario: str, plan: Any, summary: Any, db: Path) -> list[str
     return lines
 
 
-@app.command("codegen")
+@app.command("codegen", cls=_FlagHelpCommand)
 def codegen(
-    scenario: Annotated[str, typer.Argument(help="scenario name (see `rotorlab list`)")],
+    scenario: Annotated[str, typer.Argument(help=_SCENARIO_HELP)],
     out: Annotated[Path, typer.Option(help="directory for the .h, .c, Makefile and test")],
     float_: Annotated[bool, typer.Option("--float", help="float instead of double")] = False,
     seed: Annotated[int, typer.Option(help="seed of the recorded reference flight")] = 0,
     payload: Annotated[float | None, typer.Option(help="quad-course: payload in kg")] = None,
-    controller: Annotated[str | None, typer.Option(help="the scenario's controller")] = None,
-    estimator: Annotated[str | None, typer.Option(help="the scenario's estimator")] = None,
+    controller: Annotated[str | None, typer.Option(help=_CONTROLLER_HELP)] = None,
+    estimator: Annotated[str | None, typer.Option(help=_ESTIMATOR_HELP)] = None,
     reference: Annotated[str | None, typer.Option(help="quad-course: steps or planned")] = None,
-    course: Annotated[Path | None, typer.Option(help="course TOML file ([course] table)")] = None,
-    equilibrium: Annotated[
-        str | None, typer.Option(help="pendulum: down-down, up-down, down-up or up-up")
-    ] = None,
-    task: Annotated[str | None, typer.Option(help="pendulum: regulate or track")] = None,
+    course: Annotated[Path | None, typer.Option(help=_COURSE_HELP)] = None,
+    equilibrium: Annotated[str | None, typer.Option(help=_EQUILIBRIUM_HELP)] = None,
+    task: Annotated[str | None, typer.Option(help=_TASK_HELP)] = None,
+    dt_law: Annotated[float | None, typer.Option("--dt-law", help=_DT_LAW_HELP)] = None,
 ) -> None:
     """Generate the ANSI C89 code of a scenario's flight law, with its recorded test vectors."""
     from rotorlab.codegen import generate_c
     from rotorlab.codegen.harness import record
     from rotorlab.scenarios import flight_law, get_scenario
 
-    given = _given(payload, controller, estimator, reference, course, equilibrium, task)
+    given = _given(payload, controller, estimator, reference, course, equilibrium, task, dt_law)
     try:
         sc = get_scenario(scenario)
         options = _scenario_options(sc, given)
         _check_seed(seed)
         _check_payload(payload)
+        _check_dt_law(dt_law)
         _check_out_dir(out)
         fl = flight_law(sc, seed=seed, **options)
         rec = record(fl.law, fl.y, fl.r)

@@ -28,7 +28,9 @@ Course report schema (``schema = "rotorlab.course-report/1"``; JSON types in bra
 ``time_in_saturation_s`` [float]  the same as a time (s)
 ``rms_estimate_error_m`` [float|null]  RMS of ``|p̂ - p|`` (m), Kalman only
 ``plan_holds`` [int]              times the plan clock waited for a missed checkpoint
-``outcome`` [str]                 simulator outcome and reason
+``outcome`` [str]                 simulator outcome and reason (the text report adds a
+                                  ``Diagnosis:`` line when the course was not finished,
+                                  :func:`course_diagnosis`)
 ``files`` [dict]                  written files (name -> path), when ``--out`` is given
 ================================  ==============================================================
 
@@ -50,6 +52,7 @@ import numpy as np
 
 __all__ = [
     "COURSE_REPORT_FIELDS",
+    "course_diagnosis",
     "format_report",
     "jsonable",
     "number_or_reason",
@@ -135,7 +138,41 @@ def _course_text(r: Mapping[str, Any]) -> str:
     if r.get("rms_estimate_error_m") is not None:
         lines.append(f"RMS position error of the estimate: {r['rms_estimate_error_m']:.4f} m")
     lines.append(f"Simulation: {r['outcome']}")
+    diagnosis = course_diagnosis(r)
+    if diagnosis is not None:
+        lines.append(diagnosis)
     return "\n".join(lines) + "\n"
+
+
+#: Controllers of the course without integral action (they cannot reject a constant force).
+_NO_INTEGRAL_ACTION = ("lqr",)
+
+
+def course_diagnosis(r: Mapping[str, Any]) -> str | None:
+    """One ``Diagnosis: ...`` line when the course was not finished, else None.
+
+    A controller without integral action (``lqr``) flown with an unknown payload sags under
+    it and never reaches the checkpoints (004 reports this); any other unfinished flight is
+    stated plainly: the first checkpoint missed and the simulator's outcome.
+    """
+    reached, total = int(r["checkpoints_reached"]), int(r["checkpoints_total"])
+    if reached >= total:
+        return None
+    head = f"Diagnosis: {reached}/{total} checkpoints reached"
+    payload = float(r.get("payload_kg") or 0.0)
+    if r.get("controller") in _NO_INTEGRAL_ACTION and payload > 0:
+        return (
+            f"{head}: {str(r['controller']).upper()} has no integral action, so it sags under "
+            f"the unknown {payload:g} kg payload and settles short of checkpoint {reached + 1} "
+            "(as 004 reports); fly --controller lqi or lqg (integrators on x, y, z), or "
+            "--payload 0."
+        )
+    outcome = str(r.get("outcome", ""))
+    if outcome.startswith("completed"):
+        why = f"checkpoint {reached + 1} was not reached within the time limit ({outcome})"
+    else:
+        why = f"the flight ended before checkpoint {reached + 1} ({outcome})"
+    return f"{head}: {why}."
 
 
 def format_report(report: Mapping[str, Any]) -> str:
