@@ -4,8 +4,8 @@ course as a stateful reference for a quadrotor law (through its flatness map).""
 from rotorlab.planning.checkpoints import (
     MODES,
     CheckpointReference,
+    CourseFinished,
     RefState,
-    course_finished,
     smoothed_reference,
 )
 from rotorlab.planning.course import Course, course_from_dict, load_course, random_course
@@ -20,9 +20,9 @@ __all__ = [
     "MODES",
     "CheckpointReference",
     "Course",
+    "CourseFinished",
     "PlannedPath",
     "RefState",
-    "course_finished",
     "course_from_dict",
     "load_course",
     "plan_smoothed",

@@ -5,8 +5,8 @@ reference ``r = (x_ref (12), u_ref (4))`` of a quadrotor law (the ``Reference`` 
 :mod:`rotorlab.sim.reference`: ``init() -> s``, ``step(s, t, x) -> (r, s', events)``):
 either 004's steps to the next checkpoint or a planned path
 (:func:`~rotorlab.planning.plan_smoothed`) fed forward through the flatness map
-:meth:`~rotorlab.models.Quadrotor6DOF.flat_state_input`. :func:`course_finished` is the
-matching stop predicate for :class:`rotorlab.sim.Predicate`.
+:meth:`~rotorlab.models.Quadrotor6DOF.flat_state_input`. :class:`CourseFinished` is the
+matching stop condition (single runs and batches).
 
 Units: m, s, rad; the reference input in the model's units (N, N m).
 """
@@ -23,8 +23,17 @@ from rotorlab.models import Quadrotor6DOF
 from rotorlab.planning.course import Course
 from rotorlab.planning.point_mass import PlannedPath
 from rotorlab.sim.result import Event
+from rotorlab.sim.stop import StopCondition
 
-__all__ = ["MODES", "CheckpointReference", "RefState", "course_finished", "smoothed_reference"]
+__all__ = [
+    "MODES",
+    "BoundCourseFinished",
+    "CheckpointReference",
+    "CourseFinished",
+    "CourseProgress",
+    "RefState",
+    "smoothed_reference",
+]
 
 #: The reference modes: 004's steps to the next checkpoint, or a planned path.
 MODES = ("steps", "planned")
@@ -195,25 +204,130 @@ class CheckpointReference:
         return np.concatenate([xr, ur]), RefState(i, clock, t, holds, plan, first), events
 
 
-def course_finished(course: Course, settle: float) -> Any:
-    """Stop predicate ``fn(t, x, u)``: true ``settle`` s after the last checkpoint.
+class CourseProgress(NamedTuple):
+    """State of :class:`CourseFinished` per run (arrays of the batch shape, ``()`` for one
+    run): the next checkpoint (0-based; ``K`` once all are reached) and the time the last
+    checkpoint was reached (NaN until then)."""
 
-    The stop-condition protocol sees only (t, x, u), so this closure follows the
-    checkpoints itself, with the same rule as :class:`CheckpointReference` (in order,
-    within the radius); it is made fresh for each run and called once per law sample.
+    target: np.ndarray
+    done_at: np.ndarray
+
+
+@dataclass(frozen=True, eq=False)
+class CourseFinished(StopCondition):
+    """Stop condition: the run ends ``settle`` s after it reached the course's last checkpoint.
+
+    Works for a single run and for a batch (``x`` of shape ``(N, n)``): each run follows
+    the checkpoints on its own, with the rule of :class:`CheckpointReference` (in order,
+    within the radius, several in one sample if the vehicle is inside them all).
+
+    The stop-condition protocol sees only ``(t, x, u)``, so progress along the course is
+    state, kept explicit: :meth:`init` and the pure :meth:`advance` define it, and
+    :meth:`bind` returns a :class:`BoundCourseFinished` holding a fresh
+    :class:`CourseProgress` (``simulate`` binds its stop conditions once per call, so
+    every simulated run or batch starts from checkpoint 0).
+
+    Parameters
+    ----------
+    course : Course
+    settle : float
+        Seconds to keep flying after the last checkpoint (>= 0).
+    status : {"stopped", "completed"}
+        Outcome of a finished run. ``"stopped"`` (default) marks the early end;
+        ``"completed"`` says the run did all its scenario asks (a campaign then keeps its
+        metrics, which it stores for completed runs only).
+    reason_text : str
+        Start of the outcome reason (``"<reason_text> at t = ... s"``).
     """
-    cps = np.asarray(course.checkpoints)
-    radii = np.asarray(course.radii)
-    target = [0]
-    done_at: list[float] = []
 
-    def fn(t: float, x: np.ndarray, u: np.ndarray) -> bool:
-        i = target[0]
-        while i < cps.shape[0] and np.linalg.norm(x[:3] - cps[i]) <= radii[i]:
-            i += 1
-        target[0] = i
-        if i >= cps.shape[0] and not done_at:
-            done_at.append(t)
-        return bool(done_at) and t >= done_at[0] + settle - 1e-9
+    course: Course
+    settle: float = 1.0
+    status: str = "stopped"
+    reason_text: str = "course finished"
 
-    return fn
+    def __post_init__(self) -> None:
+        if not isinstance(self.course, Course):
+            raise InvalidOptionError(
+                f"CourseFinished needs a Course, got {type(self.course).__name__}."
+            )
+        s = self.settle
+        if isinstance(s, bool) or not isinstance(s, (int, float)) or not s >= 0.0:
+            raise InvalidOptionError(f"CourseFinished settle must be a number >= 0 s, got {s!r}.")
+        if not np.isfinite(s):
+            raise InvalidOptionError(f"CourseFinished settle must be finite, got {s!r}.")
+        if self.status not in ("stopped", "completed"):
+            raise InvalidOptionError(
+                f"CourseFinished status must be 'stopped' or 'completed', got {self.status!r}."
+            )
+
+    def init(self, batch_shape: tuple[int, ...] = ()) -> CourseProgress:
+        """Progress before the first sample: target checkpoint 0, not done."""
+        return CourseProgress(
+            np.zeros(batch_shape, dtype=np.int64), np.full(batch_shape, np.nan, dtype=float)
+        )
+
+    def advance(self, state: CourseProgress, t: float, x: np.ndarray) -> CourseProgress:
+        """Progress after the sample ``(t, x)`` (pure: ``state`` is not changed)."""
+        cps = np.asarray(self.course.checkpoints, dtype=float)
+        radii = np.asarray(self.course.radii, dtype=float)
+        K = cps.shape[0]
+        pos = np.asarray(x, dtype=float)[..., :3]
+        target = np.array(state.target, dtype=np.int64, copy=True)
+        for _ in range(K):  # at most K checkpoints can be passed in one sample
+            going = target < K
+            if not going.any():
+                break
+            j = np.minimum(target, K - 1)
+            inside = np.linalg.norm(pos - cps[j], axis=-1) <= radii[j]
+            step = going & inside
+            if not step.any():
+                break
+            target = target + step
+        done_at = np.where((target >= K) & np.isnan(state.done_at), t, state.done_at)
+        return CourseProgress(target, np.asarray(done_at, dtype=float))
+
+    def finished(self, state: CourseProgress, t: float) -> np.ndarray:
+        """Runs that reached the last checkpoint at least ``settle`` s before ``t``."""
+        with np.errstate(invalid="ignore"):
+            return np.asarray(~np.isnan(state.done_at) & (t >= state.done_at + self.settle - 1e-9))
+
+    def bind(self, model: Any) -> BoundCourseFinished:
+        return BoundCourseFinished(self)
+
+    def check(self, t: float, x: np.ndarray, u: np.ndarray) -> np.ndarray:
+        raise TypeError(
+            "CourseFinished keeps the course progress in its bound form: call bind(model) "
+            "and check the result (simulate does this)."
+        )
+
+    def reason(self, t: float, x: np.ndarray, u: np.ndarray, i: int | None) -> str:
+        return f"{self.reason_text} at t = {t:g} s"
+
+
+class BoundCourseFinished(StopCondition):
+    """:class:`CourseFinished` bound for one simulation: its :class:`CourseProgress`.
+
+    ``check`` advances ``progress`` (the explicit per-run state; None before the first
+    sample). A sample earlier than the last one, or a different batch shape, starts a
+    new simulation from :meth:`CourseFinished.init`, so a bound condition reused for
+    another run does not carry the previous run's progress.
+    """
+
+    def __init__(self, condition: CourseFinished) -> None:
+        self.condition = condition
+        self.status = condition.status
+        self.progress: CourseProgress | None = None
+        self._t_last = -np.inf
+
+    def check(self, t: float, x: np.ndarray, u: np.ndarray) -> np.ndarray:
+        c = self.condition
+        shape = np.shape(x)[:-1]
+        state = self.progress
+        if state is None or t < self._t_last or state.target.shape != shape:
+            state = c.init(shape)
+        self.progress = c.advance(state, t, x)
+        self._t_last = t
+        return c.finished(self.progress, t)
+
+    def reason(self, t: float, x: np.ndarray, u: np.ndarray, i: int | None) -> str:
+        return self.condition.reason(t, x, u, i)

@@ -658,7 +658,8 @@ def _write(
     details: Mapping[str, Any] | None,
 ) -> None:
     """report.txt, report.json (strict JSON), ``<run>_trajectory.csv`` per run, runs.json
-    (compare) and (``plots``) the figures of the completed runs under ``out``."""
+    (compare) and (``plots``) the figures of the runs under ``out``: every run, whatever its
+    outcome (a diverged or stopped run is drawn up to its end, its outcome in the title)."""
     if out is None:
         return
     from rotorlab.report import format_report, write_json
@@ -669,14 +670,13 @@ def _write(
     if plots:
         from rotorlab.report.pendulum_figures import compare_figure, run_figure
 
-        done = {k: v for k, v in runs.items() if v.result.outcome.status == "completed"}
-        for name, run in done.items():
+        for name, run in runs.items():  # every outcome; run_figure titles it
             path = out / f"{name}.png"
             run_figure(path, run, title=f"{name}: {run.equilibrium}, {run.task}")
             files[f"figure_{name}"] = str(path)
-        if len(done) > 1:
+        if len(runs) > 1:
             path = out / "compare.png"
-            compare_figure(path, done, title="same pushes, same noise")
+            compare_figure(path, dict(runs), title="same pushes, same noise")
             files["figure_compare"] = str(path)
     for name, run in runs.items():
         path = out / f"{name}_trajectory.csv"

@@ -63,8 +63,8 @@ from rotorlab.planning import (
     MODES,
     CheckpointReference,
     Course,
+    CourseFinished,
     PlannedPath,
-    course_finished,
     course_from_dict,
     load_course,
     plan_smoothed,
@@ -627,7 +627,7 @@ def run_course(
         Fly this law instead of the designed one (e.g. its compiled C, software in the
         loop); it must take the same inputs.
     """
-    from rotorlab.sim import RK4, Predicate, simulate
+    from rotorlab.sim import RK4, simulate
     from rotorlab.sim.disturbances import PayloadChange
 
     est = resolve_estimator(controller, estimator)
@@ -661,7 +661,7 @@ def run_course(
         reference=ref,
         rng=rng,
         integrator=RK4(dt=d.dt),
-        stop=[Predicate(course_finished(course, settle), "course finished")],
+        stop=[CourseFinished(course, settle)],
     )
     holds = None
     if reference == "planned":
@@ -765,12 +765,15 @@ def campaign_scenario(
     reference: str = "planned",
     course_file: str | None = None,
     estimator: str = "auto",
+    settle: float = 1.0,
 ) -> Any:
     """The quad-course closed loop as a :class:`rotorlab.campaign.Scenario`.
 
     Module-level (picklable, e.g. through functools.partial) so that Dask workers can
-    build it. Runs last the course's time limit (no early stop: a campaign stores
-    metrics of completed runs); metrics are :func:`campaign_metrics`.
+    build it. Each run of a batch ends ``settle`` s after it reached the last checkpoint
+    (:class:`~rotorlab.planning.checkpoints.CourseFinished`, outcome ``"completed"``: the
+    run did the whole course, and a campaign keeps the metrics of completed runs), or at
+    the course's time limit; metrics are :func:`campaign_metrics`.
     """
     from functools import partial
 
@@ -791,20 +794,29 @@ def campaign_scenario(
         sensors=sensors,
         actuators=[RotorSaturation(d.model)],
         reference=ref,
+        stop=[CourseFinished(config.course, settle, status="completed")],
     )
 
 
 def campaign_metrics(result: Any, *, n_checkpoints: int) -> dict[str, float]:
-    """checkpoints_reached, finished (0/1), total_time_s (if finished), max_tilt_deg."""
+    """checkpoints_reached, finished (0/1), total_time_s (if finished), max_tilt_deg.
+
+    ``max_tilt_deg`` is over the course (up to the last checkpoint, as
+    :func:`course_report`'s), or over the whole run when the course was not finished, so
+    it does not depend on how long the run goes on after the finish.
+    """
     times = [e.t for e in result.events if e.kind == "checkpoint reached"]
     x = np.asarray(result.x)
+    finished = len(times) == n_checkpoints
+    if finished:
+        x = x[np.asarray(result.t) <= times[-1] + 1e-9]
     tilt = np.degrees(np.arccos(np.clip(np.cos(x[:, 6]) * np.cos(x[:, 7]), -1.0, 1.0)))
     out = {
         "checkpoints_reached": float(len(times)),
-        "finished": float(len(times) == n_checkpoints),
+        "finished": float(finished),
         "max_tilt_deg": float(np.max(tilt)),
     }
-    if len(times) == n_checkpoints:
+    if finished:
         out["total_time_s"] = float(times[-1])
     return out
 
@@ -977,7 +989,8 @@ class QuadCourseScenario:
         """Monte Carlo of the course: payload drawn in [0, payload] kg, noise per run.
 
         ``payload`` (default 0.1 kg) is the upper end of the uniform payload; the other
-        options as for :meth:`run`. Runs last the course's time limit.
+        options as for :meth:`run`. Each run ends 1 s after its last checkpoint (outcome
+        "completed"), or at the course's time limit.
         """
         from rotorlab.campaign import ParameterSpread
 
