@@ -153,3 +153,15 @@ def test_validation() -> None:
         SimResult(x=np.zeros((3, 5)), **kw)
     with pytest.raises(InvalidOptionError, match=r"\.npz or \.csv"):
         SimResult.load("result.txt")
+
+
+@pytest.mark.parametrize(
+    "name", ["EagleQuadcopter", "Helicopter3DOF", "Quadrotor6DOF", "WheelPendulum"]
+)
+def test_every_model_signal_has_a_unit(name):
+    """Units live with the models (``Model.units``) and reach every result column."""
+    import rotorlab.models as models
+
+    cls = getattr(models, name)
+    signals = (*cls.states, *cls.inputs, *cls.outputs, *cls.disturbances)
+    assert {s for s in signals if not cls.units.get(s)} == set()

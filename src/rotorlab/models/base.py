@@ -187,6 +187,9 @@ class Model(ABC):
     outputs: ClassVar[tuple[str, ...]]
     disturbances: ClassVar[tuple[str, ...]] = ()
     params_type: ClassVar[type[Params]]
+    #: Unit of every state, input, output and disturbance by name (SI; "1" dimensionless),
+    #: carried into results (:meth:`rotorlab.sim.SimResult.column_units`) and reports.
+    units: ClassVar[dict[str, str]] = {}
     #: Names of the four unit-quaternion states (q0, q1, q2, q3), scalar first, for
     #: models whose attitude is a quaternion; None otherwise. ``linearize`` uses it to
     #: give the reduced linearization in (q1, q2, q3) of reference 000.

@@ -251,6 +251,15 @@ class EagleQuadcopter(Model):
     )
     disturbances: ClassVar[tuple[str, ...]] = ("F_x", "F_y", "F_z", "tau_x", "tau_y", "tau_z")
     params_type: ClassVar[type[Params]] = EagleParams
+    units: ClassVar[dict[str, str]] = {
+        **dict.fromkeys(("x", "y", "z"), "m"),
+        **dict.fromkeys(("vx", "vy", "vz"), "m/s"),
+        **dict.fromkeys(("q0", "q1", "q2", "q3", "v1", "v2", "v3", "v4"), "1"),
+        **dict.fromkeys(("wx", "wy", "wz"), "rad/s"),
+        **dict.fromkeys(("n1", "n2", "n3", "n4"), "rev/s"),
+        **dict.fromkeys(("F_x", "F_y", "F_z"), "N"),
+        **dict.fromkeys(("tau_x", "tau_y", "tau_z"), "N m"),
+    }
     quaternion: ClassVar[tuple[str, str, str, str] | None] = ("q0", "q1", "q2", "q3")
     params: EagleParams
 

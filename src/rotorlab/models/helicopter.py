@@ -170,6 +170,11 @@ class Helicopter3DOF(Model):
     outputs: ClassVar[tuple[str, ...]] = ("p", "e", "lam")
     disturbances: ClassVar[tuple[str, ...]] = ()
     params_type: ClassVar[type[Params]] = HelicopterParams
+    units: ClassVar[dict[str, str]] = {
+        **dict.fromkeys(("p", "e", "lam"), "rad"),
+        **dict.fromkeys(("p_dot", "e_dot", "lam_dot"), "rad/s"),
+        **dict.fromkeys(("V_f", "V_b"), "V"),
+    }
     params: HelicopterParams
 
     def __init__(self, params: HelicopterParams | None = None) -> None:

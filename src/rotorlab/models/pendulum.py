@@ -190,6 +190,11 @@ class WheelPendulum(Model):
     outputs: ClassVar[tuple[str, ...]] = ("alpha", "beta")
     disturbances: ClassVar[tuple[str, ...]] = ("tau_alpha", "tau_beta")
     params_type: ClassVar[type[Params]] = WheelPendulumParams
+    units: ClassVar[dict[str, str]] = {
+        **dict.fromkeys(("alpha", "beta"), "rad"),
+        **dict.fromkeys(("alpha_dot", "beta_dot"), "rad/s"),
+        **dict.fromkeys(("u", "tau_alpha", "tau_beta"), "N m"),
+    }
     params: WheelPendulumParams
 
     def __init__(self, params: WheelPendulumParams | None = None) -> None:

@@ -219,6 +219,16 @@ class Quadrotor6DOF(Model):
         "tau_dz",
     )
     params_type: ClassVar[type[Params]] = QuadrotorParams
+    units: ClassVar[dict[str, str]] = {
+        **dict.fromkeys(("x", "y", "z"), "m"),
+        **dict.fromkeys(("vx", "vy", "vz"), "m/s"),
+        **dict.fromkeys(("phi", "theta", "psi"), "rad"),
+        **dict.fromkeys(("p", "q", "r"), "rad/s"),
+        "thrust": "N",
+        **dict.fromkeys(("tau_x", "tau_y", "tau_z", "tau_dx", "tau_dy", "tau_dz"), "N m"),
+        **dict.fromkeys(("A_x", "A_y", "A_z"), "N"),
+        "m_payload": "kg",
+    }
     params: QuadrotorParams
 
     @classmethod

@@ -15,7 +15,7 @@ a single-run result (equal to simulating that run alone).
 
 Both export formats are lossless (CSV writes every float with ``repr``, which round-trips
 exactly) and carry names, units, events and the outcome. The CSV header gives every column a
-unit (:meth:`SimResult.column_units`: the caller's, the model's, rotorlab's rig tables, then
+unit (:meth:`SimResult.column_units`: the caller's, the model's, then
 name conventions; ``?`` only when none applies) and its metadata line is plain JSON with
 decimal times.
 """
@@ -34,7 +34,7 @@ import numpy as np
 from rotorlab._arrays import frozen
 from rotorlab.errors import DimensionError, InvalidNamesError, InvalidOptionError
 
-__all__ = ["RIG_UNITS", "STATUSES", "Event", "Outcome", "SimResult"]
+__all__ = ["STATUSES", "Event", "Outcome", "SimResult"]
 
 STATUSES = ("completed", "diverged", "stopped")
 
@@ -49,77 +49,6 @@ _FIELDS: tuple[tuple[str, str], ...] = (
     ("d", "disturbances"),
     ("estimates", "estimate_names"),
 )
-#: Units of the signals of rotorlab's rigs, by rig, keyed by the rig's state names (names
-#: repeat across rigs with different meanings: ``p`` is the helicopter's pitch angle but the
-#: quadrotor's roll rate). From the models' docstrings and parameter units
-#: (models/helicopter.py, pendulum.py, quadrotor.py, eagle.py); ``1`` is dimensionless.
-RIG_UNITS: dict[tuple[str, ...], dict[str, str]] = {
-    # Helicopter3DOF: angles in rad, rates in rad/s, motor voltages in V (V_min, V_max).
-    ("p", "p_dot", "e", "e_dot", "lam", "lam_dot"): {
-        "p": "rad",
-        "p_dot": "rad/s",
-        "e": "rad",
-        "e_dot": "rad/s",
-        "lam": "rad",
-        "lam_dot": "rad/s",
-        "V_f": "V",
-        "V_b": "V",
-    },
-    # WheelPendulum: arm angles in rad, rates in rad/s, torque u (u_max) and tau_* in N m.
-    ("alpha", "beta", "alpha_dot", "beta_dot"): {
-        "alpha": "rad",
-        "beta": "rad",
-        "alpha_dot": "rad/s",
-        "beta_dot": "rad/s",
-        "u": "N m",
-        "tau_alpha": "N m",
-        "tau_beta": "N m",
-    },
-    # Quadrotor6DOF: position m, velocity m/s, Euler angles rad, body rates rad/s; thrust N,
-    # torques N m; aerodynamic force A_* N, payload kg, torque disturbances N m.
-    ("x", "y", "z", "vx", "vy", "vz", "phi", "theta", "psi", "p", "q", "r"): {
-        **dict.fromkeys(("x", "y", "z"), "m"),
-        **dict.fromkeys(("vx", "vy", "vz"), "m/s"),
-        **dict.fromkeys(("phi", "theta", "psi"), "rad"),
-        **dict.fromkeys(("p", "q", "r"), "rad/s"),
-        "thrust": "N",
-        **dict.fromkeys(("tau_x", "tau_y", "tau_z"), "N m"),
-        **dict.fromkeys(("A_x", "A_y", "A_z"), "N"),
-        "m_payload": "kg",
-        **dict.fromkeys(("tau_dx", "tau_dy", "tau_dz"), "N m"),
-    },
-    # EagleQuadcopter: quaternion and relative motor voltages are dimensionless; motor
-    # speeds n1..n4 in rev/s; disturbance forces N and torques N m.
-    (
-        "x",
-        "y",
-        "z",
-        "vx",
-        "vy",
-        "vz",
-        "q0",
-        "q1",
-        "q2",
-        "q3",
-        "wx",
-        "wy",
-        "wz",
-        "n1",
-        "n2",
-        "n3",
-        "n4",
-    ): {
-        **dict.fromkeys(("x", "y", "z"), "m"),
-        **dict.fromkeys(("vx", "vy", "vz"), "m/s"),
-        **dict.fromkeys(("q0", "q1", "q2", "q3"), "1"),
-        **dict.fromkeys(("wx", "wy", "wz"), "rad/s"),
-        **dict.fromkeys(("n1", "n2", "n3", "n4"), "rev/s"),
-        **dict.fromkeys(("v1", "v2", "v3", "v4"), "1"),
-        **dict.fromkeys(("F_x", "F_y", "F_z"), "N"),
-        **dict.fromkeys(("tau_x", "tau_y", "tau_z"), "N m"),
-    },
-}
-
 #: Unit of a column no rule gives a unit to.
 UNKNOWN_UNIT = "?"
 
@@ -366,31 +295,29 @@ class SimResult:
 
         1. ``units`` (the caller, e.g. a scenario naming its references), by column
            (``"r.r0"``) or by signal name (``"r0"``);
-        2. the result's own ``units`` (from the model), by column or signal name;
-        3. :data:`RIG_UNITS`, the table of the rig whose state names this result has;
-        4. position: estimates named ``xhat<i>`` / ``x<i>`` (or any names, when there are as
+        2. the result's own ``units`` (the model's ``units`` table, e.g.
+           :attr:`rotorlab.models.Quadrotor6DOF.units`), by column or signal name;
+        3. position: estimates named ``xhat<i>`` / ``x<i>`` (or any names, when there are as
            many as states) take state i's unit; references ``r<i>`` when there are
            ``len(states) + len(inputs)`` of them take state i's, then input i's unit (the
            ``r = (x_ref, u_ref)`` convention of the course laws);
-        5. name conventions: ``t`` s, ``*_deg`` deg, ``*_dot`` the base name's unit per s,
+        4. name conventions: ``t`` s, ``*_deg`` deg, ``*_dot`` the base name's unit per s,
            ``<signal>_bias`` the signal's unit;
-        6. ``?`` (:data:`UNKNOWN_UNIT`) otherwise.
+        5. ``?`` (:data:`UNKNOWN_UNIT`) otherwise.
         """
         given = dict(units or {})
         own = dict(self.units)
-        table = RIG_UNITS.get(self.states, {})
 
         def named(col: str, sig: str) -> str | None:
             for m in (given, own):
                 for key in (col, sig):
                     if key in m:
                         return m[key]
-            return table.get(sig)
+            return None
 
         state_units = [named(f"x.{s}", s) for s in self.states]
         input_units = [named(f"u.{s}", s) for s in self.inputs]
         known = {
-            **table,
             **{k: v for k, v in zip(self.inputs, input_units, strict=True) if v},
             **{k: v for k, v in zip(self.states, state_units, strict=True) if v},
         }
