@@ -18,9 +18,11 @@ TOML layout (a ``[course]`` table; unknown keys are rejected)::
     radii_m = [...]                    # optional, one radius per checkpoint
 
 Limits (:data:`MAX_CHECKPOINTS`, :data:`MAX_TIME_LIMIT_S`, :data:`MIN_SEGMENT_M`): at most
-100 checkpoints, a time limit of at most 3600 s (a run records every law step), and each
-checkpoint at least 1 mm from the previous one (or from the start): a segment of zero
-length has no direction to fly.
+30 checkpoints (the time-optimal planner's cost grows about as n³: measured on random
+courses 0.2 s for 7, 4.3 s for 20, 16.6 s for 30 and 49 s for 40 checkpoints, per plan,
+and a planned flight plans at least twice), a time limit of at most 3600 s (a run records
+every law step), and each checkpoint at least 1 mm from the previous one (or from the
+start): a segment of zero length has no direction to fly.
 """
 
 from __future__ import annotations
@@ -48,7 +50,7 @@ __all__ = [
 ]
 
 #: Most checkpoints of a course.
-MAX_CHECKPOINTS = 100
+MAX_CHECKPOINTS = 30
 
 #: Longest time limit of a course, s (a run's recorded arrays grow with it).
 MAX_TIME_LIMIT_S = 3600.0
@@ -131,7 +133,9 @@ class Course:
             )
         if cps.shape[0] > MAX_CHECKPOINTS:
             raise ParameterError(
-                f"a course has at most {MAX_CHECKPOINTS} checkpoints, got {cps.shape[0]}."
+                f"a course has at most {MAX_CHECKPOINTS} checkpoints, got {cps.shape[0]}: the "
+                "time-optimal planner takes about 17 s for 30 and grows as n^3; split the "
+                "course into shorter ones."
             )
         if not np.all(np.isfinite(cps)):
             raise ParameterError("checkpoint positions must be finite numbers (m).")
