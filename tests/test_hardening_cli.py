@@ -125,3 +125,26 @@ def test_scheduler_addresses_that_do_not_answer_fail_fast(tmp_path):
     # refused at once; the silent peer within the 5 s greeting timeout
     assert time.perf_counter() - t0 < 10.0
     assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize(
+    ("args", "needle"),
+    [
+        (["montecarlo", "quad-course", "--runs", "abc"], "Invalid value for '--runs'"),
+        (["run", "quad-course", "--bogus", "1"], "No such option: --bogus"),
+        (["codegen"], "Missing argument"),
+    ],
+)
+def test_parser_mistakes_are_one_line_and_exit_2(args, needle):
+    """The installed command's entry point (rotorlab.cli:main) turns the argument parser's
+    usage errors into one `error:` line too (typer would print a multi-line box)."""
+    import subprocess
+    import sys
+
+    res = subprocess.run(
+        [sys.executable, "-m", "rotorlab.cli", *args], capture_output=True, text=True, timeout=120
+    )
+    assert res.returncode == 2
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: ") and needle in lines[0], res.stderr
+    assert res.stdout == ""

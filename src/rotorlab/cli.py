@@ -485,8 +485,26 @@ def codegen(
 
 
 def main() -> None:
-    """Entry point (``python -m rotorlab.cli``)."""
-    app()
+    """Entry point (the ``rotorlab`` command and ``python -m rotorlab.cli``).
+
+    Mistakes the argument parser catches (an unknown option, ``--runs abc``) are one line
+    on stderr and exit 2, like the mistakes the commands check themselves.
+    """
+    import sys
+
+    from typer.exceptions import TyperException
+
+    try:
+        code = app(standalone_mode=False)
+    except typer.Abort:
+        typer.echo("error: aborted", err=True)
+        sys.exit(1)
+    except TyperException as exc:  # the parser's usage errors (exit code 2)
+        fmt = getattr(exc, "format_message", None)
+        message = fmt() if callable(fmt) else str(exc)
+        typer.echo(f"error: {' '.join(str(message).split())}", err=True)
+        sys.exit(int(getattr(exc, "exit_code", 2)))
+    sys.exit(code if isinstance(code, int) else 0)
 
 
 if __name__ == "__main__":
