@@ -398,3 +398,30 @@ def test_valid_designs_and_laws_are_accepted(an, dt):
 def test_valid_simulation_is_accepted(x0, k, dt, u0):
     res = simulate(_PLANT, _LAW, x0=x0, t_final=k * dt, dt_law=dt, u0=[u0], fast=False)
     assert np.all(np.isfinite(res.x))
+
+
+_BAD = ["abc", {"a": 1}, [1, [2, 3]], object(), np.array(["x"]), 10**400, [np.nan], 1j]
+
+
+@pytest.mark.parametrize("bad", _BAD, ids=repr)
+def test_pid_ekf_ukf_refuse_malformed_arguments_with_a_rotorlab_error(bad):
+    """The laws built on laws.base's shared checks (finite_number, positive_seconds,
+    vec_or_default, limits, real_array) refuse every malformed argument by name (None is
+    not in the list: it is the documented default of the optional ones)."""
+    from rotorlab.laws import PID, ExtendedKalmanFilter, UnscentedKalmanFilter
+    from rotorlab.models import WheelPendulum
+
+    m = WheelPendulum()
+    ok = {"Qw": np.eye(4), "Rv": 1e-4 * np.eye(2), "x0": np.zeros(4), "P0": np.eye(4)}
+    cases = [
+        *(
+            lambda k=k: PID(**{**{"Kp": [1.0], "Ki": [0.0], "Kd": [0.0], "dt": 0.01}, k: bad})
+            for k in ("Kp", "Ki", "Kd", "dt", "b", "c", "Tf", "u_min", "u_max")
+        ),
+        *(lambda k=k: ExtendedKalmanFilter(m, 0.01, **{**ok, k: bad}) for k in ok),
+        lambda: ExtendedKalmanFilter(m, bad, **ok),
+        lambda: UnscentedKalmanFilter(m, 0.01, **ok, alpha=bad),
+    ]
+    for make in cases:
+        with pytest.raises(RotorlabError):
+            make()

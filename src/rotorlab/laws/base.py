@@ -31,13 +31,20 @@ reproduces.
 
 from __future__ import annotations
 
+import math
 from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from rotorlab._arrays import as_matrix, as_vector, frozen
-from rotorlab.errors import DimensionError, DomainError, InvalidOptionError, InvalidWeightError
+from rotorlab._arrays import as_matrix, as_vector, frozen, real_array
+from rotorlab.errors import (
+    DimensionError,
+    DomainError,
+    InvalidOptionError,
+    InvalidWeightError,
+    ParameterError,
+)
 from rotorlab.linear.statespace import StateSpace
 
 __all__ = ["Controller", "Estimator"]
@@ -156,11 +163,33 @@ def ro(a: np.ndarray) -> np.ndarray:
     return frozen(np.ascontiguousarray(a, dtype=float).copy())
 
 
+def finite_number(name: str, value: object) -> float:
+    """``value`` as a finite float; ParameterError naming ``name`` otherwise (bools,
+    non-numbers and integers too large for a float included)."""
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.number)):
+        raise ParameterError(f"{name} must be a real number, got {value!r}.")
+    try:
+        v = float(value)
+    except OverflowError:
+        v = math.inf
+    if not math.isfinite(v):
+        raise ParameterError(f"{name} must be finite, got {value!r}.")
+    return v
+
+
+def positive_seconds(name: str, value: object) -> float:
+    """A positive finite time in seconds (a law period ``dt``, a time constant)."""
+    v = finite_number(name, value)
+    if v <= 0.0:
+        raise ParameterError(f"{name} must be a positive number of seconds, got {v:g}.")
+    return v
+
+
 def vec_or_default(name: str, value: ArrayLike | None, size: int, fill: float = 0.0) -> np.ndarray:
     """A read-only vector of ``size`` entries (a scalar is broadcast; None gives ``fill``)."""
     if value is None:
         return ro(np.full(size, fill))
-    a = np.atleast_1d(np.array(value, dtype=float))
+    a = np.atleast_1d(real_array(name, value))
     if a.ndim == 1 and a.shape[0] == 1 and size != 1:
         a = np.full(size, a[0])
     return ro(as_vector(name, a, size))
@@ -173,12 +202,12 @@ def limits(
     lo = np.full(size, -np.inf)
     hi = np.full(size, np.inf)
     if u_min is not None:
-        v = np.atleast_1d(np.array(u_min, dtype=float))
+        v = np.atleast_1d(real_array("u_min", u_min))
         lo = np.full(size, v[0]) if v.shape == (1,) else v
         if lo.shape != (size,) or np.any(np.isnan(lo)):
             raise DimensionError(f"u_min must be a scalar or {size} numbers, got {u_min!r}.")
     if u_max is not None:
-        v = np.atleast_1d(np.array(u_max, dtype=float))
+        v = np.atleast_1d(real_array("u_max", u_max))
         hi = np.full(size, v[0]) if v.shape == (1,) else v
         if hi.shape != (size,) or np.any(np.isnan(hi)):
             raise DimensionError(f"u_max must be a scalar or {size} numbers, got {u_max!r}.")

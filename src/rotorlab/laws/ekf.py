@@ -63,9 +63,8 @@ from rotorlab.errors import (
     InvalidNamesError,
     InvalidOptionError,
     NonFiniteError,
-    ParameterError,
 )
-from rotorlab.laws.base import check_form, covariance, ro
+from rotorlab.laws.base import check_form, covariance, positive_seconds, ro
 from rotorlab.laws.kalman import KalmanState
 from rotorlab.modeling.linearize import linearize
 from rotorlab.modeling.trim import operating_point
@@ -116,11 +115,7 @@ class _NonlinearKalman(ABC):
         dist = tuple(getattr(model, "disturbances", ()))
         n, m = len(states), len(inputs)
         check_form(self.form)
-        if isinstance(self.dt, bool) or not isinstance(self.dt, (int, float, np.number)):
-            raise ParameterError(f"dt must be a positive number of seconds, got {self.dt!r}.")
-        dt = float(self.dt)
-        if not (np.isfinite(dt) and dt > 0.0):
-            raise ParameterError(f"dt must be a positive finite number of seconds, got {dt}.")
+        dt = positive_seconds("dt", self.dt)
         set_(self, "dt", dt)
         # measured outputs, by name
         if self.outputs is None:

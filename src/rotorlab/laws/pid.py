@@ -31,9 +31,9 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike
 
-from rotorlab._arrays import make_names
+from rotorlab._arrays import make_names, real_array
 from rotorlab.errors import DimensionError, InvalidOptionError, ParameterError
-from rotorlab.laws.base import limits, ro
+from rotorlab.laws.base import limits, positive_seconds, ro
 from rotorlab.laws.state_feedback import ANTI_WINDUP
 
 __all__ = ["PID", "PIDState"]
@@ -54,7 +54,7 @@ class PIDState(NamedTuple):
 def _channels(name: str, value: ArrayLike | None, p: int | None, default: float) -> np.ndarray:
     if value is None:
         return np.full(1 if p is None else p, default)
-    a = np.atleast_1d(np.array(value, dtype=float))
+    a = np.atleast_1d(real_array(name, value))
     if a.ndim != 1:
         raise DimensionError(f"{name} must be a scalar or a 1-D per-channel array, got {a.shape}.")
     if not np.all(np.isfinite(a)):
@@ -117,11 +117,7 @@ class PID:
     _mode: int = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
-        if isinstance(self.dt, bool) or not isinstance(self.dt, (int, float, np.floating)):
-            raise ParameterError(f"dt must be a positive number of seconds, got {self.dt!r}.")
-        dt = float(self.dt)
-        if not np.isfinite(dt) or dt <= 0.0:
-            raise ParameterError(f"dt must be a positive number of seconds, got {dt}.")
+        dt = positive_seconds("dt", self.dt)
         if self.Tf is not None and self.N is not None:
             raise ParameterError("give the derivative filter as Tf or as N (Tf = 1/N), not both.")
         raw = {

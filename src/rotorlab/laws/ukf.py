@@ -58,21 +58,12 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from rotorlab.errors import DomainError, ParameterError
-from rotorlab.laws.base import ro
+from rotorlab.laws.base import finite_number, ro
 from rotorlab.laws.ekf import _NonlinearKalman, _symmetric
 from rotorlab.laws.kalman import KalmanState
 from rotorlab.sim.integrators import Integrator
 
 __all__ = ["UnscentedKalmanFilter"]
-
-
-def _number(name: str, value: object) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.number)):
-        raise ParameterError(f"{name} must be a real number, got {value!r}.")
-    v = float(value)
-    if not math.isfinite(v):
-        raise ParameterError(f"{name} must be finite, got {v}.")
-    return v
 
 
 @dataclass(frozen=True, eq=False)
@@ -148,9 +139,9 @@ class UnscentedKalmanFilter(_NonlinearKalman):
     def __post_init__(self) -> None:
         self._setup("UnscentedKalmanFilter", definite_P0=True)
         n = self._n
-        alpha = _number("alpha", self.alpha)
-        beta = _number("beta", self.beta)
-        kappa = _number("kappa", self.kappa)
+        alpha = finite_number("alpha", self.alpha)
+        beta = finite_number("beta", self.beta)
+        kappa = finite_number("kappa", self.kappa)
         if alpha <= 0.0:
             raise ParameterError(f"alpha must be > 0 (typically in (0, 1]), got {alpha}.")
         if beta < 0.0:
