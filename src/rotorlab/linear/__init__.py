@@ -4,6 +4,7 @@ from rotorlab.linear.analysis import (
     ModalReport,
     controllability,
     ctrb,
+    eigenvalue_condition,
     is_controllable,
     is_detectable,
     is_observable,
@@ -13,6 +14,7 @@ from rotorlab.linear.analysis import (
     observability,
     obsv,
     poles,
+    stability_margin,
 )
 from rotorlab.linear.augment import (
     with_input_disturbance,
@@ -30,6 +32,7 @@ __all__ = [
     "controllability",
     "ctrb",
     "discretize",
+    "eigenvalue_condition",
     "from_control",
     "is_controllable",
     "is_detectable",
@@ -40,6 +43,7 @@ __all__ = [
     "observability",
     "obsv",
     "poles",
+    "stability_margin",
     "to_control",
     "with_input_disturbance",
     "with_integral_action",

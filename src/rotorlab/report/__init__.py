@@ -3,6 +3,7 @@
 from rotorlab.report.figures import course_figure
 from rotorlab.report.text import (
     COURSE_REPORT_FIELDS,
+    course_diagnosis,
     format_report,
     jsonable,
     number_or_reason,
@@ -12,6 +13,7 @@ from rotorlab.report.text import (
 
 __all__ = [
     "COURSE_REPORT_FIELDS",
+    "course_diagnosis",
     "course_figure",
     "format_report",
     "jsonable",
