@@ -3,7 +3,7 @@ PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
 
-.PHONY: demo test bench lint clean
+.PHONY: demo test test-compiled bench lint clean
 
 # Small matrices: threaded BLAS only adds contention on a shared 2-core machine.
 export OPENBLAS_NUM_THREADS ?= 1
@@ -37,6 +37,11 @@ lint: $(VENV)/.installed-test
 test: $(VENV)/.installed-test
 	$(BIN)/ruff check src tests bench tools
 	$(BIN)/python -m pytest -q
+
+# The compiled-loop equality matrices (every kernel, compiled == NumPy): each case
+# compiles a new loop, 10-60 s on a cold cache, so they are kept out of make test.
+test-compiled: $(VENV)/.installed-test
+	$(BIN)/python -m pytest -q -m compiled
 
 bench: $(VENV)/.installed-bench
 	@set -e; for f in bench/[!_]*.py; do echo "== $$f"; $(BIN)/python $$f; done

@@ -40,21 +40,20 @@ from rotorlab.sim import (
     Sensor,
     SensorLike,
     StateBounds,
-    StepReference,
     StopConditionLike,
     bind,
     run,
     run_numpy,
     simulate,
 )
-from rotorlab.sim._fast import CompiledPlan, run_compiled
+from rotorlab.sim.compiled import CompiledPlan, run_compiled
 from rotorlab.sim.sensors import sensors_004
 
 FIELDS = ("t", "x", "y", "y_true", "u_cmd", "u", "r", "d", "estimates")
 # The compiled loop evaluates the same expressions, but its sin/cos may differ from
 # NumPy's by 1 ulp and the law's dot products sum in another order: ~1e-16 relative per
 # step, grown by a stable closed loop over <= 100 steps to well below 1e-12 on states
-# and commands of size <= 10 (test_sim_fast.py observes ~4e-15).
+# and commands of size <= 10 (test_sim_compiled.py observes ~4e-15).
 TOL = 1e-12
 
 QUAD = Quadrotor6DOF.preset("003")
@@ -150,8 +149,11 @@ def test_binding_errors_say_what_to_fix() -> None:
         bind(plant, law, rng=rng, actuators=[object()], **kw)
     with pytest.raises(InvalidNamesError, match=r"StateBounds names .* are not states"):
         bind(plant, law, rng=rng, stop=StateBounds(upper={"height": 1.0}), **kw)
-    with pytest.raises(InvalidOptionError, match=r"fast=True but .*Quadrotor6DOF"):
-        bind(plant, law, rng=rng, fast=True, **kw)
+    from rotorlab.sim import DormandPrince
+
+    slow = {**kw, "integrator": DormandPrince()}
+    with pytest.raises(InvalidOptionError, match=r"fast=True but integrator DormandPrince has no"):
+        bind(plant, law, rng=rng, fast=True, **slow)
 
 
 def test_running_checks_the_generator_and_the_backend() -> None:
@@ -167,9 +169,10 @@ def test_running_checks_the_generator_and_the_backend() -> None:
     run_numpy(plain)  # no random part: no generator needed
     with pytest.raises(InvalidOptionError, match=r"rng must be a numpy\.random\.Generator"):
         run_numpy(plain, 7)  # type: ignore[arg-type]
-    assert bound.compiled is None and "Quadrotor6DOF" in bound.compiled_note
+    numpy_only = bind(plant, law, rng=np.random.default_rng(0), fast=False, **kw)
+    assert numpy_only.compiled is None
     with pytest.raises(InvalidOptionError, match=r"no compiled plan .*run_numpy"):
-        run_compiled(bound, np.random.default_rng(0))
+        run_compiled(numpy_only, np.random.default_rng(0))
 
 
 # ---------------------------------------------------------------- the bound object
@@ -208,6 +211,7 @@ def test_bound_loop_resolves_names_rates_and_sizes() -> None:
         disturbances=ConstantDisturbance(("A_x", "m_payload"), (0.1, 0.05)),
         rng=np.random.default_rng(0),
         record_every=2,
+        fast=True,
     )
     assert bound.batch_shape == (2,) and bound.is_batch and bound.n_runs == 2
     assert bound.n_steps == 30 and bound.n_records == 16
@@ -224,9 +228,8 @@ def test_bound_loop_resolves_names_rates_and_sizes() -> None:
     assert bound.names.measurements == ("x", "y", "z", "phi", "theta", "psi")
     assert bound.has_estimate and len(bound.names.estimate_names) == 13
     assert bound.names.units["t"] == "s"
-    assert isinstance(bound.compiled, CompiledPlan)  # every part is supported
-    np.testing.assert_array_equal(bound.compiled.m_ratio, [3, 3, 3, 1, 1, 1])
-    assert not bound.compiled.law.KT.flags.writeable  # the plan's arrays are read-only
+    assert isinstance(bound.compiled, CompiledPlan)  # every part has a kernel
+    assert "OutputFeedback" in bound.compiled.labels and bound.compiled_note == ""
     assert bind(model, kalman_law(), x0=X_EQ, t_final=0.1, dt_law=0.01, fast=False).compiled is None
 
 
@@ -254,6 +257,7 @@ def test_equal_seeds_give_equal_compiled_runs() -> None:
         u0=U_EQ,
         sensors=list(sensors_004()),
         rng=np.random.default_rng(0),
+        fast=True,
     )
     assert bound.compiled is not None
     a = run(bound, np.random.default_rng(5))
@@ -302,6 +306,7 @@ def test_numpy_and_compiled_runs_of_one_bound_loop_agree(name: str) -> None:
         disturbances=ConstantDisturbance(("A_y",), 0.05),
         stop=StateBounds(lower={"z": -5.0}),
         record_every=2,
+        fast=True,
     )
     assert bound.compiled is not None, bound.compiled_note
     fast = run(bound)  # the backend bind chose: compiled
@@ -311,34 +316,37 @@ def test_numpy_and_compiled_runs_of_one_bound_loop_agree(name: str) -> None:
     assert_equal_results(fast, run_compiled(bound))
 
 
-def test_unsupported_parts_fall_back_to_numpy_with_the_reason() -> None:
+def test_parts_without_a_kernel_fall_back_to_numpy_with_the_reason() -> None:
+    from rotorlab.sim import DormandPrince, FunctionReference, Predicate
+
     law = StateFeedback(K_LQR, x_eq=X_EQ, u_eq=U_EQ)
     kw: dict[str, Any] = {"x0": X_EQ, "t_final": 0.1, "dt_law": 0.01, "u0": U_EQ}
     model = FullStateOutput(QUAD)
-    ref = StepReference([0.05], [[1.0]], initial=[0.0])
     law_r = StateFeedback(K_LQR, x_eq=X_EQ, u_eq=U_EQ, Nx=np.eye(12)[:, :1])
+    ref = FunctionReference(lambda t: np.array([0.1 * t]), size=1)
     cases = {
-        "without actuators": bind(model, law, actuators=Saturation(0, 10), **kw),
-        "ConstantReference": bind(model, law_r, reference=ref, **kw),
+        "stop condition Predicate has no compiled kernel": bind(
+            model, law, stop=Predicate(lambda t, x, u: x[..., 2] > 100.0), **kw
+        ),
+        "reference FunctionReference: its function": bind(model, law_r, reference=ref, **kw),
+        "integrator DormandPrince has no compiled kernel": bind(
+            model, law, integrator=DormandPrince(), **kw
+        ),
     }
     for why, bound in cases.items():
-        assert bound.compiled is None and why in bound.compiled_note
-        assert run(bound).outcome.ok  # the NumPy loop runs it
+        assert bound.compiled is None and bound.compiled_note.startswith(why)
+        result = run(bound)
+        assert result.outcome.ok and result.backend == "numpy"
+        assert result.backend_note == bound.compiled_note
 
 
-def test_non_plain_output_feedback_runs_in_numpy() -> None:
-    names = {f.name for f in dataclasses.fields(OutputFeedback)}
-    if "u_max" not in names or not hasattr(OutputFeedback, "is_plain"):
-        pytest.skip("OutputFeedback has no command limits here")
+def test_output_feedback_with_limits_runs_compiled_and_equals_numpy() -> None:
     plain = kalman_law()
-    limited = OutputFeedback(plain.controller, plain.estimator, u_max=100.0)
+    limited = OutputFeedback(plain.controller, plain.estimator, u_max=100.0, u_min=-100.0)
     assert plain.is_plain and not limited.is_plain
     kw: dict[str, Any] = {"x0": X_EQ, "t_final": 0.1, "dt_law": 0.01, "u0": U_EQ}
-    assert bind(QUAD, plain, **kw).compiled is not None
-    bound = bind(QUAD, limited, **kw)
-    assert bound.compiled is None and "OutputFeedback without" in bound.compiled_note
-    with pytest.raises(InvalidOptionError, match=r"fast=True but .*OutputFeedback"):
-        bind(QUAD, limited, fast=True, **kw)
+    bound = bind(QUAD, limited, fast=True, **kw)
+    assert bound.compiled is not None
     # the limits are far outside the commands here: both laws give the same run
     np.testing.assert_allclose(run(bound).x, run_numpy(bind(QUAD, plain, **kw)).x, atol=1e-13)
 

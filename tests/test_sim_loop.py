@@ -534,24 +534,6 @@ def assert_same_result(a: Any, b: Any, atol: float) -> None:
             assert ea.detail == eb.detail
 
 
-def test_compiled_quadrotor_kernel_matches_the_model() -> None:
-    from rotorlab.sim._fast import quad_f
-
-    model = Quadrotor6DOF.preset("003")
-    p = model.params
-    prm = np.array([p.m, p.g, p.drag, p.Ixx, p.Iyy, p.Izz])
-    rng = np.random.default_rng(4)
-    for _ in range(50):
-        x = rng.normal(size=12)
-        u = rng.normal(size=4) + model.hover_input()
-        # the same expressions in the same order; libm vs NumPy sin/cos may differ by 1 ulp
-        np.testing.assert_allclose(quad_f(x, u, prm), model.f(x, u), rtol=1e-14, atol=1e-14)
-    drag = Quadrotor6DOF(p.replace(drag=0.3))
-    prm[2] = 0.3
-    x = rng.normal(size=12)
-    np.testing.assert_allclose(quad_f(x, np.ones(4), prm), drag.f(x, np.ones(4)), atol=1e-14)
-
-
 @pytest.mark.parametrize("integrator", [RK4(dt=0.001), Euler(dt=0.0005)], ids=["rk4", "euler"])
 def test_compiled_path_equals_numpy_path_state_feedback(integrator: Any) -> None:
     model, law0, xe, ue = quad_loop()
@@ -598,10 +580,10 @@ def test_compiled_path_equals_numpy_path_kalman_batch_with_stops() -> None:
 
 def test_fast_true_says_why_not() -> None:
     plant, law, _ = plant_and_law()
-    with pytest.raises(InvalidOptionError, match=r"fast=True but .*Quadrotor6DOF"):
+    with pytest.raises(InvalidOptionError, match=r"fast=True but model .* has no compiled kernel"):
         simulate(plant, law, x0=[0.0, 0.0], t_final=1.0, dt_law=DT, fast=True)
     model, law2, xe, ue = quad_loop()
-    with pytest.raises(InvalidOptionError, match="RK4 and Euler"):
+    with pytest.raises(InvalidOptionError, match="integrator DormandPrince has no compiled"):
         simulate(
             model,
             law2,

@@ -21,12 +21,11 @@ How the batch is vectorized:
   evaluated run by run inside the vectorized loop (one Python call per run and law step),
   each with its run's generator: exact per-run streams at a per-run cost. Deterministic
   sensors (``needs_rng = False``) are shared and vectorized.
-- When the compiled loop of :mod:`rotorlab.sim._fast` supports the group (e.g.
-  ``Quadrotor6DOF`` under ``StateFeedback``/``OutputFeedback``, RK4, ``d_const``,
-  white-noise sensors), the whole group runs in one compiled call, the loop over runs
-  inside; each run's sensor noise is drawn beforehand from its own generator, the same
-  draws in the same order as the run-by-run evaluation, so the results equal the NumPy
-  loop's to round-off (tests) and run ``k`` stays reproducible on its own.
+- When every part of the group has a compiled kernel (:mod:`rotorlab.sim.compiled`),
+  the whole group runs in one compiled call; each run's sensors draw from its own
+  generator inside the compiled loop, the same draws in the same order as the
+  run-by-run evaluation, so the results equal the NumPy loop's to round-off (tests) and
+  run ``k`` stays reproducible on its own.
 """
 
 from __future__ import annotations
@@ -172,7 +171,7 @@ class BatchResult:
 class _ConstantChannels:
     """Constant per-run values of some disturbance channels (batched or single).
 
-    ``constant = True`` lets the compiled loop (:mod:`rotorlab.sim._fast`) take ``values``
+    ``constant = True`` lets the compiled loop (:mod:`rotorlab.sim.compiled`) take ``values``
     as each run's constant disturbance.
     """
 
@@ -189,6 +188,12 @@ class _ConstantChannels:
     def sample(self, state: None, t: float, x: np.ndarray) -> tuple[np.ndarray, None]:
         return self.values, None
 
+    def compiled_kernel(self, ctx: Any) -> Any:
+        """Each run's constant values (:func:`rotorlab.sim.disturbances.constant_kernel`)."""
+        from rotorlab.sim.disturbances import constant_kernel
+
+        return constant_kernel(self.values, ctx.n_runs, "per-run constants")
+
     def __repr__(self) -> str:
         return f"_ConstantChannels({self.channels})"
 
@@ -196,8 +201,8 @@ class _ConstantChannels:
 class _PerRunSensor:
     """A random sensor evaluated run by run, each run with its own generator.
 
-    ``per_run = True`` lets the compiled loop draw run ``i``'s noise from ``rngs[i]`` up
-    front, in the order ``measure`` would (:func:`rotorlab.sim._fast.plan_noise`).
+    Its compiled kernel is the sensor's kernel drawing run ``i`` from ``rngs[i]``, in the
+    order ``measure`` would.
     """
 
     needs_rng = False
@@ -213,6 +218,15 @@ class _PerRunSensor:
 
     def init(self, rng: Any, batch_shape: tuple[int, ...]) -> list[Any]:
         return [self.sensor.init(g, ()) for g in self.rngs]
+
+    def compiled_kernel(self, ctx: Any) -> Any:
+        """The sensor's kernel drawing run ``i`` from ``rngs[i]`` (as :meth:`measure`)."""
+        from rotorlab.sim.kernels import kernel_of, rng_list
+
+        make = getattr(self.sensor, "compiled_kernel", None)
+        if make is None:
+            return kernel_of(self.sensor, ctx, "sensor")
+        return make(ctx, generators=rng_list(self.rngs))
 
     def measure(self, state: list[Any], t: float, y_true: np.ndarray) -> tuple[np.ndarray, Any]:
         rows = []
@@ -407,6 +421,8 @@ def _merge(parts: list[tuple[list[int], SimResult]], n: int) -> SimResult:
         outcome=overall,
         outcomes=outs,
         lengths=tuple(lengths),
+        backend=longest.backend if len({r.backend for _, r in parts}) == 1 else "mixed",
+        backend_note="; ".join(sorted({r.backend_note for _, r in parts if r.backend_note})),
     )
 
 
@@ -429,6 +445,8 @@ def _as_batch(r: SimResult) -> SimResult:
         outcome=r.outcome,
         outcomes=(r.outcome,),
         lengths=(r.t.shape[0],),
+        backend=r.backend,
+        backend_note=r.backend_note,
     )
 
 

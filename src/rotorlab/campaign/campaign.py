@@ -456,8 +456,8 @@ class Campaign:
     chunk_size : int, optional
         Runs per task; default ``min(ceil(missing / (CHUNKS_PER_WORKER workers)),
         MAX_CHUNK)``: eight chunks per worker thread, at most 64 runs each. Each chunk is
-        one :func:`simulate_batch` call (one compiled call where ``rotorlab.sim._fast``
-        supports the loop, else the vectorized NumPy loop); many chunks make the progress
+        one :func:`simulate_batch` call (one compiled call where every part has a
+        compiled kernel, else the vectorized NumPy loop); many chunks make the progress
         move and let a worker slowed by other load hand work to the others, and the cap
         bounds a task's memory and what a killed worker loses. The scenario is built once
         per worker process, not per chunk.

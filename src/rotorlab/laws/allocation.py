@@ -46,6 +46,19 @@ from rotorlab.errors import DimensionError, NonFiniteError, ParameterError
 __all__ = ["Allocated", "RotorPriorityAllocation"]
 
 
+def _times(v: np.ndarray, A: np.ndarray) -> np.ndarray:
+    """``v @ A.T`` over the last axis, each entry summed over ``j = 0, 1, ...`` in order.
+
+    Not BLAS: one command and a batch get the same bits (BLAS sums a vector and a matrix
+    product in different orders, with or without fused multiply-adds), and so does the
+    compiled kernel (:mod:`rotorlab.laws.allocation_kernels`).
+    """
+    out = v[..., 0, None] * A[:, 0]
+    for j in range(1, A.shape[1]):
+        out = out + v[..., j, None] * A[:, j]
+    return out
+
+
 @dataclass(frozen=True, eq=False)
 class RotorPriorityAllocation:
     """Priority desaturation of ``u = (thrust, tau_x, tau_y, tau_z)`` (module docstring).
@@ -94,7 +107,20 @@ class RotorPriorityAllocation:
 
     def rotor_thrusts(self, u: ArrayLike) -> np.ndarray:
         """``F = M⁻¹ u`` (N), shape ``(..., 4)``, without limits."""
-        return np.asarray(u, dtype=float) @ self._Minv.T
+        return _times(np.asarray(u, dtype=float), self._Minv)
+
+    def compiled_kernel(self, ctx: Any) -> Any:
+        """The compiled allocation: ``allocate(p, U, OUT)``, ``OUT (N, 4)`` the allocated
+        ``U`` (:func:`rotorlab.laws.allocation_kernels.rotor_priority_allocate`, the
+        arithmetic of :meth:`__call__`; ``OUT`` may be ``U``); no state."""
+        from rotorlab.sim.kernels import Kernel
+
+        return Kernel(
+            functions={"allocate": "rotorlab.laws.allocation_kernels:rotor_priority_allocate"},
+            data=(self._Minv, self.mixer, float(self.f_max)),
+            state=np.zeros((ctx.n_runs, 0)),
+            label="RotorPriorityAllocation",
+        )
 
     def __call__(self, u: ArrayLike) -> np.ndarray:
         """The allocated command, shape of ``u`` (``(4,)`` or ``(N, 4)``)."""
@@ -134,7 +160,7 @@ class RotorPriorityAllocation:
             down = np.where(yaw < 0.0, -base / yaw, np.inf)
         s = np.clip(np.minimum(up.min(axis=-1), down.min(axis=-1)), 0.0, 1.0)
         f = np.clip(base + s[..., None] * yaw, 0.0, fm)  # clip: round-off only
-        return f @ self.mixer.T
+        return _times(f, self.mixer)
 
 
 @dataclass(frozen=True, eq=False)
@@ -170,6 +196,34 @@ class Allocated:
     def init(self) -> Any:
         return self.inner.init()
 
+    def compiled_kernel(self, ctx: Any) -> Any:
+        """The compiled composition (templates :data:`_STEP`, :data:`_STEP_MEASURED`,
+        :data:`_ESTIMATE`): the inner controller's kernel (child ``c0``: ``step``, and
+        ``step_measured`` / ``estimate`` when it has them), then the allocation's
+        (child ``c1``) on the command in place; the state is the inner controller's."""
+        from rotorlab.sim.kernels import Kernel, kernel_of
+
+        inner = kernel_of(self.inner, ctx, "controller")
+        if isinstance(inner, str):
+            return inner
+        if "step" not in inner.functions:
+            return f"its controller's kernel ({inner.label}) has no step"
+        alloc = kernel_of(self.allocation, ctx, "allocation")
+        if isinstance(alloc, str):
+            return alloc
+        functions = {"step": _STEP}
+        if "step_measured" in inner.functions:
+            functions["step_measured"] = _STEP_MEASURED
+        if "estimate" in inner.functions:
+            functions["estimate"] = _ESTIMATE
+        return Kernel(
+            functions=functions,
+            data=(),
+            state=inner.state,
+            children=(inner, alloc),
+            label="Allocated",
+        )
+
     def step(self, state: Any, x: np.ndarray, r: np.ndarray) -> tuple[np.ndarray, Any]:
         u, s = self.inner.step(state, x, r)
         return self.allocation(u), s
@@ -179,3 +233,23 @@ class Allocated:
     ) -> tuple[np.ndarray, Any]:
         u, s = self.inner.step_measured(state, x, r, y)
         return self.allocation(u), s
+
+
+# The compiled Allocated (rotorlab.sim.kernels templates): p = ((), controller data,
+# allocation data); the state is the controller's.
+_STEP = """
+def {name}(p, S, X, R, U):
+    {c0.step}(p[1], S, X, R, U)
+    {c1.allocate}(p[2], U, U)
+"""
+
+_STEP_MEASURED = """
+def {name}(p, S, X, R, YS, U):
+    {c0.step_measured}(p[1], S, X, R, YS, U)
+    {c1.allocate}(p[2], U, U)
+"""
+
+_ESTIMATE = """
+def {name}(p, S, E):
+    {c0.estimate}(p[1], S, E)
+"""

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import ClassVar, NamedTuple
+from typing import Any, ClassVar, NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -107,6 +107,23 @@ class EncoderDifferentiator:
         y0 = np.asarray(self.y0)
         zero = np.zeros(self.noutputs)
         return DifferentiatorState(y0.copy(), zero, _interleave(y0, zero))
+
+    def compiled_kernel(self, ctx: Any) -> Any:
+        """The compiled estimator (:mod:`rotorlab.laws.kernels`: ``differentiator_*``);
+        state ``[y_prev | rate | xhat]`` from ``init()``."""
+        from rotorlab.sim.kernels import Kernel, state_rows
+
+        s = self.init()
+        return Kernel(
+            functions={
+                "estimate": "rotorlab.laws.kernels:differentiator_estimate",
+                "predict": "rotorlab.laws.kernels:differentiator_predict",
+                "estimate_of": "rotorlab.laws.kernels:differentiator_estimate_of",
+            },
+            data=(float(self.tau), float(self.dt), int(self.nangles)),
+            state=state_rows(ctx.n_runs, np.concatenate([s.y_prev, s.rate, s.xhat])),
+            label="EncoderDifferentiator",
+        )
 
     def estimate_of(self, state: DifferentiatorState) -> np.ndarray:
         """The last estimate held in ``state`` (x̂[k-1])."""

@@ -44,6 +44,10 @@ construction; when ``estimate`` is allowed it evaluates ``h(x, 0)``.
 The state is :class:`~rotorlab.laws.KalmanState` ``(x̂[k|k-1], P[k|k-1])``; states of
 shape ``(..., n)`` with covariances ``(..., n, n)`` run as a batch (the Jacobians are
 taken per element).
+
+Compiled form: :meth:`ExtendedKalmanFilter.compiled_kernel` (the same complex-step
+Jacobians and variational step through the model's and the integrator's kernels, the
+algebra in :mod:`rotorlab.laws.ekf_kernels`), equal to this filter to round-off.
 """
 
 from __future__ import annotations
@@ -66,7 +70,7 @@ from rotorlab.errors import (
 )
 from rotorlab.laws.base import check_form, covariance, positive_seconds, ro
 from rotorlab.laws.kalman import KalmanState
-from rotorlab.modeling.linearize import linearize
+from rotorlab.modeling.linearize import COMPLEX_STEP, linearize
 from rotorlab.modeling.trim import operating_point
 from rotorlab.sim.integrators import RK4, Integrator
 
@@ -302,6 +306,49 @@ class _NonlinearKalman(ABC):
             )
         return np.asarray(adv.x)
 
+    # ------------------------------------------------------------ compiled kernel
+    def _kernel_parts(self, ctx: Any, helpers: Sequence[str]) -> tuple[Any, Any, Any] | str:
+        """What both filters' kernels share: ``(model kernel, helpers, context)``.
+
+        The model kernel is this filter's own model (its parameters, not the plant's);
+        the helpers a child kernel of the functions ``helpers`` of
+        :mod:`rotorlab.laws.ekf_kernels` (a template calls them as ``{cK.<name>}``); the
+        context the loop's with the filter's period and ``n`` states (the integrator's
+        kernel is built from it). A reason string where there is no model kernel.
+        """
+        from dataclasses import replace
+
+        from rotorlab.sim.kernels import Kernel, kernel_of
+
+        mk = kernel_of(self.model, ctx, "model")
+        if isinstance(mk, str):
+            return mk
+        for role in ("rhs", "h"):
+            if role not in mk.functions:
+                return f"its model's kernel has no {role!r} function"
+        algebra = Kernel(
+            functions={fn: f"rotorlab.laws.ekf_kernels:{fn}" for fn in helpers},
+            data=(),
+            state=np.zeros((ctx.n_runs, 0)),
+            label=f"{type(self).__name__}_algebra",
+        )
+        fctx = replace(ctx, dt=self.dt, x0=np.zeros((ctx.n_runs, self._n)))
+        return mk, algebra, fctx
+
+    def _held_d(self) -> np.ndarray:
+        """The disturbance held in the prediction (the model's zeros without ``d``)."""
+        from rotorlab.sim.kernels import readonly
+
+        nd = len(tuple(getattr(self.model, "disturbances", ())))
+        return readonly(np.zeros(nd) if self.d is None else self.d)
+
+    def _kernel_state(self, n_runs: int) -> np.ndarray:
+        """The prior ``[x̂[0|-1] | P[0|-1] row-major]`` of every run."""
+        from rotorlab.sim.kernels import state_rows
+
+        s = self.init()
+        return state_rows(n_runs, np.concatenate([s.x, s.P.reshape(-1)]))
+
 
 def _symmetric(P: np.ndarray) -> np.ndarray:
     return 0.5 * (P + np.swapaxes(P, -1, -2))
@@ -470,3 +517,269 @@ class ExtendedKalmanFilter(_NonlinearKalman):
         x1, F = self._transition(filt.x, u)
         P1 = F @ filt.P @ np.swapaxes(F, -1, -2) + self.Qw
         return KalmanState(x1, _symmetric(P1))
+
+    # ------------------------------------------------------------ compiled kernel
+    def compiled_kernel(self, ctx: Any) -> Any:
+        """The compiled filter (estimator role of :mod:`rotorlab.laws.kernels`), state
+        ``[x̂[k|k-1] | P[k|k-1] row-major]`` ``(N, n + n²)``.
+
+        The arithmetic of :meth:`correct` and :meth:`_propagate`: ``H`` by the complex
+        step of the model kernel's ``h`` (template :data:`_HJAC`), ``F`` by this filter's
+        integrator's kernel advancing the variational system ``(f(x), A(x) Ψ)`` from
+        ``(x̂[k|k], I)`` (template :func:`_variational_template`: ``f`` and the complex
+        step ``A`` by the model kernel's ``derivatives``), the Joseph form and the
+        covariance products in :mod:`rotorlab.laws.ekf_kernels`. Both sides take their
+        derivatives by the complex step, exact to round-off, so the compiled filter
+        equals the NumPy one to round-off. Where the NumPy filter raises DomainError (a
+        non-finite estimate) the compiled estimate is NaN and the loop ends the run.
+
+        No kernel (a reason) for another ``linearization``, a model without a compiled
+        ``derivatives`` or one that is not complex-safe, or an integrator without a
+        compiled kernel (:class:`~rotorlab.sim.integrators.DormandPrince`).
+        """
+        from rotorlab.sim.kernels import Kernel, readonly
+
+        if self.linearization != "complex-step":
+            return (
+                f"linearization={self.linearization!r} has no compiled form "
+                "(the kernel takes complex-step Jacobians)"
+            )
+        parts = self._kernel_parts(
+            ctx, ("filter_unpack", "filter_pack", "ekf_correct", "ekf_propagate")
+        )
+        if isinstance(parts, str):
+            return parts
+        mk, helpers, fctx = parts
+        if "derivatives" not in mk.functions:
+            return (
+                "its model's kernel has no 'derivatives' function (the complex-step Jacobian of f)"
+            )
+        make = getattr(self.integrator, "compiled_kernel", None)
+        if make is None:
+            return f"its integrator {type(self.integrator).__name__} has no compiled kernel"
+        n, m = self._n, self._m
+        d = self._held_d()
+        why = _complex_model(self, self._u0, (self._n, self._m), mk, d)
+        if why:
+            return why
+        variational = Kernel(
+            functions={"rhs": _variational_template(n)},
+            data=(COMPLEX_STEP,),
+            state=np.zeros((ctx.n_runs, 0)),
+            children=(mk,),
+            label="EKF_variational",
+        )
+        ik = make(fctx, variational)
+        if isinstance(ik, str):
+            return f"its integrator {type(self.integrator).__name__}: {ik}"
+        measure = Kernel(
+            functions={"hjac": _HJAC},
+            data=(
+                readonly(self._idx, np.int64),
+                COMPLEX_STEP,
+                len(tuple(self.model.outputs)),
+            ),
+            state=np.zeros((ctx.n_runs, 0)),
+            children=(mk,),
+            label="EKF_measurement",
+        )
+        data = (
+            (readonly(self.Rv), readonly(self.Qw), readonly(self._I)),
+            bool(self._current),
+            readonly(np.zeros(m)),
+            d,
+        )
+        sizes = {"@N@": str(n), "@NZ@": str(n + n * n)}
+        return Kernel(
+            functions={
+                "estimate": _fill(_EKF_ESTIMATE, sizes),
+                "predict": _fill(_EKF_PREDICT, sizes),
+                "estimate_of": "rotorlab.laws.kernels:leading_estimate_of",
+            },
+            data=data,
+            state=self._kernel_state(ctx.n_runs),
+            children=(ik, measure, helpers),
+            label="ExtendedKalmanFilter",
+        )
+
+
+# ------------------------------------------------------------------ compiled templates
+def _fill(template: str, sizes: dict[str, str]) -> str:
+    for key, value in sizes.items():
+        template = template.replace(key, value)
+    return template
+
+
+def _complex_model(law: Any, u0: np.ndarray, sizes: tuple[int, int], mk: Any, d: np.ndarray) -> str:
+    """Why the filter's model cannot take the complex step (NumPy or compiled), or ``""``.
+
+    The NumPy side: ``linearize`` at the prior falls back to central differences (with
+    NotComplexSafeWarning) for a model that is not complex-safe. The compiled side: the
+    model kernel's ``derivatives`` and ``h`` are called once with complex states (numba
+    compiles and caches those versions; a real-only kernel fails to type).
+    """
+    import importlib
+    import warnings
+
+    from rotorlab.modeling.linearize import NotComplexSafeWarning
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", NotComplexSafeWarning)
+        linearize(law.model, operating_point(law.model, law.x0, u0, law.d))
+    if any(issubclass(w.category, NotComplexSafeWarning) for w in caught):
+        return f"its model {type(law.model).__name__} is not complex-safe (no complex step)"
+    fns = []
+    for role in ("derivatives", "h"):
+        spec = mk.functions[role]
+        module, _, attr = spec.partition(":")
+        if "def {name}" in spec or not module or not attr:
+            return f"its model's compiled {role!r} is a composition (no complex-step check)"
+        fns.append(getattr(importlib.import_module(module), attr))
+    n, m = sizes
+    xc = np.zeros(n, dtype=complex)
+    try:
+        fns[0](tuple(complex(v) for v in xc), np.zeros(m), np.array(d), mk.data[0])
+        fns[1](mk.full_data(), xc, np.zeros(m), np.zeros(len(law.model.outputs), dtype=complex))
+    except Exception as exc:  # numba's typing errors: a real-only kernel
+        return (
+            "its model's compiled derivatives or h do not take complex numbers "
+            f"(complex-step Jacobians): {type(exc).__name__}"
+        )
+    return ""
+
+
+def _variational_template(n: int) -> str:
+    """The model role ``rhs(p, z, u, d, out)`` of the variational system on
+    ``z = (x, Ψ row-major)``: ``out = (f(x), A(x) Ψ)`` with ``A`` by the complex step of
+    the model kernel's ``derivatives`` (child 0), column by column as
+    :func:`rotorlab.modeling.linearize` (``Im f(x + i h e_j) / h``); ``p = ((h,), model
+    data)``. Literal ``n``: ``derivatives`` takes the state as an ``n``-tuple."""
+    xs = ", ".join(f"z[{i}]" for i in range(n))
+    zs = ", ".join(f"zc[{i}]" for i in range(n))
+    lines = [
+        "def {{name}}(p, z, u, d, out):",
+        "    pm = p[1][0]",
+        "    hs = p[0][0]",
+        f"    r = {{{{c0.derivatives}}}}(({xs},), u, d, pm)",
+        *(f"    out[{i}] = r[{i}]" for i in range(n)),
+        f"    A = np.empty(({n}, {n}))",
+        f"    zc = np.empty({n}, dtype=np.complex128)",
+        f"    for a in range({n}):",
+        "        zc[a] = complex(z[a], 0.0)",
+        f"    for j in range({n}):",
+        "        zc[j] = complex(z[j], hs)",
+        f"        rc = {{{{c0.derivatives}}}}(({zs},), u, d, pm)",
+        *(f"        A[{i}, j] = rc[{i}].imag / hs" for i in range(n)),
+        "        zc[j] = complex(z[j], 0.0)",
+        f"    Psi = np.empty(({n}, {n}))",
+        f"    for a in range({n}):",
+        f"        for b in range({n}):",
+        f"            Psi[a, b] = z[{n} + a * {n} + b]",
+        "    AP = A @ Psi",
+        f"    for a in range({n}):",
+        f"        for b in range({n}):",
+        f"            out[{n} + a * {n} + b] = AP[a, b]",
+    ]
+    return "\n".join(lines).replace("{{", "{").replace("}}", "}")
+
+
+# The complex-step measurement Jacobian (child of the EKF): p = ((idx, h, ny), model
+# data); yhat = h(x, u)[idx], H[:, j] = Im h(x + i h e_j, u)[idx] / h (linearize's C).
+_HJAC = """
+def {name}(p, x, u, yhat, H):
+    idx = p[0][0]
+    hs = p[0][1]
+    ny = p[0][2]
+    pm = p[1]
+    n = x.shape[0]
+    yf = np.empty(ny)
+    {c0.h}(pm, x, u, yf)
+    for c in range(idx.shape[0]):
+        yhat[c] = yf[idx[c]]
+    xc = np.empty(n, dtype=np.complex128)
+    yc = np.empty(ny, dtype=np.complex128)
+    for a in range(n):
+        xc[a] = complex(x[a], 0.0)
+    for j in range(n):
+        xc[j] = complex(x[j], hs)
+        {c0.h}(pm, xc, u, yc)
+        for c in range(idx.shape[0]):
+            H[c, j] = yc[idx[c]].imag / hs
+        xc[j] = complex(x[j], 0.0)
+"""
+
+# The compiled EKF halves: p = (own data, integrator data, measurement data, helpers'
+# data); own data ((Rv, Qw, I), current, zeros(m), held d); S = [x̂ | P row-major].
+# estimate: x̂[k|k] = correct(S, y) with u = 0 (as estimate), or x̂[k|k-1].
+_EKF_ESTIMATE = """
+def {name}(p, S, Y, XH):
+    own = p[0]
+    q = own[0]
+    current = own[1]
+    u0 = own[2]
+    N = S.shape[0]
+    if not current:
+        for i in range(N):
+            for a in range(@N@):
+                XH[i, a] = S[i, a]
+        return
+    pe = Y.shape[1]
+    x = np.empty(@N@)
+    P = np.empty((@N@, @N@))
+    yhat = np.empty(pe)
+    H = np.empty((pe, @N@))
+    xkk = np.empty(@N@)
+    Pkk = np.empty((@N@, @N@))
+    yi = np.empty(pe)
+    for i in range(N):
+        for c in range(pe):
+            yi[c] = Y[i, c]
+        {c2.filter_unpack}(S, i, x, P)
+        {c1.hjac}(p[2], x, u0, yhat, H)
+        {c2.ekf_correct}(q, x, P, yhat, H, yi, xkk, Pkk)
+        for a in range(@N@):
+            XH[i, a] = xkk[a]
+"""
+
+# predict: correct with the applied u, then one period of the variational system from
+# (x̂[k|k], I) by the integrator's kernel: x̂[k+1|k] and F, P[k+1|k] = sym(F P F^T + Qw).
+_EKF_PREDICT = """
+def {name}(p, S, Y, U):
+    own = p[0]
+    q = own[0]
+    dh = own[3]
+    N = S.shape[0]
+    pe = Y.shape[1]
+    m = U.shape[1]
+    x = np.empty(@N@)
+    P = np.empty((@N@, @N@))
+    yhat = np.empty(pe)
+    H = np.empty((pe, @N@))
+    xkk = np.empty(@N@)
+    Pkk = np.empty((@N@, @N@))
+    F = np.empty((@N@, @N@))
+    P1 = np.empty((@N@, @N@))
+    z = np.empty(@NZ@)
+    W = np.empty((5, @NZ@))
+    ui = np.empty(m)
+    yi = np.empty(pe)
+    for i in range(N):
+        for j in range(m):
+            ui[j] = U[i, j]
+        for c in range(pe):
+            yi[c] = Y[i, c]
+        {c2.filter_unpack}(S, i, x, P)
+        {c1.hjac}(p[2], x, ui, yhat, H)
+        {c2.ekf_correct}(q, x, P, yhat, H, yi, xkk, Pkk)
+        for a in range(@N@):
+            z[a] = xkk[a]
+            for b in range(@N@):
+                z[@N@ + a * @N@ + b] = 1.0 if a == b else 0.0
+        {c0.advance}(p[1], z, ui, dh, W)
+        for a in range(@N@):
+            x[a] = z[a]
+            for b in range(@N@):
+                F[a, b] = z[@N@ + a * @N@ + b]
+        {c2.ekf_propagate}(q, F, Pkk, P1)
+        {c2.filter_pack}(S, i, x, P1)
+"""

@@ -171,6 +171,35 @@ class KalmanFilter(EstimatorSizes):
         P = np.broadcast_to(P, (*x.shape[:-1], n, n)).copy()
         return KalmanState(x, P)
 
+    def compiled_kernel(self, ctx: Any) -> Any:
+        """The compiled filter (:mod:`rotorlab.laws.kernels`: ``kalman_*``, Joseph form);
+        state ``[x̂[k|k-1] | P[k|k-1] row-major]``, shape ``(N, n + n²)``."""
+        from rotorlab.sim.kernels import Kernel, state_rows
+
+        if self._needs_u:
+            return "a current-form estimate with D != 0 needs u[k] (algebraic loop)"
+        s = self.init()
+        return Kernel(
+            functions={
+                "estimate": "rotorlab.laws.kernels:kalman_estimate",
+                "predict": "rotorlab.laws.kernels:kalman_predict",
+                "estimate_of": "rotorlab.laws.kernels:leading_estimate_of",
+            },
+            data=(
+                self._AT,
+                self._BT,
+                self._C,
+                self._CT,
+                self._DT,
+                self._GQG,
+                self._I,
+                self._Rv,
+                bool(self._current),
+            ),
+            state=state_rows(ctx.n_runs, np.concatenate([s.x, s.P.reshape(-1)])),
+            label="KalmanFilter",
+        )
+
     def _gain(self, P: np.ndarray) -> np.ndarray:
         PCt = P @ self._CT
         S = self._C @ PCt + self._Rv

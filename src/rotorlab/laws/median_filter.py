@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -66,6 +66,23 @@ class MedianFilter:
     def init(self) -> MedianState:
         """An empty (unprimed) window."""
         return MedianState(np.zeros((self.nchannels, self.window)), 0, False)
+
+    def compiled_kernel(self, ctx: Any) -> Any:
+        """The compiled ``step`` (:func:`rotorlab.laws.kernels.median_step`); state
+        ``[window row-major | pos | primed]`` from ``init()``."""
+        from rotorlab.sim.kernels import Kernel, state_rows
+
+        s = self.init()
+        flat = np.concatenate([s.window.reshape(-1), [float(s.pos), float(s.primed)]])
+        return Kernel(
+            functions={
+                "step": "rotorlab.laws.kernels:median_step",
+                "estimate": "rotorlab.laws.kernels:no_state_estimate",
+            },
+            data=(int(self.window),),
+            state=state_rows(ctx.n_runs, flat),
+            label="MedianFilter",
+        )
 
     def step(
         self, state: MedianState, y: np.ndarray, r: np.ndarray

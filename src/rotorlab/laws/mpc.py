@@ -10,6 +10,8 @@ Per step (everything else is precomputed by :func:`rotorlab.design.mpc`):
    where ``c_r`` (held in the state) changes only with the target: one concatenation
    and one matrix-vector product per step;
 3. the solve, warm-started from the previous step's working set (held in the state);
+   the variables at active simple bounds are then set to those bounds exactly (DAQP's
+   answer carries a few ulps of rounding there);
 4. if the QP is infeasible: the soft-constrained QP; if that fails too, the saturated
    terminal LQR ``u = sat(u_r - K (x - x_r))``. ``state.info.fallback`` says which.
 
@@ -21,6 +23,11 @@ bias-augmented Kalman filter (compose with :class:`~rotorlab.laws.OutputFeedback
 
 Unlike the matrix laws, ``step`` takes one sample (no batch dimensions): each sample is
 its own QP.
+
+:meth:`MPC.compiled_kernel` gives the compiled loop (:mod:`rotorlab.sim.compiled`) this
+step in numba (:mod:`rotorlab.laws.qp_kernels`: DAQP's dual active-set algorithm, every
+branch above), for ``solver="daqp"``; its commands equal this law's to the solver's
+tolerance (rounding, ~1e-13, when both end on the same working set).
 """
 
 from __future__ import annotations
@@ -102,6 +109,23 @@ class MPCState(NamedTuple):
     offset: np.ndarray | None = None
 
 
+def _at_bounds(z: np.ndarray, lam: np.ndarray, upper: np.ndarray, lower: np.ndarray) -> np.ndarray:
+    """DAQP's solution with its active simple bounds exact (``z_i`` = the bound).
+
+    DAQP computes z from the multipliers, so a variable at an active bound carries a few
+    ulps of rounding either side of it; a command exactly at |u| = 1 would otherwise
+    reach a plant clipping at the same bound as 1 + 4e-16, a saturation onset that
+    depends on rounding. Setting the active bounds exactly changes z by rounding only,
+    and the compiled solver (:func:`rotorlab.laws.qp_kernels.qp_solve`) does the same,
+    so both agree on such onsets. The first ``nz`` constraints are the simple bounds.
+    """
+    nz = z.shape[0]
+    lz = lam[:nz]
+    if not lz.any():
+        return z
+    return np.where(lz > 0, upper[:nz], np.where(lz < 0, lower[:nz], z))
+
+
 @dataclass(frozen=True, eq=False)
 class MPC:
     """Linear MPC law for a :class:`~rotorlab.design.MPCDesign`.
@@ -148,6 +172,7 @@ class MPC:
     _m: int = field(init=False, repr=False)
     _nd: int = field(init=False, repr=False)
     _skip: int = field(init=False, repr=False)
+    _kernel_data: Any = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         d = self.design
@@ -225,6 +250,7 @@ class MPC:
         set_(self, "_n", n)
         set_(self, "_m", m)
         set_(self, "_nd", d.nd)
+        set_(self, "_kernel_data", None)  # compiled_kernel's data, built on first use
 
     # ------------------------------------------------------------------ protocol
     @property
@@ -253,6 +279,126 @@ class MPC:
                 raise DimensionError(f"u_prev must have {m} entries, got {up.shape}.")
             up = up - np.asarray(self.u_eq, dtype=float)
         return MPCState(up, None, None, np.zeros(n), np.zeros(m), None)
+
+    def compiled_kernel(self, ctx: Any) -> Any:
+        """The compiled :meth:`step` (:func:`rotorlab.laws.qp_kernels.mpc_step`), or why not.
+
+        The kernel solves the condensed QP (and the soft and the target QPs) with the
+        numba dual active-set solver of :mod:`rotorlab.laws.qp_kernels` (DAQP's
+        algorithm, scaling and tolerances), so its commands equal this law's to the
+        solver tolerance; every branch of :meth:`step` is compiled (target cache,
+        constrained target, disturbance states, prestabilized and general rows, soft
+        then LQR fallback). Only ``solver="daqp"`` has a kernel: OSQP's ADMM answers
+        are not reproduced. The kernel state per run is ``[u_prev | warm | working set |
+        target cache]`` (:func:`~rotorlab.laws.qp_kernels.mpc_step`), from :meth:`init`.
+        """
+        from rotorlab.sim.kernels import Kernel, state_rows
+
+        if self.solver != "daqp":
+            return (
+                f"solver={self.solver!r} has no compiled kernel (the compiled MPC reproduces "
+                "DAQP's exact dual active-set answers; use solver='daqp')"
+            )
+        data = self._kernel_data
+        if data is None:
+            data = self._compiled_data()
+            object.__setattr__(self, "_kernel_data", data)
+        if isinstance(data, str):
+            return data
+        n, m = self._n, self._m
+        ncon = self._cuts[1] - self._cuts[0]
+        s0 = self.init()
+        init = np.concatenate(
+            [s0.u_prev, [0.0], np.zeros(ncon), [0.0], np.zeros(self.nref + n + m + self._cuts[2])]
+        )
+        return Kernel(
+            functions={
+                "step": "rotorlab.laws.qp_kernels:mpc_step",
+                "estimate": "rotorlab.laws.qp_kernels:mpc_no_estimate",
+            },
+            data=data,
+            state=state_rows(ctx.n_runs, init),
+            label="MPC",
+        )
+
+    def _compiled_data(self) -> tuple[Any, ...] | str:
+        """The data tuple of :func:`rotorlab.laws.qp_kernels.mpc_step` (its layout there)."""
+        from rotorlab.laws.qp_kernels import qp_data
+        from rotorlab.sim.kernels import readonly
+
+        d = self.design
+        cq, tg, cs = d.condensed, d.target, d.condensed_soft
+        n, m, nd = self._n, self._m, self._nd
+        tol = float(self.tol)  # type: ignore[arg-type]
+        # TargetSelection.constrained's QP (daqp.solve with DAQP's default settings)
+        CZ = tg.Ct @ tg.Z
+        nw = tg.Z.shape[1]
+        Ht = 2.0 * (CZ.T @ tg.Wy @ CZ + tg.reg * np.eye(nw))
+        At = np.vstack([tg.Z, tg.Fz @ tg.Z])
+        try:
+            qp = qp_data(cq.H, cq.G, primal_tol=tol, iter_limit=1000)
+            qpt = qp_data(Ht, At, simple=False, primal_tol=1e-6, iter_limit=10000)
+            if cs is not None:
+                qps = qp_data(cs.H, cs.G, primal_tol=tol, iter_limit=1000)
+            else:  # a placeholder of the same types
+                qps = qp_data(np.eye(1), np.zeros((0, 1)), primal_tol=tol)
+        except np.linalg.LinAlgError:
+            return "a QP Hessian is not numerically positive definite (no Cholesky factor)"
+        target = (
+            readonly(tg.Zy),
+            readonly(self._y_eq),
+            readonly(tg.Zd),
+            readonly(tg.lo),
+            readonly(tg.hi),
+            readonly(tg.Fz),
+            readonly(tg.fz),
+            qpt,
+            readonly((-2.0 * CZ.T) @ tg.Wy),  # f = this @ r, in constrained()'s order
+            readonly(tg.Ep),
+            readonly(tg.Bd),
+            readonly(tg.Cdt),
+            readonly(tg.Ct),
+            readonly(tg.Z),
+        )
+        if cs is not None:
+            soft = (
+                qps,
+                readonly(self._Ms),
+                readonly(self._cs),
+                tuple(int(c) for c in self._cuts_soft),
+                bool(cs.prestabilized),
+                readonly(cs.Tu[:m]),
+            )
+        else:
+            z1 = readonly(np.zeros((1, 1)))
+            soft = (qps, z1, readonly(np.zeros(1)), (1, 1, 1), False, readonly(np.zeros((m, n))))
+        x_eq = np.asarray(self.x_eq, dtype=float)
+        return (
+            readonly(self._Mxu),
+            readonly(self._Mr),
+            readonly(self._c),
+            readonly(self._Mxu[:, :n] @ x_eq),  # the x_eq part of _offset, as _offset has it
+            target,
+            qp,
+            readonly(x_eq),
+            readonly(np.zeros((m, n)) if self._Tu0 is None else self._Tu0),
+            cs is not None,
+            soft,
+            (
+                readonly(d.K),
+                readonly(d.u_min),
+                readonly(d.u_max),
+                readonly(d.du_min),
+                readonly(d.du_max),
+            ),
+            int(m),
+            int(n),
+            int(nd),
+            self._Tu0 is not None,
+            readonly(np.asarray(self.u_eq, dtype=float)),
+            bool(self._has_u_eq),
+            tuple(int(c) for c in self._cuts),
+        )
 
     def target(self, r: np.ndarray, d: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
         """Target ``(x_r, u_r)`` (deviation variables) for reference ``r`` (absolute)."""
@@ -285,13 +431,12 @@ class MPC:
         a, b, c = self._cuts
         res = self._qp.solve(v[:a], v[a:b], v[b:c], state.lam)
         if res.ok:
-            u = res.z[: self._m] + u_r
+            z = _at_bounds(res.z, res.lam, v[a:b], v[b:c]) if self.solver == "daqp" else res.z
+            u = z[: self._m] + u_r
             if self._Tu0 is not None:
                 u = u + self._Tu0 @ (x[: self._n] - self.x_eq - x_r)
             lam = res.lam[self._skip :] if self._skip else res.lam
-            info = MPCInfo(
-                res.status, res.iterations, res.solve_time, "none", lam, self._names, res.z
-            )
+            info = MPCInfo(res.status, res.iterations, res.solve_time, "none", lam, self._names, z)
             warm = res.lam
         else:
             dx0 = x[: self._n] - self.x_eq - x_r
@@ -318,10 +463,11 @@ class MPC:
             if rs.ok:
                 cs = d.condensed_soft
                 names = cs.names if cs is not None else ()
-                u = rs.z[:m] + u_r
+                z = _at_bounds(rs.z, rs.lam, v[a:b], v[b:c])
+                u = z[:m] + u_r
                 if cs is not None and cs.prestabilized:
                     u = u + cs.Tu[:m] @ dx0
-                return u, MPCInfo(rs.status, its, t, "soft", rs.lam, names, rs.z)
+                return u, MPCInfo(rs.status, its, t, "soft", rs.lam, names, z)
             res = rs
         lo = np.maximum(d.u_min, u_prev + d.du_min)
         hi = np.minimum(d.u_max, u_prev + d.du_max)

@@ -192,3 +192,84 @@ class NonlinearPredictionKalman:
     def step(self, state: EstimatorState, y: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, Any]:
         """(x̂[k|k], state at k+1)."""
         return self.estimate(state, y), self.predict(state, y, u)
+
+    def compiled_kernel(self, ctx: Any) -> Any:
+        """The compiled estimator (:mod:`rotorlab.laws.nonlinear_kernels`), state ``z[k|k-1]``.
+
+        ``estimate`` and ``estimate_of`` are module functions; ``predict`` is the template
+        :data:`_PREDICT`: the correction (child 1, :func:`nkf_correct`), the biases added
+        to their inputs, then one period ``dt`` of this filter's own model (its kernel,
+        with its own parameters) through its integrator's kernel (child 0: the
+        integrator's compiled ``advance``, the arithmetic of its NumPy ``advance``).
+        """
+        from dataclasses import replace
+
+        from rotorlab.sim.kernels import Kernel, kernel_of, readonly, state_rows
+
+        mk = kernel_of(self.model, ctx, "model")
+        if isinstance(mk, str):
+            return mk
+        make = getattr(self.integrator, "compiled_kernel", None)
+        if make is None:
+            return f"its integrator {type(self.integrator).__name__} has no compiled kernel"
+        ik = make(replace(ctx, dt=self.dt), mk)
+        if isinstance(ik, str):
+            return f"its integrator {type(self.integrator).__name__}: {ik}"
+        helpers = Kernel(
+            functions={"correct": "rotorlab.laws.nonlinear_kernels:nkf_correct"},
+            data=(),
+            state=np.zeros((ctx.n_runs, 0)),
+            label="NonlinearPredictionKalman_correct",
+        )
+        n = self.nstates
+        data = (
+            readonly(np.asarray(self.M).T),
+            readonly(self._out, np.int64),
+            readonly(self._bias, np.int64),
+            n,
+            len(tuple(getattr(self.model, "disturbances", ()))),
+        )
+        return Kernel(
+            functions={
+                "estimate": "rotorlab.laws.nonlinear_kernels:nkf_estimate",
+                "predict": _PREDICT,
+                "estimate_of": "rotorlab.laws.nonlinear_kernels:nkf_estimate_of",
+            },
+            data=data,
+            state=state_rows(ctx.n_runs, self.init().x),
+            children=(ik, helpers),
+            label="NonlinearPredictionKalman",
+        )
+
+
+# The compiled predict (rotorlab.sim.kernels templates): p = (own data, integrator data,
+# helpers' data); own data (MT, measured, bias, n, nd); S the prediction z (N, n + b).
+# As predict: z = correct(z, y); u_a = u with u_a[bias[j]] += d[j]; x+ = the integrator's
+# advance of the model with u_a and zero disturbances over dt; z+ = (x+, d).
+_PREDICT = """
+def {name}(p, S, Y, U):
+    own = p[0]
+    bias = own[2]
+    n = own[3]
+    nd = own[4]
+    N, nz = S.shape
+    m = U.shape[1]
+    Z = np.empty((N, nz))
+    {c1.correct}(own, S, Y, Z)
+    ua = np.empty(m)
+    dz = np.zeros(nd)
+    xi = np.empty(n)
+    W = np.empty((5, n))
+    for i in range(N):
+        for j in range(m):
+            ua[j] = U[i, j]
+        for c in range(bias.shape[0]):
+            ua[bias[c]] = ua[bias[c]] + Z[i, n + c]
+        for j in range(n):
+            xi[j] = Z[i, j]
+        {c0.advance}(p[1], xi, ua, dz, W)
+        for j in range(n):
+            S[i, j] = xi[j]
+        for j in range(n, nz):
+            S[i, j] = Z[i, j]
+"""

@@ -18,7 +18,7 @@ Forms (see :mod:`rotorlab.laws.base` for the estimate/predict split):
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -91,6 +91,23 @@ class _GainEstimator(EstimatorSizes):
         """The estimator's arrays (:class:`AffineEstimator`, read-only)."""
         return AffineEstimator(
             self._FT, self._GT, self._LT, self._IMCT, self._MT, self._MDT, self._current
+        )
+
+    def compiled_kernel(self, ctx: Any) -> Any:
+        """The compiled estimator (:mod:`rotorlab.laws.kernels`: ``gain_*``), state x̂[k|k-1]."""
+        from rotorlab.sim.kernels import Kernel, state_rows
+
+        if self._needs_u:
+            return "a current-form estimate with D != 0 needs u[k] (algebraic loop)"
+        return Kernel(
+            functions={
+                "estimate": "rotorlab.laws.kernels:gain_estimate",
+                "predict": "rotorlab.laws.kernels:gain_predict",
+                "estimate_of": "rotorlab.laws.kernels:gain_estimate_of",
+            },
+            data=(self._FT, self._GT, self._LT, self._IMCT, self._MT, bool(self._current)),
+            state=state_rows(ctx.n_runs, self.init().x),
+            label=type(self).__name__,
         )
 
     def init(self, x0: ArrayLike | None = None) -> EstimatorState:

@@ -246,6 +246,65 @@ class OutputFeedback:
             return x_eq + xh
         return np.concatenate([x_eq + xh[..., :n], xh[..., n:]], axis=-1)
 
+    def compiled_kernel(self, ctx: Any) -> Any:
+        """The compiled composition: the estimator's and the controller's kernels in the
+        order of :meth:`step` (template :data:`_KERNEL`, children estimator, controller and
+        the ``applied`` actuator's ``saturate``)."""
+        from rotorlab.sim.kernels import Kernel, kernel_of, readonly
+
+        kids = [
+            kernel_of(self.estimator, ctx, "estimator"),
+            kernel_of(self.controller, ctx, "controller"),
+        ]
+        if self.applied is not None:
+            kids.append(kernel_of(self.applied, ctx, "applied actuator"))
+        for k in kids:
+            if isinstance(k, str):
+                return k
+        est, ctl = kids[0], kids[1]
+        measured = self.integrate == "measurement"
+        if measured and "step_measured" not in ctl.functions:
+            return "its controller has no compiled step_measured"
+        n, m, q = self.estimator.nstates, self.nout, self.nref
+        pe = self.estimator.noutputs
+        ne = est.n_state
+        zeros = np.zeros
+        data = (
+            readonly(zeros(n) if self.x_eq is None else self.x_eq),
+            self.x_eq is not None,
+            readonly(zeros(m) if self.u_eq is None else self.u_eq),
+            self.u_eq is not None,
+            readonly(zeros(pe) if self.y_eq is None else self.y_eq),
+            self.y_eq is not None,
+            readonly(zeros((q, m)) if self._NuT is None else self._NuT),
+            self._NuT is not None,
+            self._lo,
+            self._hi,
+            bool(self._sat),
+            readonly(range(pe) if self._idx is None else self._idx, np.int64),
+        )
+        ctl_call = (
+            "{c1.step_measured}(p[2], Sc, XH, R, YS, U)"
+            if measured
+            else "{c1.step}(p[2], Sc, XH, R, U)"
+        )
+        applied = "{c2.saturate}(p[3], U, UA)" if self.applied is not None else _COPY
+        template = (
+            _KERNEL.replace("@NE@", str(ne))
+            .replace("@NS@", str(ne + ctl.n_state))
+            .replace("@N@", str(n))
+            .replace("@CTL@", ctl_call)
+            .replace("@APPLIED@", applied)
+        )
+        record = _RECORD.replace("@NE@", str(ne))
+        return Kernel(
+            functions={"step": template, "estimate": record},
+            data=data,
+            state=np.concatenate([est.state, ctl.state], axis=1),
+            children=tuple(kids),  # type: ignore[arg-type]
+            label="OutputFeedback",
+        )
+
     @property
     def command_needs_y(self) -> bool:
         """False for a predictor-form estimator: u[k] does not depend on y[k]."""
@@ -295,3 +354,61 @@ class OutputFeedback:
         if self.u_eq is not None:
             ua = ua - self.u_eq
         return u, OutputFeedbackState(est.predict(state.estimator, ye, ua), cs)
+
+
+# The compiled OutputFeedback.step (rotorlab.sim.kernels templates): p = (own data,
+# estimator data, controller data[, applied data]); the state is [estimator | controller].
+_KERNEL = """
+def {name}(p, S, Y, R, U):
+    x_eq, has_xeq, u_eq, has_ueq, y_eq, has_yeq, NuT, has_ff, lo, hi, sat, idx = p[0]
+    N = Y.shape[0]
+    m = U.shape[1]
+    pe = idx.shape[0]
+    Se = S[:, 0:@NE@]
+    Sc = S[:, @NE@:@NS@]
+    YE = np.empty((N, pe))
+    YS = np.empty((N, pe))
+    XH = np.empty((N, @N@))
+    UA = np.empty((N, m))
+    for i in range(N):
+        for c in range(pe):
+            v = Y[i, idx[c]]
+            YS[i, c] = v
+            YE[i, c] = v - y_eq[c] if has_yeq else v
+    {c0.estimate}(p[1], Se, YE, XH)
+    if has_xeq:
+        for i in range(N):
+            for c in range(@N@):
+                XH[i, c] = x_eq[c] + XH[i, c]
+    @CTL@
+    for i in range(N):
+        if has_ff:
+            for j in range(m):
+                acc = 0.0
+                for a in range(NuT.shape[0]):
+                    acc += R[i, a] * NuT[a, j]
+                U[i, j] = U[i, j] + acc
+        if sat:
+            for j in range(m):
+                U[i, j] = min(max(U[i, j], lo[j]), hi[j])
+    @APPLIED@
+    if has_ueq:
+        for i in range(N):
+            for j in range(m):
+                UA[i, j] = UA[i, j] - u_eq[j]
+    {c0.predict}(p[1], Se, YE, UA)
+"""
+
+_COPY = """for i in range(N):
+        for j in range(m):
+            UA[i, j] = U[i, j]"""
+
+_RECORD = """
+def {name}(p, S, E):
+    x_eq, has_xeq = p[0][0], p[0][1]
+    {c0.estimate_of}(p[1], S[:, 0:@NE@], E)
+    if has_xeq:
+        for i in range(E.shape[0]):
+            for c in range(x_eq.shape[0]):
+                E[i, c] = x_eq[c] + E[i, c]
+"""

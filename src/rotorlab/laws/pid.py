@@ -26,7 +26,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -226,6 +226,34 @@ class PID:
         shape = np.broadcast_shapes(q.shape, i0.shape)
         return PIDState(
             np.broadcast_to(i0, shape).copy(), np.zeros(shape), np.broadcast_to(q, shape).copy()
+        )
+
+    def compiled_kernel(self, ctx: Any) -> Any:
+        """The compiled ``step`` (:func:`rotorlab.laws.kernels.pid_step`); state
+        ``[integral | derivative | q_prev]`` from ``init()``."""
+        from rotorlab.sim.kernels import Kernel, state_rows
+
+        s = self.init()
+        return Kernel(
+            functions={
+                "step": "rotorlab.laws.kernels:pid_step",
+                "estimate": "rotorlab.laws.kernels:no_state_estimate",
+            },
+            data=(
+                self._c,
+                self._a,
+                self._bd,
+                self._kpb,
+                self._kp,
+                self._kidt,
+                self._kbc,
+                self._lo,
+                self._hi,
+                bool(self._sat),
+                int(self._mode),
+            ),
+            state=state_rows(ctx.n_runs, np.concatenate([s.integral, s.derivative, s.q_prev])),
+            label="PID",
         )
 
     def step(self, state: PIDState, y: np.ndarray, r: np.ndarray) -> tuple[np.ndarray, PIDState]:

@@ -132,6 +132,49 @@ class ScheduledStateFeedback:
         """The Riccati matrix ``P0``."""
         return np.array(self.P0)
 
+    def compiled_kernel(self, ctx: Any) -> Any:
+        """The compiled law: the complex-step Jacobian by the model's compiled right-hand
+        side (template :data:`_KERNEL`, child the model's kernel), then
+        :func:`rotorlab.laws.kernels.scheduled_command` (zero-order hold, Riccati steps,
+        the command); state ``P`` row-major, ``(N, n²)``.
+
+        Where the NumPy law raises NonFiniteError (a non-finite command) the compiled
+        command is non-finite and the loop ends the run as diverged.
+        """
+        from rotorlab.sim.kernels import Kernel, kernel_of, readonly, state_rows
+
+        mk = kernel_of(self.model, ctx, "model")
+        if isinstance(mk, str):
+            return mk
+        nd = int(getattr(self.model, "ndisturbances", 0))
+        why = _complex_rhs(mk, self.nin, self.nout, nd)
+        if why:
+            return why
+        helper = Kernel(
+            functions={"command": "rotorlab.laws.kernels:scheduled_command"},
+            data=(
+                readonly(self.Q),
+                readonly(self.R),
+                float(self.dt),
+                int(self.iterations),
+                self._lo,
+                self._hi,
+                bool(self._sat),
+            ),
+            state=np.zeros((ctx.n_runs, 0)),
+            label="ScheduledStateFeedback_command",
+        )
+        return Kernel(
+            functions={
+                "step": _KERNEL.replace("@ND@", str(nd)),
+                "estimate": "rotorlab.laws.kernels:no_state_estimate",
+            },
+            data=(),
+            state=state_rows(ctx.n_runs, np.asarray(self.init()).reshape(-1)),
+            children=(mk, helper),
+            label="ScheduledStateFeedback",
+        )
+
     def discrete_model(self, x_ref: ArrayLike, u_ref: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
         """``(A, B)`` of the zero-order-hold discretization of f linearized at the point."""
         n, m = self.nin, self.nout
@@ -181,3 +224,57 @@ class ScheduledStateFeedback:
         rs = np.broadcast_to(rs, (N, self.nref))
         out = [self._step1(Ps[k], xs[k], rs[k]) for k in range(N)]
         return np.stack([o[0] for o in out]), np.stack([o[1] for o in out])
+
+
+def _complex_rhs(model_kernel: Any, n: int, m: int, nd: int) -> str:
+    """Why the model kernel's ``rhs`` cannot take the complex step, or ``""`` if it can.
+
+    Calls it once with complex states and inputs (numba compiles and caches that version).
+    """
+    import importlib
+
+    spec = model_kernel.functions.get("rhs", "")
+    module, _, attr = spec.partition(":")
+    if "def {name}" in spec or not module or not attr:
+        return "its model's compiled right-hand side is a composition (no complex step)"
+    fn = getattr(importlib.import_module(module), attr)
+    xc, uc = np.zeros(n, dtype=complex), np.zeros(m, dtype=complex)
+    try:
+        fn(model_kernel.full_data(), xc, uc, np.zeros(nd), np.zeros(n, dtype=complex))
+    except Exception as exc:  # numba's typing errors: the rhs is real-only
+        return (
+            "its model's compiled right-hand side does not take complex numbers "
+            f"(complex-step linearization): {type(exc).__name__}"
+        )
+    return ""
+
+
+# The compiled ScheduledStateFeedback.step: p = ((), model data, command data); the
+# Jacobian [A_c, B_c] at r = (x_ref, u_ref) by the complex step of the model's rhs, one
+# column per perturbed state or input, as discrete_model does with model.f.
+_KERNEL = """
+def {name}(p, S, X, R, U):
+    N = X.shape[0]
+    n = X.shape[1]
+    m = U.shape[1]
+    H = 1e-20
+    xc = np.empty(n, dtype=np.complex128)
+    uc = np.empty(m, dtype=np.complex128)
+    d = np.zeros(@ND@)
+    fc = np.empty(n, dtype=np.complex128)
+    J = np.empty((n, n + m))
+    for i in range(N):
+        for k in range(n + m):
+            for a in range(n):
+                xc[a] = complex(R[i, a], 0.0)
+            for a in range(m):
+                uc[a] = complex(R[i, n + a], 0.0)
+            if k < n:
+                xc[k] += 1j * H
+            else:
+                uc[k - n] += 1j * H
+            {c0.rhs}(p[1], xc, uc, d, fc)
+            for a in range(n):
+                J[a, k] = fc[a].imag / H
+        {c1.command}(p[2], S, i, X[i], R[i], J, U[i])
+"""

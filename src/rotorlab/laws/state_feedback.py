@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -151,6 +151,29 @@ class StateFeedback:
     def affine_form(self) -> AffineFeedback:
         """The law's arrays (:class:`AffineFeedback`, read-only)."""
         return AffineFeedback(self._KT, self._c0, self._RT, self._lo, self._hi, self._sat)
+
+    def compiled_kernel(self, ctx: Any) -> Any:
+        """The compiled step (:func:`rotorlab.laws.kernels.affine_feedback_step`)."""
+        from rotorlab.sim.kernels import Kernel
+
+        return Kernel(
+            functions={
+                "step": "rotorlab.laws.kernels:affine_feedback_step",
+                "estimate": "rotorlab.laws.kernels:no_state_estimate",
+            },
+            data=(
+                self._KT,
+                self._c0,
+                self._RT,
+                self._lo,
+                self._hi,
+                bool(self._sat),
+                bool(self._has_c0),
+                bool(self._has_ref),
+            ),
+            state=np.zeros((ctx.n_runs, 0)),
+            label="StateFeedback",
+        )
 
     def step(self, state: tuple[()], x: np.ndarray, r: np.ndarray) -> tuple[np.ndarray, tuple[()]]:
         """Command for state (or estimate) ``x`` (..., n) and reference ``r`` (..., q)."""
@@ -329,6 +352,49 @@ class IntegralStateFeedback:
         set_(self, "_has_D", bool(np.any(Ds != 0.0)))
         set_(self, "_sat", sat)
         set_(self, "_mode", ANTI_WINDUP.index(self.anti_windup))
+
+    def kernel_data(self) -> tuple[Any, ...]:
+        """The arrays of :func:`rotorlab.laws.kernels.integral_feedback_step` (``p``)."""
+        from rotorlab.sim.kernels import readonly
+
+        midx = readonly(() if self._midx is None else self._midx, np.int64)
+        return (
+            self._XT,
+            self._KzT,
+            self._c0,
+            self._cy,
+            self._DsT,
+            self._KbT,
+            self._negKz,
+            self._lo,
+            self._hi,
+            midx,
+            int(self._m),
+            int(self.nin),
+            bool(self._sat),
+            bool(self._has_c0),
+            bool(self._has_cy),
+            int(self._mode),
+            bool(self._has_D),
+        )
+
+    def compiled_kernel(self, ctx: Any) -> Any:
+        """The compiled ``step`` and, with ``measured_index``, ``step_measured``
+        (:mod:`rotorlab.laws.kernels`: ``integral_feedback_*``); state the integrators z."""
+        from rotorlab.sim.kernels import Kernel, state_rows
+
+        functions = {
+            "step": "rotorlab.laws.kernels:integral_feedback_step",
+            "estimate": "rotorlab.laws.kernels:no_state_estimate",
+        }
+        if self._midx is not None:
+            functions["step_measured"] = "rotorlab.laws.kernels:integral_feedback_step_measured"
+        return Kernel(
+            functions=functions,
+            data=self.kernel_data(),
+            state=state_rows(ctx.n_runs, self.init().z),
+            label="IntegralStateFeedback",
+        )
 
     @classmethod
     def from_system(

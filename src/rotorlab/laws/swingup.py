@@ -30,6 +30,9 @@ angles and difference velocities. It hands back to the swing-up only when
 is the hysteresis that prevents chattering between the modes. The balancing law sees the
 angles wrapped to the equilibrium's branch (beta = pi + wrap(beta - pi), alpha =
 wrap(alpha)), so a swing that goes over the top more than once is balanced too.
+
+Compiled form: :meth:`SwingUpLaw.compiled_kernel`, the same arithmetic composed with the
+balancing law's kernel (the swing phase equals the NumPy loop bit for bit).
 """
 
 from __future__ import annotations
@@ -221,3 +224,202 @@ class SwingUpLaw:
         if state.balance is None:
             return np.full(4, np.nan)
         return self.balance.estimate_of(state.balance)
+
+    def compiled_kernel(self, ctx: Any) -> Any:
+        """The compiled law (controller role of :mod:`rotorlab.laws.kernels`): template
+        :data:`_KERNEL` (:meth:`step`) and :data:`_RECORD` (:meth:`estimate_of`), children
+        the balancing law's kernel and the model's (``f`` at u = 0 and 1 for the partial
+        feedback linearization).
+
+        State per run ``[mode, has y_prev, y_prev (2), switches | balancing law's state]``.
+        While swinging the balancing law's state is held at its initial value (NumPy:
+        None); at the hand-over its estimator's x̂ (the leading ``n`` columns of the
+        estimator's kernel state) is set to the measured state, as ``estimator.init(x0)``
+        does. The balancing law runs only at the samples where some run balances (all
+        runs of a batch then; the swinging runs' results are dropped). The NumPy law
+        takes one run at a time; the kernel runs each row of a batch as that run.
+        """
+        from rotorlab.sim.kernels import Kernel, kernel_of, readonly
+
+        bk = kernel_of(self.balance, ctx, "balancing law")
+        if isinstance(bk, str):
+            return bk
+        mk = kernel_of(self.model, ctx, "model")
+        if isinstance(mk, str):
+            return mk
+        if "rhs" not in mk.functions:
+            return "its model's kernel has no 'rhs' function"
+        est = self.balance.estimator
+        n = int(est.nstates)
+        ek = bk.children[0] if bk.children else None
+        if (
+            ek is None
+            or ek.functions.get("estimate_of") not in _LEADING_ESTIMATE
+            or ek.n_state < n
+            or n != 4
+        ):
+            return (
+                "its balancing law's estimator kernel does not hold x̂ in its leading "
+                "columns (the hand-over sets it)"
+            )
+        p = self.model.params
+        rule = self.rule
+        data = (
+            float(self.h),
+            (
+                float(rule.catch_beta),
+                float(rule.catch_rate),
+                float(rule.catch_alpha),
+                float(rule.release_beta),
+            ),
+            (
+                float(self.k_energy),
+                float(self.k_p),
+                float(self.k_d),
+                float(self.accel_max),
+                float(self.u_max),
+            ),
+            # energy_error's products in its order: (0.5 m2) L2^2, (m2 g) L2 = E2_top
+            (float(0.5 * p.m2 * p.L2**2), float(p.m2 * p.g * p.L2), self._e_top),
+            # the exponent of beta_dot ** 2 as a run-time number: libm's pow, as NumPy's
+            # scalar power (numba folds a literal 2 into x * x, which may round otherwise)
+            2.0,
+            readonly(self.balance.x_eq),
+            readonly(bk.state),
+            len(tuple(getattr(self.model, "disturbances", ()))),
+        )
+        n0 = np.zeros((ctx.n_runs, _NS))
+        return Kernel(
+            functions={
+                "step": _KERNEL.replace("@NS@", str(_NS)),
+                "estimate": _RECORD.replace("@NS@", str(_NS)),
+            },
+            data=data,
+            state=np.concatenate([n0, bk.state], axis=1),
+            children=(bk, mk),
+            label="SwingUpLaw",
+        )
+
+
+# The estimator kernels whose state leads with x̂[k|k-1] (their estimate_of copies it)
+_LEADING_ESTIMATE = frozenset(
+    f"rotorlab.laws.{m}"
+    for m in (
+        "kernels:gain_estimate_of",
+        "kernels:copy_estimate",
+        "kernels:leading_estimate_of",
+        "nonlinear_kernels:nkf_estimate_of",
+    )
+)
+# The kernel state's own columns: mode, has y_prev, y_prev (2), switches
+_NS = 5
+
+# The compiled SwingUpLaw.step (rotorlab.sim.kernels templates): p = (own data,
+# balancing law's data, model data); own data (h, rule, gains, energy constants, 2.0,
+# x_eq, the balancing law's initial state (N, nb), model disturbances); S = [mode,
+# has_prev, y_prev (2), switches | balancing state]. Each row as step: the difference
+# velocities, the mode (HandoverRule.next_mode), then the balancing law (reset and its
+# x̂ set at a hand-over) or swing_command.
+_KERNEL = """
+def {name}(p, S, Y, R, U):
+    own = p[0]
+    h = own[0]
+    catch_beta, catch_rate, catch_alpha, release_beta = own[1]
+    k_energy, k_p, k_d, accel_max, u_max = own[2]
+    c_kin, c_pot, e_top = own[3]
+    two = own[4]
+    x_eq = own[5]
+    S0 = own[6]
+    nd = own[7]
+    N = Y.shape[0]
+    nb = S0.shape[1]
+    pi = np.pi
+    tau = 2.0 * np.pi
+    Sb = S[:, @NS@:]
+    YW = np.empty((N, 2))
+    UB = np.empty((N, U.shape[1]))
+    xfd = np.empty((N, 4))
+    new = np.empty(N, dtype=np.int64)
+    any_bal = False
+    for i in range(N):
+        y0 = Y[i, 0]
+        y1 = Y[i, 1]
+        if S[i, 1] != 0.0:
+            yp0 = S[i, 2]
+            yp1 = S[i, 3]
+        else:
+            yp0 = y0
+            yp1 = y1
+        xfd[i, 0] = y0
+        xfd[i, 1] = y1
+        xfd[i, 2] = (y0 - yp0) / h
+        xfd[i, 3] = (y1 - yp1) / h
+        mode = int(S[i, 0])
+        db = abs(((y1 - pi) + pi) % tau - pi)
+        if mode == 1:
+            nm = 0 if db > release_beta else 1
+        else:
+            wa = abs((y0 + pi) % tau - pi)
+            near = db < catch_beta and abs(xfd[i, 3]) < catch_rate and wa < catch_alpha
+            nm = 1 if near else 0
+        new[i] = nm
+        if nm != mode:
+            S[i, 4] = S[i, 4] + 1.0
+        YW[i, 0] = (y0 + pi) % tau - pi
+        YW[i, 1] = pi + (((y1 - pi) + pi) % tau - pi)
+        if nm == 1:
+            any_bal = True
+        if nm != 1 or mode != 1:  # swinging (NumPy: no balancing state) or a hand-over
+            for c in range(nb):
+                Sb[i, c] = S0[i, c]
+        if nm == 1 and mode != 1:  # estimator.init(x0) at the measured state
+            Sb[i, 0] = YW[i, 0] - x_eq[0]
+            Sb[i, 1] = YW[i, 1] - x_eq[1]
+            Sb[i, 2] = xfd[i, 2] - x_eq[2]
+            Sb[i, 3] = xfd[i, 3] - x_eq[3]
+    if any_bal:
+        {c0.step}(p[1], Sb, YW, R, UB)
+    xi = np.empty(4)
+    ui = np.zeros(1)
+    dz = np.zeros(nd)
+    fo = np.empty(4)
+    for i in range(N):
+        if new[i] == 1:
+            U[i, 0] = UB[i, 0]
+        else:
+            for c in range(4):
+                xi[c] = xfd[i, c]
+            e2 = c_kin * xi[3] ** two - c_pot * math.cos(xi[1])
+            eps = (e_top - e2) / e_top
+            pump = -k_energy * eps * xi[3] * math.cos(xi[0] - xi[1])
+            acc = min(max(pump, -accel_max), accel_max)
+            acc -= k_p * ((xi[0] + pi) % tau - pi) + k_d * xi[2]
+            ui[0] = 0.0
+            {c1.rhs}(p[2], xi, ui, dz, fo)
+            f0 = fo[2]
+            ui[0] = 1.0
+            {c1.rhs}(p[2], xi, ui, dz, fo)
+            f1 = fo[2]
+            v = (acc - f0) / (f1 - f0)
+            U[i, 0] = min(max(v, -u_max), u_max) if v == v else v
+        S[i, 0] = float(new[i])
+        S[i, 1] = 1.0
+        S[i, 2] = Y[i, 0]
+        S[i, 3] = Y[i, 1]
+"""
+
+# estimate_of: the balancing law's recorded estimate while balancing, NaN while swinging.
+_RECORD = """
+def {name}(p, S, E):
+    N = E.shape[0]
+    balancing = False
+    for i in range(N):
+        if S[i, 0] == 1.0:
+            balancing = True
+    if balancing:
+        {c0.estimate}(p[1], S[:, @NS@:], E)
+    for i in range(N):
+        if S[i, 0] != 1.0:
+            for c in range(E.shape[1]):
+                E[i, c] = np.nan
+"""

@@ -7,6 +7,7 @@ Stateless law ``y = (q0, q1, q2, q3, z_bar) -> (z, e_x, e_y)`` built on
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -41,6 +42,21 @@ class TiltCorrection:
     def init(self) -> tuple[()]:
         """The (empty) state."""
         return ()
+
+    def compiled_kernel(self, ctx: Any) -> Any:
+        """The compiled ``step`` (:func:`rotorlab.laws.kernels.tilt_correction_step`;
+        where this law raises, on a non-finite input or ``z̄ < 0``, its command is NaN)."""
+        from rotorlab.sim.kernels import Kernel
+
+        return Kernel(
+            functions={
+                "step": "rotorlab.laws.kernels:tilt_correction_step",
+                "estimate": "rotorlab.laws.kernels:no_state_estimate",
+            },
+            data=(0,),
+            state=np.zeros((ctx.n_runs, 0)),
+            label="TiltCorrection",
+        )
 
     def step(self, state: tuple[()], y: np.ndarray, r: np.ndarray) -> tuple[np.ndarray, tuple[()]]:
         """(z, e_x, e_y) in metres for ``y = (q0, q1, q2, q3, z̄)``; z̄ >= 0 required."""

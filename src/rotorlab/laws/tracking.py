@@ -133,14 +133,42 @@ class TrackingIntegral:
         """The inner LQI's state (integrators at zero)."""
         return self.inner.init()
 
+    def compiled_kernel(self, ctx: Any) -> Any:
+        """The compiled ``step`` and ``step_measured`` (:mod:`rotorlab.laws.kernels`:
+        ``tracking_*``, the inner LQI's arithmetic on ξ); state the inner integrators."""
+        from rotorlab.sim.kernels import Kernel, readonly, state_rows
+
+        functions = {
+            "step": "rotorlab.laws.kernels:tracking_step",
+            "estimate": "rotorlab.laws.kernels:no_state_estimate",
+        }
+        if self.inner.measured_index is not None:
+            functions["step_measured"] = "rotorlab.laws.kernels:tracking_step_measured"
+        return Kernel(
+            functions=functions,
+            data=(
+                self.inner.kernel_data(),
+                int(self.n),
+                readonly(self.u_eq),
+                readonly(np.asarray(self.C_s, dtype=float).T),
+            ),
+            state=state_rows(ctx.n_runs, self.init().z),
+            label="TrackingIntegral",
+        )
+
     def _xi(self, x: np.ndarray, r: np.ndarray) -> np.ndarray:
         n = self.n
-        return np.concatenate([x - r[..., :n], r[..., n:] - self.u_eq], axis=-1)
+        x, r = np.asarray(x), np.asarray(r)
+        # a batch of states with one reference (or the converse): broadcast the batch axes
+        lead = np.broadcast_shapes(x.shape[:-1], r.shape[:-1])
+        parts = [x - r[..., :n], r[..., n:] - self.u_eq]
+        return np.concatenate([np.broadcast_to(a, (*lead, a.shape[-1])) for a in parts], axis=-1)
 
     def step(self, state: Any, x: np.ndarray, r: np.ndarray) -> tuple[np.ndarray, Any]:
         """Command for the state ``x`` (..., n) and ``r = (x_ref, u_ref)``."""
-        zero = np.zeros((*np.shape(x)[:-1], self.inner.nref))
-        return self.inner.step(state, self._xi(x, r), zero)
+        xi = self._xi(x, r)
+        zero = np.zeros((*xi.shape[:-1], self.inner.nref))
+        return self.inner.step(state, xi, zero)
 
     def step_measured(
         self, state: Any, x: np.ndarray, r: np.ndarray, y: np.ndarray

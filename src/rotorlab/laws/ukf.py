@@ -45,6 +45,10 @@ measurement depends on u, exactly as for the EKF (``estimate_needs_u``).
 The state is :class:`~rotorlab.laws.KalmanState` ``(x̂[k|k-1], P[k|k-1])`` and may
 carry batch dimensions: the sigma points of a batch ``(..., n)`` form one array
 ``(..., 2n + 1, n)`` integrated at once.
+
+Compiled form: :meth:`UnscentedKalmanFilter.compiled_kernel` (the sigma points through
+the model's and the integrator's kernels, the algebra in :mod:`rotorlab.laws.ekf_kernels`),
+equal to this filter to round-off.
 """
 
 from __future__ import annotations
@@ -226,3 +230,139 @@ class UnscentedKalmanFilter(_NonlinearKalman):
         x1, dX = self._moments(X1)
         P1 = self._cov(dX, dX) + np.asarray(self.Qw)
         return KalmanState(x1, _symmetric(P1))
+
+    # ------------------------------------------------------------ compiled kernel
+    def compiled_kernel(self, ctx: Any) -> Any:
+        """The compiled filter (estimator role of :mod:`rotorlab.laws.kernels`), state
+        ``[x̂[k|k-1] | P[k|k-1] row-major]`` ``(N, n + n²)``.
+
+        The arithmetic of :meth:`correct` and :meth:`_propagate` (templates
+        :data:`_UKF_ESTIMATE`, :data:`_UKF_PREDICT`): the sigma points by LAPACK's
+        Cholesky factor, their measurements by the model kernel's ``h``, each propagated
+        by this filter's integrator's kernel on the model kernel (the NumPy filter
+        integrates them as one batch: the same arithmetic per point), the weighted means
+        and covariances in :mod:`rotorlab.laws.ekf_kernels` with the same weights and
+        order of sums. Where the NumPy filter raises DomainError (a covariance without a
+        Cholesky factor, a non-finite one) the compiled estimate is NaN and the loop
+        ends the run. No kernel (a reason) for a model or an integrator without one
+        (:class:`~rotorlab.sim.integrators.DormandPrince`).
+        """
+        from rotorlab.sim.kernels import Kernel, readonly
+
+        parts = self._kernel_parts(
+            ctx, ("filter_unpack", "filter_pack", "ukf_sigma", "ukf_correct", "ukf_propagate")
+        )
+        if isinstance(parts, str):
+            return parts
+        mk, helpers, fctx = parts
+        make = getattr(self.integrator, "compiled_kernel", None)
+        if make is None:
+            return f"its integrator {type(self.integrator).__name__} has no compiled kernel"
+        ik = make(fctx, mk)
+        if isinstance(ik, str):
+            return f"its integrator {type(self.integrator).__name__}: {ik}"
+        data = (
+            (readonly(self.Rv), readonly(self.Qw), self.Wm, self.Wc, float(self._c)),
+            bool(self._current),
+            readonly(np.zeros(self._m)),
+            self._held_d(),
+            readonly(self._idx, np.int64),
+            len(tuple(self.model.outputs)),
+        )
+        n = str(self._n)
+        return Kernel(
+            functions={
+                "estimate": _UKF_ESTIMATE.replace("@N@", n),
+                "predict": _UKF_PREDICT.replace("@N@", n),
+                "estimate_of": "rotorlab.laws.kernels:leading_estimate_of",
+            },
+            data=data,
+            state=self._kernel_state(ctx.n_runs),
+            children=(ik, mk, helpers),
+            label="UnscentedKalmanFilter",
+        )
+
+
+# The compiled UKF halves: p = (own data, integrator data, model data, helpers' data);
+# own data ((Rv, Qw, Wm, Wc, c), current, zeros(m), held d, measured idx, model outputs);
+# S = [x̂ | P row-major]. estimate: x̂[k|k] = correct(S, y) with u = 0 (as estimate
+# does), or x̂[k|k-1]; correct: the sigma points X of (x̂, P), their measurements h(X, u),
+# ukf_correct.
+_UKF_ESTIMATE = """
+def {name}(p, S, Y, XH):
+    own = p[0]
+    q = own[0]
+    current = own[1]
+    ui = own[2]
+    idx = own[4]
+    N = S.shape[0]
+    if not current:
+        for i in range(N):
+            for a in range(@N@):
+                XH[i, a] = S[i, a]
+        return
+    pe = Y.shape[1]
+    x = np.empty(@N@)
+    P = np.empty((@N@, @N@))
+    X = np.empty((2 * @N@ + 1, @N@))
+    Yi = np.empty((2 * @N@ + 1, pe))
+    yf = np.empty(own[5])
+    yi = np.empty(pe)
+    xkk = np.empty(@N@)
+    Pkk = np.empty((@N@, @N@))
+    for i in range(N):
+        for c in range(pe):
+            yi[c] = Y[i, c]
+        {c2.filter_unpack}(S, i, x, P)
+        {c2.ukf_sigma}(q[4], x, P, X)
+        for r in range(2 * @N@ + 1):
+            {c1.h}(p[2], X[r], ui, yf)
+            for c in range(pe):
+                Yi[r, c] = yf[idx[c]]
+        {c2.ukf_correct}(q, x, P, X, Yi, yi, xkk, Pkk)
+        for a in range(@N@):
+            XH[i, a] = xkk[a]
+"""
+
+# predict: correct with the applied u, then the sigma points of (x̂, P)[k|k] each advanced
+# one period by the integrator's kernel, ukf_propagate: (x̂, P)[k+1|k].
+_UKF_PREDICT = """
+def {name}(p, S, Y, U):
+    own = p[0]
+    q = own[0]
+    dh = own[3]
+    idx = own[4]
+    N = S.shape[0]
+    pe = Y.shape[1]
+    m = U.shape[1]
+    x = np.empty(@N@)
+    P = np.empty((@N@, @N@))
+    X = np.empty((2 * @N@ + 1, @N@))
+    Yi = np.empty((2 * @N@ + 1, pe))
+    yf = np.empty(own[5])
+    yi = np.empty(pe)
+    ui = np.empty(m)
+    xkk = np.empty(@N@)
+    Pkk = np.empty((@N@, @N@))
+    X1 = np.empty((2 * @N@ + 1, @N@))
+    x1 = np.empty(@N@)
+    P1 = np.empty((@N@, @N@))
+    W = np.empty((5, @N@))
+    for i in range(N):
+        for j in range(m):
+            ui[j] = U[i, j]
+        for c in range(pe):
+            yi[c] = Y[i, c]
+        {c2.filter_unpack}(S, i, x, P)
+        {c2.ukf_sigma}(q[4], x, P, X)
+        for r in range(2 * @N@ + 1):
+            {c1.h}(p[2], X[r], ui, yf)
+            for c in range(pe):
+                Yi[r, c] = yf[idx[c]]
+        {c2.ukf_correct}(q, x, P, X, Yi, yi, xkk, Pkk)
+        {c2.ukf_sigma}(q[4], xkk, Pkk, X1)
+        for r in range(2 * @N@ + 1):
+            {c0.advance}(p[1], X1[r], ui, dh, W)
+        {c2.ukf_propagate}(q, X1, x1, P1)
+        {c2.filter_pack}(S, i, x1, P1)
+"""

@@ -256,5 +256,39 @@ class Model(ABC):
     def h(self, x: ArrayLike, u: ArrayLike, p: Params | None = None) -> np.ndarray:
         """Outputs, shape (..., p)."""
 
+    def output_index(self) -> tuple[int, ...] | None:
+        """The state index of each output when ``h`` selects states (None otherwise)."""
+        try:
+            return tuple(self.states.index(o) for o in self.outputs)
+        except ValueError:
+            return None
+
     def __repr__(self) -> str:
         return f"{type(self).__name__}(states={list(self.states)}, inputs={list(self.inputs)})"
+
+
+def rig_kernel(model: Model, rhs: str, params: tuple[float, ...]) -> Any:
+    """The compiled kernel of a rig whose ``h`` selects states (:mod:`rotorlab.models.kernels`).
+
+    ``rhs`` names the function of :mod:`rotorlab.models.kernels`; ``params`` the floats
+    it reads (``p[0]``); the outputs' state indices are ``p[1]``.
+    """
+    from rotorlab.models import kernels
+    from rotorlab.sim.kernels import Kernel, readonly
+
+    idx = model.output_index()
+    if idx is None:
+        return f"{type(model).__name__}'s outputs are not states; it needs its own h kernel"
+    functions = {
+        "rhs": f"rotorlab.models.kernels:{rhs}",
+        "h": "rotorlab.models.kernels:select_outputs",
+    }
+    tuple_form = rhs.removesuffix("_rhs") + "_derivatives"
+    if hasattr(kernels, tuple_form):
+        functions["derivatives"] = f"rotorlab.models.kernels:{tuple_form}"
+    return Kernel(
+        functions=functions,
+        data=(tuple(float(v) for v in params), readonly(idx, np.int64)),
+        state=np.zeros((1, 0)),
+        label=type(model).__name__,
+    )

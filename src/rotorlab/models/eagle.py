@@ -59,20 +59,21 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Sequence
 from importlib import resources
-from typing import ClassVar
+from typing import Any, ClassVar
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from rotorlab.errors import ParameterError
-from rotorlab.models.base import Model, Params, batch_array, param
-from rotorlab.rotation import qdot, qrotate
+from rotorlab.models.base import Model, Params, batch_array, param, rig_kernel
 
 __all__ = [
     "EagleAttitudeConstants",
     "EagleParams",
     "EagleQuadcopter",
+    "eagle_derivatives",
     "estimate_eagle_inertia",
 ]
 
@@ -208,6 +209,75 @@ class EagleAttitudeConstants:
             raise ParameterError("EagleAttitudeConstants.k3 and .k4 need 3 entries (x, y, z).")
 
 
+def eagle_derivatives(
+    x: Sequence[Any], u: Sequence[Any], d: Sequence[Any], prm: Sequence[float]
+) -> tuple[Any, ...]:
+    """``ẋ`` of :meth:`EagleQuadcopter.f` as a 17-tuple: the one source of the dynamics.
+
+    Element by element (floats, or arrays that broadcast): the NumPy ``f`` calls it with
+    the columns of its arrays, the compiled kernel (:mod:`rotorlab.models.kernels`)
+    compiles it for scalars, so both evaluate the same expressions in the same order.
+    ``x`` the 17 states, ``u = (v1, v2, v3, v4)``, ``d = (F_x, F_y, F_z, tau_x, tau_y,
+    tau_z)``, ``prm = (m, g, k_T, k_Q, k_I, k1, k2, arm, Ixx, Iyy, Izz)``
+    (:meth:`EagleQuadcopter.kernel_params`). The equations of the module documentation,
+    written out::
+
+        ṅ_i = k2 (k1 v_i - n_i),   T_i = k_T n_i²,   Y_i = k_Q n_i² + k_I ṅ_i
+        τ_x = arm (T1 + T2 - T3 - T4) + tau_x        (row _ROLL  = ( 1,  1, -1, -1))
+        τ_y = arm (T1 - T2 + T3 - T4) + tau_y        (row _PITCH = ( 1, -1,  1, -1))
+        τ_z = -Y1 + Y2 + Y3 - Y4 + tau_z             (row _YAW   = (-1,  1,  1, -1))
+        v̇ = a R(q) e3 + F / m - g e3,               a = (T1 + T2 + T3 + T4) / m
+        q̇ = ½ q ⊗ (0, ω),                           ω̇ = I⁻¹ (τ - ω × I ω)
+
+    ``a R(q) e3`` is evaluated as :func:`rotorlab.rotation.qrotate` does for ``(0, 0, a)``:
+    ``v' = v + q0 t + q_v × t`` with ``t = 2 q_v × v``, i.e. ``(2 a (q0 q2 + q1 q3),
+    2 a (q2 q3 - q0 q1), a (1 - 2 (q1² + q2²)))``, the unit-quaternion form (a non-unit
+    ``q`` is not re-normalized).
+    """
+    m, g, k_t, k_q, k_i, k1, k2, arm, ixx, iyy, izz = prm
+    q0, q1, q2, q3 = x[6], x[7], x[8], x[9]
+    wx, wy, wz = x[10], x[11], x[12]
+    n1, n2, n3, n4 = x[13], x[14], x[15], x[16]
+    # motors: first-order speed response, thrust and yaw reaction per rotor
+    nd1 = k2 * (k1 * u[0] - n1)
+    nd2 = k2 * (k1 * u[1] - n2)
+    nd3 = k2 * (k1 * u[2] - n3)
+    nd4 = k2 * (k1 * u[3] - n4)
+    s1, s2, s3, s4 = n1 * n1, n2 * n2, n3 * n3, n4 * n4
+    t1, t2, t3, t4 = k_t * s1, k_t * s2, k_t * s3, k_t * s4
+    y1 = k_q * s1 + k_i * nd1
+    y2 = k_q * s2 + k_i * nd2
+    y3 = k_q * s3 + k_i * nd3
+    y4 = k_q * s4 + k_i * nd4
+    # body torques: the mixing rows _ROLL, _PITCH, _YAW, plus the disturbance torque
+    tx = arm * (t1 + t2 - t3 - t4) + d[3]
+    ty = arm * (t1 - t2 + t3 - t4) + d[4]
+    tz = -y1 + y2 + y3 - y4 + d[5]
+    # thrust acceleration (0, 0, a) in the body frame rotated to the world frame by q
+    a = (t1 + t2 + t3 + t4) / m
+    r1 = q2 * a * 2.0
+    r2 = -q1 * a * 2.0
+    return (
+        x[3],
+        x[4],
+        x[5],
+        q0 * r1 - q3 * r2 + d[0] / m,
+        q0 * r2 + q3 * r1 + d[1] / m,
+        a + q1 * r2 - q2 * r1 + d[2] / m - g,
+        0.5 * (-q1 * wx - q2 * wy - q3 * wz),
+        0.5 * (q0 * wx + q2 * wz - q3 * wy),
+        0.5 * (q0 * wy - q1 * wz + q3 * wx),
+        0.5 * (q0 * wz + q1 * wy - q2 * wx),
+        (tx + (iyy - izz) * wy * wz) / ixx,
+        (ty + (izz - ixx) * wz * wx) / iyy,
+        (tz + (ixx - iyy) * wx * wy) / izz,
+        nd1,
+        nd2,
+        nd3,
+        nd4,
+    )
+
+
 class EagleQuadcopter(Model):
     """The EAGLE quadcopter (000); see the module documentation for the equations.
 
@@ -289,47 +359,58 @@ class EagleQuadcopter(Model):
             omitted.
         p : EagleParams, optional
             Defaults to the model's parameters.
+
+        Notes
+        -----
+        The expressions are those of :func:`eagle_derivatives` (the compiled kernel's
+        too): the thrust rotated by ``q`` as :func:`rotorlab.rotation.qrotate` does and
+        ``q̇`` as :func:`rotorlab.rotation.qdot`, written out per component.
         """
         pp = self.resolve_params(p)
         xs = batch_array("x", x, 17)
         us = batch_array("u", u, 4)
         shape = np.broadcast_shapes(xs.shape[:-1], us.shape[:-1])
-        if d is not None:
+        if d is None:
+            dc: tuple[Any, ...] = (0.0,) * 6
+        else:
             ds = batch_array("d", d, 6)
             shape = np.broadcast_shapes(shape, ds.shape[:-1])
-        q = xs[..., 6:10]
-        w = xs[..., 10:13]
-        n = xs[..., 13:17]
-        n2 = n * n
-        thrust = (pp.C_T * pp.rho * pp.D**4) * n2  # (..., 4) N
-        n_dot = pp.k2 * (pp.k1 * us - n)
-        yaw = (pp.C_P * pp.rho * pp.D**5 / (2.0 * np.pi)) * n2 + (
-            2.0 * np.pi * (pp.I_prop + pp.I_motor)
-        ) * n_dot
-        arm = pp.L / math.sqrt(2.0)
-        tx = arm * (thrust @ _ROLL)
-        ty = arm * (thrust @ _PITCH)
-        tz = yaw @ _YAW
-        acc_body = np.zeros((*thrust.shape[:-1], 3), dtype=thrust.dtype)
-        acc_body[..., 2] = thrust.sum(axis=-1) / pp.m
-        acc = qrotate(q, acc_body)
-        if d is not None:
-            acc = acc + ds[..., 0:3] / pp.m
-            tx = tx + ds[..., 3]
-            ty = ty + ds[..., 4]
-            tz = tz + ds[..., 5]
-        wx, wy, wz = w[..., 0], w[..., 1], w[..., 2]
-        ixx, iyy, izz = pp.Ixx, pp.Iyy, pp.Izz
-        out = np.empty((*shape, 17), dtype=np.result_type(acc, n_dot, xs))
-        out[..., 0:3] = xs[..., 3:6]
-        out[..., 3:6] = acc
-        out[..., 5] -= pp.g
-        out[..., 6:10] = qdot(q, w)
-        out[..., 10] = (tx + (iyy - izz) * wy * wz) / ixx
-        out[..., 11] = (ty + (izz - ixx) * wz * wx) / iyy
-        out[..., 12] = (tz + (ixx - iyy) * wx * wy) / izz
-        out[..., 13:17] = n_dot
+            dc = tuple(np.moveaxis(ds, -1, 0))
+        parts = eagle_derivatives(
+            tuple(np.moveaxis(xs, -1, 0)), tuple(np.moveaxis(us, -1, 0)), dc, self.kernel_params(pp)
+        )
+        out = np.empty((*shape, 17), dtype=np.result_type(xs, us, *dc))
+        for i, v in enumerate(parts):
+            out[..., i] = v
         return out
+
+    def kernel_params(self, p: Params | None = None) -> tuple[float, ...]:
+        """The parameters of :func:`eagle_derivatives` (the kernel's ``p[0]``).
+
+        ``(m, g, k_T, k_Q, k_I, k1, k2, arm, Ixx, Iyy, Izz)`` with, for speeds ``n`` in
+        rev/s, ``k_T = C_T ρ D⁴`` (N s², thrust per n²), ``k_Q = C_P ρ D⁵ / (2π)`` (N m
+        s², drag torque per n²), ``k_I = 2π (I_prop + I_motor)`` (kg m², reaction torque
+        per ``ṅ``) and ``arm = L/√2`` (m); ``m``, ``g``, ``k1``, ``k2`` and the inertias
+        as :class:`EagleParams`.
+        """
+        pp = self.resolve_params(p)
+        return (
+            pp.m,
+            pp.g,
+            pp.C_T * pp.rho * pp.D**4,
+            pp.C_P * pp.rho * pp.D**5 / (2.0 * np.pi),
+            2.0 * np.pi * (pp.I_prop + pp.I_motor),
+            pp.k1,
+            pp.k2,
+            pp.L / math.sqrt(2.0),
+            pp.Ixx,
+            pp.Iyy,
+            pp.Izz,
+        )
+
+    def compiled_kernel(self, ctx: Any) -> Any:
+        """The compiled right-hand side (:mod:`rotorlab.models.kernels`), same expressions."""
+        return rig_kernel(self, "eagle_rhs", self.kernel_params())
 
     def h(self, x: ArrayLike, u: ArrayLike, p: Params | None = None) -> FloatArray:
         """Outputs ``(x, y, z, q0, q1, q2, q3, wx, wy, wz)``, shape ``(..., 10)``."""

@@ -20,17 +20,18 @@ arm horizontal); positive V_s lifts the head.
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Sequence
 from pathlib import Path
-from typing import ClassVar
+from typing import Any, ClassVar
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from rotorlab.errors import DimensionError, ParameterError
 from rotorlab.linear.statespace import StateSpace
-from rotorlab.models.base import Model, Params, batch_array, param
+from rotorlab.models.base import Model, Params, batch_array, param, rig_kernel
 
-__all__ = ["DATA_FILE", "Helicopter3DOF", "HelicopterParams"]
+__all__ = ["DATA_FILE", "Helicopter3DOF", "HelicopterParams", "helicopter_derivatives"]
 
 #: The default parameters as TOML (``Params.from_toml(DATA_FILE)`` equals the defaults).
 DATA_FILE = Path(__file__).parent / "data" / "helicopter.toml"
@@ -149,6 +150,36 @@ class HelicopterParams(Params):
         return -self.L2 / self.L3
 
 
+def helicopter_derivatives(
+    x: Sequence[Any], u: Sequence[Any], d: Sequence[Any], prm: Sequence[float]
+) -> tuple[Any, ...]:
+    """``ẋ`` of :meth:`Helicopter3DOF.f` as a 6-tuple: the one source of the dynamics.
+
+    Element by element (floats, or arrays that broadcast): the NumPy ``f`` calls it with
+    the columns of its arrays, the compiled kernel (:mod:`rotorlab.models.kernels`)
+    compiles it for scalars, so both evaluate the same expressions in the same order.
+    ``x = (p, p_dot, e, e_dot, lam, lam_dot)`` [rad, rad/s], ``u = (V_f, V_b)`` [V],
+    ``d`` unused (the rig has no disturbance inputs; empty), ``prm = (L1, L2, L3, L4,
+    J_p, J_e, J_lambda)`` (001 eq. 8 and 4)::
+
+        p''   = (L1 / J_p) V_d
+        e''   = (L2 cos(e) + L3 V_s cos(p)) / J_e
+        lam'' = (L4 / J_lambda) V_s cos(e) sin(p),     V_s = V_f + V_b, V_d = V_f - V_b
+    """
+    l1, l2, l3, l4, j_p, j_e, j_lam = prm
+    pitch, elev = x[0], x[2]
+    v_s = u[0] + u[1]
+    v_d = u[0] - u[1]
+    return (
+        x[1],
+        (l1 / j_p) * v_d,
+        x[3],
+        (l2 * np.cos(elev) + l3 * v_s * np.cos(pitch)) / j_e,
+        x[5],
+        (l4 / j_lam) * v_s * np.cos(elev) * np.sin(pitch),
+    )
+
+
 class Helicopter3DOF(Model):
     """The 3-DOF lab helicopter of reference 001 (equations 9a-9c).
 
@@ -194,20 +225,47 @@ class Helicopter3DOF(Model):
         d: ArrayLike | None = None,
         p: Params | None = None,
     ) -> np.ndarray:
-        """State derivative (001 eq. 9), shape ``broadcast(x[..., 0], u[..., 0]) + (6,)``."""
+        """State derivative (001 eq. 9), shape ``broadcast(x[..., 0], u[..., 0]) + (6,)``.
+
+        Parameters
+        ----------
+        x : array_like, shape (..., 6)
+            ``(p, p_dot, e, e_dot, lam, lam_dot)`` [rad, rad/s].
+        u : array_like, shape (..., 2)
+            ``(V_f, V_b)`` [V], not clipped here.
+        d : None or empty array
+            The model has no disturbance inputs; a non-empty ``d`` raises DimensionError.
+        p : HelicopterParams, optional
+            Defaults to the model's parameters.
+        """
         prm = self.resolve_params(p)
         xa = batch_array("x", x, 6)
         ua = batch_array("u", u, 2)
         self.check_no_disturbance(d)
-        pitch, p_dot, elev, e_dot, _lam, lam_dot = np.moveaxis(xa, -1, 0)
-        v_f, v_b = np.moveaxis(ua, -1, 0)
-        v_s = v_f + v_b
-        v_d = v_f - v_b
-        p_ddot = (prm.L1 / prm.J_p) * v_d
-        e_ddot = (prm.L2 * np.cos(elev) + prm.L3 * v_s * np.cos(pitch)) / prm.J_e
-        lam_ddot = (prm.L4 / prm.J_lambda) * v_s * np.cos(elev) * np.sin(pitch)
-        parts = np.broadcast_arrays(p_dot, p_ddot, e_dot, e_ddot, lam_dot, lam_ddot)
-        return np.stack(parts, axis=-1)
+        shape = np.broadcast_shapes(xa.shape[:-1], ua.shape[:-1])
+        parts = helicopter_derivatives(
+            tuple(np.moveaxis(xa, -1, 0)),
+            tuple(np.moveaxis(ua, -1, 0)),
+            (),
+            self.kernel_params(prm),
+        )
+        out = np.empty((*shape, 6), dtype=np.result_type(xa, ua))
+        for i, v in enumerate(parts):
+            out[..., i] = v
+        return out
+
+    def kernel_params(self, p: Params | None = None) -> tuple[float, ...]:
+        """The parameters of :func:`helicopter_derivatives` (the kernel's ``p[0]``).
+
+        ``(L1, L2, L3, L4, J_p, J_e, J_lambda)``: 001's lumped constants (eq. 8, N m/V and
+        N m) and inertias (eq. 4, kg m²) of :class:`HelicopterParams`.
+        """
+        pp = self.resolve_params(p)
+        return (pp.L1, pp.L2, pp.L3, pp.L4, pp.J_p, pp.J_e, pp.J_lambda)
+
+    def compiled_kernel(self, ctx: Any) -> Any:
+        """The compiled right-hand side (:mod:`rotorlab.models.kernels`), same expressions."""
+        return rig_kernel(self, "helicopter_rhs", self.kernel_params())
 
     def h(self, x: ArrayLike, u: ArrayLike, p: Params | None = None) -> np.ndarray:
         """Measured angles ``(p, e, lam)``, shape ``x.shape[:-1] + (3,)``."""

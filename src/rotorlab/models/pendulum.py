@@ -36,21 +36,27 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from types import MappingProxyType
-from typing import TYPE_CHECKING, ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from rotorlab.errors import InvalidOptionError, ParameterError
-from rotorlab.models.base import Model, Params, batch_array, param
+from rotorlab.models.base import Model, Params, batch_array, param, rig_kernel
 
 if TYPE_CHECKING:
     from rotorlab.modeling.trim import OperatingPoint
 
-__all__ = ["DATA_FILE", "EQUILIBRIA", "WheelPendulum", "WheelPendulumParams"]
+__all__ = [
+    "DATA_FILE",
+    "EQUILIBRIA",
+    "WheelPendulum",
+    "WheelPendulumParams",
+    "wheel_pendulum_derivatives",
+]
 
 #: The default parameters as TOML (``Params.from_toml(DATA_FILE)`` equals the defaults).
 DATA_FILE = Path(__file__).parent / "data" / "pendulum.toml"
@@ -169,6 +175,39 @@ class WheelPendulumParams(Params):
         return cls(d=0.1, L1=l1, L2=0.089, m1=m1, m2=m2, J1=m1 * l1**2, c1=0.2377, c2=0.0038 * m2)
 
 
+def wheel_pendulum_derivatives(
+    x: Sequence[Any], u: Sequence[Any], d: Sequence[Any], prm: Sequence[float]
+) -> tuple[Any, ...]:
+    """``ẋ`` of :meth:`WheelPendulum.f` as a 4-tuple: the one source of the dynamics.
+
+    Element by element (floats, or arrays that broadcast): the NumPy ``f`` calls it with
+    the columns of its arrays, the compiled kernel (:mod:`rotorlab.models.kernels`)
+    compiles it for scalars, so both evaluate the same expressions in the same order.
+    ``x = (alpha, beta, alpha_dot, beta_dot)`` [rad, rad/s], ``u = (u,)`` [N m],
+    ``d = (tau_alpha, tau_beta)`` [N m], ``prm = (d, L1, L2, m1, m2, J1, c1, c2, g)``
+    (:class:`WheelPendulumParams`; ``d`` there is the arm length). Solves 002 eq. 1.3,
+    ``H(q) q'' = B_bar u + d - K(q, q') q' - G(q)``, by Cramer's rule.
+    """
+    arm, l1, l2, m1, m2, j1, c1, c2, g = prm
+    alpha, beta, a_dot, b_dot = x[0], x[1], x[2], x[3]
+    m2dl2 = m2 * arm * l2
+    s = np.sin(alpha - beta)
+    c = np.cos(alpha - beta)
+    h11 = j1 + m2 * arm**2
+    h12 = m2dl2 * c
+    h22 = m2 * l2**2
+    # right-hand side B_bar u + d - K q_dot - G
+    r1 = u[0] - c1 * a_dot - m2dl2 * b_dot**2 * s - (l1 * m1 + arm * m2) * g * np.sin(alpha) + d[0]
+    r2 = m2dl2 * a_dot**2 * s - c2 * b_dot - m2 * g * l2 * np.sin(beta) + d[1]
+    det = h11 * h22 - h12 * h12
+    return (
+        a_dot,
+        b_dot,
+        (h22 * r1 - h12 * r2) / det,
+        (h11 * r2 - h12 * r1) / det,
+    )
+
+
 class WheelPendulum(Model):
     """The rotational wheel pendulum of reference 002 (eq. 1.3 with viscous damping).
 
@@ -213,35 +252,52 @@ class WheelPendulum(Model):
         d: ArrayLike | None = None,
         p: Params | None = None,
     ) -> np.ndarray:
-        """State derivative (002 eq. 1.4): ``(q_dot, H^-1 (B_bar u + d - K q_dot - G))``."""
+        """State derivative (002 eq. 1.4): ``(q_dot, H^-1 (B_bar u + d - K q_dot - G))``.
+
+        Parameters
+        ----------
+        x : array_like, shape (..., 4)
+            ``(alpha, beta, alpha_dot, beta_dot)`` [rad, rad/s].
+        u : array_like, shape (..., 1)
+            Motor torque [N m] on the first arm (not clipped here).
+        d : array_like, shape (..., 2), optional
+            ``(tau_alpha, tau_beta)`` [N m], generalized torques on alpha and beta;
+            zeros when omitted.
+        p : WheelPendulumParams, optional
+            Defaults to the model's parameters.
+        """
         prm = self.resolve_params(p)
         xa = batch_array("x", x, 4)
         ua = batch_array("u", u, 1)
-        alpha, beta, a_dot, b_dot = np.moveaxis(xa, -1, 0)
-        torque = ua[..., 0]
-        m2dl2 = prm.m2 * prm.d * prm.L2
-        s = np.sin(alpha - beta)
-        c = np.cos(alpha - beta)
-        h11 = prm.J1 + prm.m2 * prm.d**2
-        h12 = m2dl2 * c
-        h22 = prm.m2 * prm.L2**2
-        # right-hand side B_bar u - K q_dot - G
-        r1 = (
-            torque
-            - prm.c1 * a_dot
-            - m2dl2 * b_dot**2 * s
-            - (prm.L1 * prm.m1 + prm.d * prm.m2) * prm.g * np.sin(alpha)
-        )
-        r2 = m2dl2 * a_dot**2 * s - prm.c2 * b_dot - prm.m2 * prm.g * prm.L2 * np.sin(beta)
-        if d is not None:
+        shape = np.broadcast_shapes(xa.shape[:-1], ua.shape[:-1])
+        if d is None:
+            dc: tuple[Any, ...] = (0.0, 0.0)
+        else:
             da = batch_array("d", d, 2)
-            r1 = r1 + da[..., 0]
-            r2 = r2 + da[..., 1]
-        det = h11 * h22 - h12 * h12
-        a_ddot = (h22 * r1 - h12 * r2) / det
-        b_ddot = (h11 * r2 - h12 * r1) / det
-        parts = np.broadcast_arrays(a_dot, b_dot, a_ddot, b_ddot)
-        return np.stack(parts, axis=-1)
+            shape = np.broadcast_shapes(shape, da.shape[:-1])
+            dc = tuple(np.moveaxis(da, -1, 0))
+        parts = wheel_pendulum_derivatives(
+            tuple(np.moveaxis(xa, -1, 0)),
+            tuple(np.moveaxis(ua, -1, 0)),
+            dc,
+            self.kernel_params(prm),
+        )
+        out = np.empty((*shape, 4), dtype=np.result_type(xa, ua, *dc))
+        for i, v in enumerate(parts):
+            out[..., i] = v
+        return out
+
+    def kernel_params(self, p: Params | None = None) -> tuple[float, ...]:
+        """The parameters of :func:`wheel_pendulum_derivatives` (the kernel's ``p[0]``).
+
+        ``(d, L1, L2, m1, m2, J1, c1, c2, g)`` of :class:`WheelPendulumParams`, SI units.
+        """
+        pp = self.resolve_params(p)
+        return (pp.d, pp.L1, pp.L2, pp.m1, pp.m2, pp.J1, pp.c1, pp.c2, pp.g)
+
+    def compiled_kernel(self, ctx: Any) -> Any:
+        """The compiled right-hand side (:mod:`rotorlab.models.kernels`), same expressions."""
+        return rig_kernel(self, "wheel_pendulum_rhs", self.kernel_params())
 
     def h(self, x: ArrayLike, u: ArrayLike, p: Params | None = None) -> np.ndarray:
         """Measured angles ``(alpha, beta)`` (002 eq. 1.12), shape ``x.shape[:-1] + (2,)``."""

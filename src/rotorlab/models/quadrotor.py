@@ -48,14 +48,15 @@ same dynamics with ``τ_η = W_ηᵀ τ`` (:meth:`Quadrotor6DOF.generalized_torq
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Sequence
 from importlib import resources
-from typing import ClassVar
+from typing import Any, ClassVar
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from rotorlab.errors import ParameterError
-from rotorlab.models.base import Model, Params, batch_array, param
+from rotorlab.models.base import Model, Params, batch_array, param, rig_kernel
 
 __all__ = [
     "QUADROTOR_PRESETS",
@@ -175,6 +176,47 @@ QUADROTOR_PRESETS: dict[str, tuple[type[QuadrotorParams], str]] = {
 }
 
 
+def quadrotor_derivatives(
+    x: Sequence[Any], u: Sequence[Any], d: Sequence[Any], prm: Sequence[float]
+) -> tuple[Any, ...]:
+    """``ẋ`` of :meth:`Quadrotor6DOF.f` as a 12-tuple: the one source of the dynamics.
+
+    Element by element (floats, or arrays that broadcast): the NumPy ``f`` calls it with
+    the columns of its arrays, the compiled kernel (:mod:`rotorlab.models.kernels`)
+    compiles it for scalars, so both evaluate the same expressions in the same order.
+    ``x`` the 12 states, ``u = (thrust, tau_x, tau_y, tau_z)``, ``d = (A_x, A_y, A_z,
+    m_payload, tau_dx, tau_dy, tau_dz)``, ``prm = (m, g, drag, Ixx, Iyy, Izz)``.
+    """
+    m, g, drag, ixx, iyy, izz = prm
+    inv_m = 1.0 / (m + d[3])
+    fx = d[0] - drag * x[3]
+    fy = d[1] - drag * x[4]
+    fz = d[2] - drag * x[5]
+    tx = u[1] + d[4]
+    ty = u[2] + d[5]
+    tz = u[3] + d[6]
+    wx, wy, wz = x[9], x[10], x[11]
+    sph, cph = np.sin(x[6]), np.cos(x[6])
+    sth, cth = np.sin(x[7]), np.cos(x[7])
+    sps, cps = np.sin(x[8]), np.cos(x[8])
+    a = u[0] * inv_m
+    s = wy * sph + wz * cph
+    return (
+        x[3],
+        x[4],
+        x[5],
+        a * (cps * sth * cph + sps * sph) + fx * inv_m,
+        a * (sps * sth * cph - cps * sph) + fy * inv_m,
+        a * (cth * cph) + fz * inv_m - g,
+        wx + s * (sth / cth),
+        wy * cph - wz * sph,
+        s / cth,
+        ((iyy - izz) * wy * wz + tx) / ixx,
+        ((izz - ixx) * wz * wx + ty) / iyy,
+        ((ixx - iyy) * wx * wy + tz) / izz,
+    )
+
+
 class Quadrotor6DOF(Model):
     """6-DOF quadrotor with Euler angles and body rates (003, 004); see the module docs.
 
@@ -265,47 +307,29 @@ class Quadrotor6DOF(Model):
         xs = batch_array("x", x, 12)
         us = batch_array("u", u, 4)
         shape = np.broadcast_shapes(xs.shape[:-1], us.shape[:-1])
-        vx, vy, vz = xs[..., 3], xs[..., 4], xs[..., 5]
-        phi, theta, psi = xs[..., 6], xs[..., 7], xs[..., 8]
-        wx, wy, wz = xs[..., 9], xs[..., 10], xs[..., 11]
-        thrust = us[..., 0]
-        tx, ty, tz = us[..., 1], us[..., 2], us[..., 3]
         if d is None:
-            inv_m: float | FloatArray = 1.0 / pp.m
-            fx: float | FloatArray = -pp.drag * vx
-            fy: float | FloatArray = -pp.drag * vy
-            fz: float | FloatArray = -pp.drag * vz
+            dc: tuple[Any, ...] = (0.0,) * 7
         else:
             ds = batch_array("d", d, 7)
             shape = np.broadcast_shapes(shape, ds.shape[:-1])
-            inv_m = 1.0 / (pp.m + ds[..., 3])
-            fx = ds[..., 0] - pp.drag * vx
-            fy = ds[..., 1] - pp.drag * vy
-            fz = ds[..., 2] - pp.drag * vz
-            tx = tx + ds[..., 4]
-            ty = ty + ds[..., 5]
-            tz = tz + ds[..., 6]
-        sph, cph = np.sin(phi), np.cos(phi)
-        sth, cth = np.sin(theta), np.cos(theta)
-        sps, cps = np.sin(psi), np.cos(psi)
-        a = thrust * inv_m
-        dtype = np.result_type(xs, us, inv_m)
+            dc = tuple(np.moveaxis(ds, -1, 0))
+        parts = quadrotor_derivatives(
+            tuple(np.moveaxis(xs, -1, 0)), tuple(np.moveaxis(us, -1, 0)), dc, self.kernel_params(pp)
+        )
+        dtype = np.result_type(xs, us, *dc)
         out = np.empty((*shape, 12), dtype=dtype)
-        out[..., 0] = vx
-        out[..., 1] = vy
-        out[..., 2] = vz
-        out[..., 3] = a * (cps * sth * cph + sps * sph) + fx * inv_m
-        out[..., 4] = a * (sps * sth * cph - cps * sph) + fy * inv_m
-        out[..., 5] = a * (cth * cph) + fz * inv_m - pp.g
-        s = wy * sph + wz * cph
-        out[..., 6] = wx + s * (sth / cth)
-        out[..., 7] = wy * cph - wz * sph
-        out[..., 8] = s / cth
-        ixx, iyy, izz = pp.Ixx, pp.Iyy, pp.Izz
-        out[..., 9] = ((iyy - izz) * wy * wz + tx) / ixx
-        out[..., 10] = ((izz - ixx) * wz * wx + ty) / iyy
-        out[..., 11] = ((ixx - iyy) * wx * wy + tz) / izz
+        for i, v in enumerate(parts):
+            out[..., i] = v
         return out
+
+    def kernel_params(self, p: Params | None = None) -> tuple[float, ...]:
+        """``(m, g, drag, Ixx, Iyy, Izz)``: the parameters of :func:`quadrotor_derivatives`."""
+        pp = self.resolve_params(p)
+        return (pp.m, pp.g, pp.drag, pp.Ixx, pp.Iyy, pp.Izz)
+
+    def compiled_kernel(self, ctx: Any) -> Any:
+        """The compiled right-hand side (:mod:`rotorlab.models.kernels`), same expressions."""
+        return rig_kernel(self, "quadrotor_rhs", self.kernel_params())
 
     def h(self, x: ArrayLike, u: ArrayLike, p: Params | None = None) -> FloatArray:
         """Outputs ``(x, y, z, phi, theta, psi)`` of shape ``(..., 6)`` (004's C; D = 0)."""

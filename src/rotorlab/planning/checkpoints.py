@@ -120,6 +120,62 @@ class CheckpointReference:
     def init(self) -> RefState:
         return RefState(0, -float(self.lead_in), 0.0, 0)
 
+    def compiled_kernel(self, ctx: Any) -> Any:
+        """The compiled reference (:func:`rotorlab.planning.kernels.checkpoint_reference_step`).
+
+        Same steps, plan clock, holds, planned path and flatness map as :meth:`step`, and
+        the same events (run by run). A re-plan calls ``replan`` back in Python (numba's
+        ``objmode``) and flies the new plan compiled. No kernel (a sentence saying why)
+        when two consecutive checkpoints' spheres overlap: a run could reach both in one
+        sample, two events, and the compiled loop records one reference event per run
+        and sample.
+
+        As :meth:`step`, the kernel goes on stepping (and re-planning) the runs of a batch
+        that have ended; the NumPy loop keeps their later events (a plan hold of a run
+        stopped before its checkpoint), the compiled loop drops a run's events after
+        its end.
+        """
+        from numba import typed, types
+
+        from rotorlab.planning import kernels as pk
+        from rotorlab.sim.kernels import Kernel, readonly, state_rows
+
+        cps = np.asarray(self.course.checkpoints, dtype=float)
+        radii = np.asarray(self.course.radii, dtype=float)
+        K = cps.shape[0]
+        gaps = np.linalg.norm(np.diff(cps, axis=0), axis=-1)
+        if np.any(gaps <= radii[:-1] + radii[1:]):
+            return "consecutive checkpoints overlap (two events in one sample)"
+        tables = typed.List.empty_list(types.float64[:, ::1])
+        metas = typed.List.empty_list(types.float64[::1])
+        if self.plan is not None:
+            tab, meta = pk.pack_plan(self.plan)
+            tables.append(tab)
+            metas.append(meta)
+        prm = tuple(float(v) for v in self.model.kernel_params())
+        s0 = self.init()
+        state = [s0.target, s0.clock, s0.t_last, s0.holds, -1.0, s0.first]
+        data = (
+            readonly(cps),
+            readonly(radii),
+            self.mode == "planned",
+            self.replan is not None,
+            readonly(self.Nx),
+            readonly(self.u_eq),
+            readonly(self.Nu),
+            prm,
+            tables,
+            metas,
+            pk.register_reference(self),
+        )
+        return Kernel(
+            functions={"step": "rotorlab.planning.kernels:checkpoint_reference_step"},
+            data=data,
+            state=state_rows(ctx.n_runs, np.asarray(state, dtype=float)),
+            label="CheckpointReference",
+            info={"event": pk.event_of(K)},
+        )
+
     def _step_to(self, c: np.ndarray) -> np.ndarray:
         return np.concatenate([self.Nx @ c, self.u_eq + self.Nu @ c])
 
@@ -142,6 +198,23 @@ class CheckpointReference:
             events.extend(ev)
         return np.stack(rs), tuple(new), events
 
+    def replan_from(self, x: np.ndarray, j: int) -> Any:
+        """``replan`` from the state ``x`` to the checkpoints ``j..``, or None.
+
+        None when there is no ``replan``, when it finds no feasible plan (DomainError), or
+        when the position or velocity is not finite (a diverged run: its run is over, and
+        a plan from NaN means nothing). The NumPy reference and its compiled kernel both
+        re-plan through this method.
+        """
+        if self.replan is None or not np.all(np.isfinite(x[:6])):
+            return None
+        cps = np.asarray(self.course.checkpoints)
+        radii = np.asarray(self.course.radii)
+        try:
+            return self.replan(x[:3], x[3:6], cps[j:], radii[j:])
+        except DomainError:
+            return None
+
     def _step1(
         self, state: RefState, t: float, x: np.ndarray, run: int | None
     ) -> tuple[np.ndarray, RefState, list]:
@@ -159,14 +232,11 @@ class CheckpointReference:
             i += 1
         if self.mode == "planned" and i >= K and self.replan is not None:
             if first < K:  # course done: brake to rest on the last checkpoint (first = K)
-                try:
-                    plan, first, clock = (
-                        self.replan(x[:3], x[3:6], cps[K - 1 :], radii[K - 1 :]),
-                        K,
-                        0.0,
-                    )
-                except DomainError:
+                stopping = self.replan_from(x, K - 1)
+                if stopping is None:
                     plan, first = None, K + 1  # no stopping plan: the step below
+                else:
+                    plan, first, clock = stopping, K, 0.0
             if first == K:
                 assert plan is not None  # first == K only with a stopping plan
                 xr, ur = smoothed_reference(plan, clock, self.model, plan.smoothing)
@@ -175,11 +245,7 @@ class CheckpointReference:
             c = cps[min(i, K - 1)]
             return self._step_to(c), RefState(i, clock, t, holds, plan, first), events
         if clock > ends[i - first] and self.replan is not None:
-            new = None
-            try:
-                new = self.replan(x[:3], x[3:6], cps[i:], radii[i:])
-            except DomainError:
-                new = None  # no feasible re-plan: fall back to the step hold below
+            new = self.replan_from(x, i)  # None: fall back to the step hold below
             if new is not None:
                 holds += 1
                 events.append(Event(t, "plan hold", f"checkpoint {i + 1} missed; re-planned", run))
@@ -331,3 +397,22 @@ class BoundCourseFinished(StopCondition):
 
     def reason(self, t: float, x: np.ndarray, u: np.ndarray, i: int | None) -> str:
         return self.condition.reason(t, x, u, i)
+
+    def compiled_kernel(self, ctx: Any) -> Any:
+        """The compiled check (:func:`rotorlab.planning.kernels.course_finished`): the
+        progress of a fresh :meth:`CourseFinished.init` for the batch, advanced in place."""
+        from rotorlab.sim.kernels import Kernel, readonly
+
+        c = self.condition
+        return Kernel(
+            functions={"check": "rotorlab.planning.kernels:course_finished"},
+            data=(
+                readonly(np.asarray(c.course.checkpoints, dtype=float)),
+                readonly(np.asarray(c.course.radii, dtype=float)),
+                float(c.settle),
+                np.zeros(ctx.n_runs, dtype=np.int64),
+                np.full(ctx.n_runs, np.nan),
+            ),
+            state=np.zeros((ctx.n_runs, 0)),
+            label="CourseFinished",
+        )

@@ -129,6 +129,13 @@ class PlannedPath:
         """Times (s) at which the path reaches each checkpoint's sphere."""
         return np.cumsum(self.segment_times)
 
+    @property
+    def position_integrals(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(I1, I2)`` (knots, 3): the first and second antiderivatives of the position
+        at the knots (zero at t = 0; m s and m s²), read-only (for backends: the compiled
+        reference samples the smoothed path from them)."""
+        return self._I1, self._I2
+
     def sample(self, t: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Position, velocity, acceleration at times ``t`` (s); held at rest after the end.
 

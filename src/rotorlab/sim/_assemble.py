@@ -1,7 +1,7 @@
 """From a run's records to its :class:`~rotorlab.sim.SimResult` (both backends, private).
 
 The NumPy loop (:func:`rotorlab.sim.loop.run_numpy`) and the compiled loop
-(:func:`rotorlab.sim._fast.run_compiled`) record the same arrays and end runs the same
+(:func:`rotorlab.sim.compiled.run_compiled`) record the same arrays and end runs the same
 way; this module turns those records into the result: NaN tails after a run's end, the
 overall outcome of a batch, and the saturation-onset events, worded alike on both paths.
 """
@@ -26,6 +26,7 @@ def assemble_result(
     outcomes: list[Outcome | None],
     lengths: list[int],
     events: list[Event],
+    backend: str = "numpy",
 ) -> SimResult:
     """NaN tails of ended runs, the overall outcome, and the SimResult.
 
@@ -55,6 +56,8 @@ def assemble_result(
         outcome=overall,
         outcomes=outs if batch else (),
         lengths=tuple(lengths) if batch else (),
+        backend=backend,
+        backend_note="" if backend == "compiled" else bound.compiled_note,
     )
 
 

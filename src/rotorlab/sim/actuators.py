@@ -74,6 +74,32 @@ def _dt(dt: float) -> float:
     return d
 
 
+def _per_input(value: Any, m: int) -> np.ndarray | None:
+    """A parameter broadcast to the ``m`` inputs as kernel data (None if it does not fit)."""
+    from rotorlab.sim.kernels import readonly
+
+    a = np.asarray(value, dtype=float)
+    if a.ndim > 1 or (a.ndim == 1 and a.shape[0] not in (1, m)):
+        return None
+    return readonly(np.broadcast_to(a, (m,)))
+
+
+def _stateless(ctx: Any, fn: str, data: tuple[Any, ...], label: str) -> Any:
+    """The kernel of a memoryless actuator: ``apply`` (module:attribute), no state."""
+    from rotorlab.sim.kernels import Kernel
+
+    return Kernel(
+        functions={"apply": f"rotorlab.sim.part_kernels:{fn}"},
+        data=data,
+        state=np.zeros((ctx.n_runs, 0)),
+        label=label,
+    )
+
+
+def _mismatch(cls: str, name: str, value: Any, m: int) -> str:
+    return f"{cls}.{name} of shape {np.shape(value)} does not fit the model's {m} inputs"
+
+
 @dataclass(frozen=True, eq=False)
 class Saturation:
     """Clip each input to ``[lower, upper]`` (stateless).
@@ -113,6 +139,24 @@ class Saturation:
     def apply(self, state: None, u_cmd: np.ndarray, dt: float) -> tuple[np.ndarray, None]:
         """``clip(u_cmd, lower, upper)``."""
         return self.saturate(u_cmd), None
+
+    def compiled_kernel(self, ctx: Any) -> Any:
+        """The compiled clip (:mod:`rotorlab.sim.part_kernels`), as actuator and ``saturate``."""
+        from rotorlab.sim.kernels import Kernel, readonly
+
+        m = ctx.u0.shape[1]
+        return Kernel(
+            functions={
+                "apply": "rotorlab.sim.part_kernels:clip_apply",
+                "saturate": "rotorlab.sim.part_kernels:clip_saturate",
+            },
+            data=(
+                readonly(np.broadcast_to(self.lower, (m,))),
+                readonly(np.broadcast_to(self.upper, (m,))),
+            ),
+            state=np.zeros((ctx.n_runs, 0)),
+            label="Saturation",
+        )
 
 
 @dataclass(frozen=True, eq=False)
@@ -155,6 +199,48 @@ class RotorSaturation:
         """The applied input for ``u_cmd`` (see :meth:`saturate`)."""
         return self.saturate(u_cmd), None
 
+    def compiled_kernel(self, ctx: Any) -> Any:
+        """The compiled rotor limits (:func:`rotorlab.sim.part_kernels.rotor_saturate`).
+
+        As actuator (``apply``) and as the memoryless map (``saturate``, for
+        ``OutputFeedback(..., applied=...)``), with :class:`~rotorlab.models.Quadrotor6DOF`'s
+        mixer arithmetic.
+
+        Parameters
+        ----------
+        ctx : KernelContext
+            The bound loop's context.
+
+        Returns
+        -------
+        Kernel or str
+            The kernel (data ``(l, yaw_moment_ratio, max_rotor_thrust)``, no state), or
+            why there is none: a model whose mixer is not Quadrotor6DOF's.
+        """
+        from rotorlab.models.quadrotor import Quadrotor6DOF
+        from rotorlab.sim.kernels import Kernel
+
+        model = self.model
+        cls = type(model)
+        same_mixer = isinstance(model, Quadrotor6DOF) and all(
+            getattr(cls, fn) is getattr(Quadrotor6DOF, fn)
+            for fn in ("inputs_to_rotor_thrusts", "rotor_thrusts_to_inputs")
+        )
+        if not same_mixer:
+            return f"the compiled kernel knows Quadrotor6DOF's mixer only, not {cls.__name__}'s"
+        if ctx.u0.shape[1] != 4:
+            return f"needs 4 inputs, the loop has {ctx.u0.shape[1]}"
+        p = model.params
+        return Kernel(
+            functions={
+                "apply": "rotorlab.sim.part_kernels:rotor_apply",
+                "saturate": "rotorlab.sim.part_kernels:rotor_saturate",
+            },
+            data=(float(p.l), float(p.yaw_moment_ratio), float(p.max_rotor_thrust)),
+            state=np.zeros((ctx.n_runs, 0)),
+            label="RotorSaturation",
+        )
+
 
 @dataclass(frozen=True, eq=False)
 class RateLimit:
@@ -188,6 +274,32 @@ class RateLimit:
         step = np.asarray(self.rate) * _dt(dt)
         u = state + np.clip(np.asarray(u_cmd, dtype=float) - state, -step, step)
         return u, u
+
+    def compiled_kernel(self, ctx: Any) -> Any:
+        """The compiled rate limit (:func:`rotorlab.sim.part_kernels.rate_limit_apply`).
+
+        Parameters
+        ----------
+        ctx : KernelContext
+            The bound loop's context; the state (the previous output) starts at ``ctx.u0``.
+
+        Returns
+        -------
+        Kernel or str
+            The kernel, or why there is none (a rate that does not fit the inputs).
+        """
+        from rotorlab.sim.kernels import Kernel
+
+        m = ctx.u0.shape[1]
+        rate = _per_input(self.rate, m)
+        if rate is None:
+            return _mismatch("RateLimit", "rate", self.rate, m)
+        return Kernel(
+            functions={"apply": "rotorlab.sim.part_kernels:rate_limit_apply"},
+            data=(rate,),
+            state=np.array(ctx.u0, dtype=float),
+            label="RateLimit",
+        )
 
 
 @dataclass(frozen=True, eq=False)
@@ -231,6 +343,27 @@ class DeadZone:
         e = np.asarray(u_cmd, dtype=float) - self.center
         half = 0.5 * np.asarray(self.width)
         return self.center + np.sign(e) * np.maximum(np.abs(e) - half, 0.0), None
+
+    def compiled_kernel(self, ctx: Any) -> Any:
+        """The compiled dead zone (:func:`rotorlab.sim.part_kernels.dead_zone_apply`).
+
+        Parameters
+        ----------
+        ctx : KernelContext
+            The bound loop's context.
+
+        Returns
+        -------
+        Kernel or str
+            The kernel (no state), or why there is none (parameters that do not fit).
+        """
+        m = ctx.u0.shape[1]
+        width, center = _per_input(self.width, m), _per_input(self.center, m)
+        if width is None:
+            return _mismatch("DeadZone", "width", self.width, m)
+        if center is None:
+            return _mismatch("DeadZone", "center", self.center, m)
+        return _stateless(ctx, "dead_zone_apply", (width, center), "DeadZone")
 
 
 class LagState(NamedTuple):
@@ -302,6 +435,40 @@ class FirstOrderLag:
             out = x1
         return out, LagState(x1)
 
+    def compiled_kernel(self, ctx: Any) -> Any:
+        """The compiled lag (:func:`rotorlab.sim.part_kernels.first_order_lag_apply`).
+
+        The coefficients ``a = exp(-dt/τ)``, ``1 - a``, ``τ/dt`` and ``-expm1(-dt/τ)`` are
+        computed here by NumPy for the loop's law period ``ctx.dt`` (the ``dt`` the loop
+        passes to :meth:`apply`), with :meth:`apply`'s expressions.
+
+        Parameters
+        ----------
+        ctx : KernelContext
+            The bound loop's context; the state (the lag output) starts at ``ctx.u0``.
+
+        Returns
+        -------
+        Kernel or str
+            The kernel, or why there is none (a time constant that does not fit).
+        """
+        from rotorlab.sim.kernels import Kernel
+
+        m = ctx.u0.shape[1]
+        if _per_input(self.time_constant, m) is None:
+            return _mismatch("FirstOrderLag", "time_constant", self.time_constant, m)
+        h = _dt(ctx.dt)
+        tc = np.asarray(self.time_constant)
+        a = np.exp(-h / tc)
+        coeffs = (a, 1.0 - a, tc / h, -np.expm1(-h / tc))
+        data = (*(_per_input(c, m) for c in coeffs), _LAG_OUTPUTS.index(self.output))
+        return Kernel(
+            functions={"apply": "rotorlab.sim.part_kernels:first_order_lag_apply"},
+            data=data,
+            state=np.array(ctx.u0, dtype=float),
+            label="FirstOrderLag",
+        )
+
 
 @dataclass(frozen=True, eq=False)
 class InputOffset:
@@ -332,6 +499,25 @@ class InputOffset:
     def apply(self, state: None, u_cmd: np.ndarray, dt: float) -> tuple[np.ndarray, None]:
         """``u_cmd + offset``."""
         return np.asarray(u_cmd, dtype=float) + self.offset, None
+
+    def compiled_kernel(self, ctx: Any) -> Any:
+        """The compiled offset (:func:`rotorlab.sim.part_kernels.input_offset_apply`).
+
+        Parameters
+        ----------
+        ctx : KernelContext
+            The bound loop's context.
+
+        Returns
+        -------
+        Kernel or str
+            The kernel (no state), or why there is none (an offset that does not fit).
+        """
+        m = ctx.u0.shape[1]
+        offset = _per_input(self.offset, m)
+        if offset is None:
+            return _mismatch("InputOffset", "offset", self.offset, m)
+        return _stateless(ctx, "input_offset_apply", (offset,), "InputOffset")
 
 
 @dataclass(frozen=True, eq=False, init=False)
@@ -369,3 +555,48 @@ class ActuatorChain:
             u, s2 = stage.apply(s, u, dt)
             new.append(s2)
         return u, tuple(new)
+
+    def compiled_kernel(self, ctx: Any) -> Any:
+        """The stages' kernels composed in order (a generated ``def {name}`` template).
+
+        Parameters
+        ----------
+        ctx : KernelContext
+            The bound loop's context (every stage starts from ``ctx.u0``).
+
+        Returns
+        -------
+        Kernel or str
+            The composition (children the stages; state the stages' states side by
+            side), or why there is none (the first stage without a kernel).
+        """
+        from rotorlab.sim.kernels import Kernel, kernel_of
+
+        kids = []
+        for i, stage in enumerate(self.stages):
+            k = kernel_of(stage, ctx, f"stage {i}")
+            if isinstance(k, str):
+                return k
+            if "apply" not in k.functions:
+                return f"stage {i} ({type(stage).__name__}) has no compiled apply"
+            kids.append(k)
+        lines = [
+            "def {name}(p, S, U, OUT, dt):",
+            "    N = U.shape[0]",
+            "    m = U.shape[1]",
+        ]
+        start, cur = 0, "U"
+        for i, k in enumerate(kids):
+            stop = start + k.n_state
+            out = "OUT" if i == len(kids) - 1 else f"T{i}"
+            if out != "OUT":
+                lines.append(f"    {out} = np.empty((N, m))")
+            lines.append(f"    {{c{i}.apply}}(p[{i + 1}], S[:, {start}:{stop}], {cur}, {out}, dt)")
+            start, cur = stop, out
+        return Kernel(
+            functions={"apply": "\n".join(lines)},
+            data=(len(kids),),
+            state=np.concatenate([k.state for k in kids], axis=1),
+            children=tuple(kids),
+            label="ActuatorChain",
+        )

@@ -4,9 +4,9 @@
 :class:`BoundLoop`: the parts, the validated initial values, the law period and the
 number of periods, the index maps of the sensors and disturbances, the sensors' sample
 ratios, the input bounds, the signal names of the result and, when the compiled loop of
-:mod:`rotorlab.sim._fast` applies, its plan. Every error a loop can raise because of
+:mod:`rotorlab.sim.compiled` applies, its plan. Every error a loop can raise because of
 its arguments is raised here, with the fix in the message; running a bound loop
-(:func:`rotorlab.sim.loop.run_numpy`, :func:`rotorlab.sim._fast.run_compiled`) only
+(:func:`rotorlab.sim.loop.run_numpy`, :func:`rotorlab.sim.compiled.run_compiled`) only
 runs it. The per-period order both runs follow is the loop contract in the module
 docstring of :mod:`rotorlab.sim.loop`.
 
@@ -45,7 +45,7 @@ from rotorlab.sim.reference import ConstantReference
 from rotorlab.sim.stop import NonFinite
 
 if TYPE_CHECKING:
-    from rotorlab.sim._fast import CompiledPlan
+    from rotorlab.sim.compiled import CompiledPlan
 
 __all__ = ["BoundLoop", "SignalNames", "bind"]
 
@@ -244,7 +244,7 @@ def bind(
     BoundLoop
         Run it with :func:`rotorlab.sim.run` (the backend chosen here),
         :func:`rotorlab.sim.run_numpy` or, when ``compiled`` is set,
-        :func:`rotorlab.sim._fast.run_compiled`.
+        :func:`rotorlab.sim.compiled.run_compiled`.
 
     Raises
     ------
@@ -334,13 +334,22 @@ def _choose_backend(bound: BoundLoop) -> BoundLoop:
     fast = bound.fast
     if fast is False:
         return bound
-    from rotorlab.sim import _fast
+    from rotorlab.sim import compiled
 
-    plan = _fast.compiled_plan(bound)
+    plan = compiled.compiled_plan(bound)
     if isinstance(plan, str):
         if fast:
             raise InvalidOptionError(f"fast=True but {plan}; use fast=None (automatic).")
         return replace(bound, compiled_note=plan)
+    if fast is None and not plan.built:
+        est = compiled.numpy_estimate_s(bound)
+        if est < compiled.COMPILE_WORTH_S:
+            note = (
+                f"the compiled loop is not built yet and this run is short (about {est:.2g} s "
+                f"in NumPy, less than compiling it): fast=True compiles it once, later runs "
+                "load it"
+            )
+            return replace(bound, compiled_note=note)
     return replace(bound, compiled=plan)
 
 

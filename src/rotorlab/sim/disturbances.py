@@ -55,6 +55,20 @@ __all__ = [
 ]
 
 
+def constant_kernel(values: np.ndarray, n_runs: int, label: str) -> Any:
+    """The kernel of a constant disturbance: ``values`` (c,) or one row per run (N, c)."""
+    from rotorlab.sim.kernels import Kernel, readonly
+
+    v = np.asarray(values, dtype=float)
+    rows = np.broadcast_to(v, (n_runs, v.shape[-1]))
+    return Kernel(
+        functions={"sample": "rotorlab.sim.part_kernels:constant_sample"},
+        data=(readonly(rows),),
+        state=np.zeros((n_runs, 0)),
+        label=label,
+    )
+
+
 def _channels(cls: str, channels: Sequence[str] | str) -> tuple[str, ...]:
     if isinstance(channels, str):
         channels = (channels,)
@@ -73,6 +87,18 @@ def _finite(cls: str, name: str, value: ArrayLike) -> np.ndarray:
 
 def _out(value: np.ndarray, batch_shape: tuple[int, ...]) -> np.ndarray:
     return np.broadcast_to(value, (*batch_shape, value.shape[-1])).copy()
+
+
+def _time_kernel(ctx: Any, fn: str, data: tuple[Any, ...], label: str) -> Any:
+    """The kernel of a deterministic function of time: ``sample`` (module:attribute)."""
+    from rotorlab.sim.kernels import Kernel
+
+    return Kernel(
+        functions={"sample": f"rotorlab.sim.part_kernels:{fn}"},
+        data=data,
+        state=np.zeros((ctx.n_runs, 0)),
+        label=label,
+    )
 
 
 @dataclass(frozen=True, eq=False)
@@ -111,6 +137,10 @@ class ConstantDisturbance:
     def sample(self, state: Any, t: float, x: np.ndarray) -> tuple[np.ndarray, Any]:
         """``value`` for every batch element."""
         return _out(np.asarray(self.value), state), state
+
+    def compiled_kernel(self, ctx: Any) -> Any:
+        """The compiled disturbance (:func:`rotorlab.sim.part_kernels.constant_sample`)."""
+        return constant_kernel(np.asarray(self.value), ctx.n_runs, "ConstantDisturbance")
 
 
 @dataclass(frozen=True, eq=False)
@@ -190,6 +220,30 @@ class StepDisturbance:
         """:meth:`value_at` ``(t)`` for every batch element."""
         return _out(self.value_at(t), state), state
 
+    def compiled_kernel(self, ctx: Any) -> Any:
+        """The compiled steps (:func:`rotorlab.sim.part_kernels.step_sample`), as :meth:`value_at`.
+
+        Parameters
+        ----------
+        ctx : KernelContext
+            The bound loop's context.
+
+        Returns
+        -------
+        Kernel
+            Data ``(times, values as (1, c) or the (steps, c) table, table)``, no state.
+        """
+        from rotorlab.sim.kernels import readonly
+
+        values = np.asarray(self.values)
+        table = values.ndim == 2
+        data = (
+            readonly(self.times),
+            readonly(values if table else values[None, :]),
+            bool(table),
+        )
+        return _time_kernel(ctx, "step_sample", data, "StepDisturbance")
+
 
 def steps_003(magnitude: float = 0.1) -> StepDisturbance:
     """003's disturbance test: ``A_x = 0.1`` from 2 s, ``A_y`` from 4 s, ``A_z`` from 6 s.
@@ -244,6 +298,22 @@ class PayloadChange:
         """``mass_kg`` from ``at_time`` on (1e-9 s tolerance), 0 before."""
         m = self.mass_kg if t >= self.at_time - 1e-9 else 0.0
         return np.full((*state, 1), m), state
+
+    def compiled_kernel(self, ctx: Any) -> Any:
+        """The compiled payload step (:func:`rotorlab.sim.part_kernels.payload_sample`).
+
+        Parameters
+        ----------
+        ctx : KernelContext
+            The bound loop's context.
+
+        Returns
+        -------
+        Kernel
+            Data ``(mass_kg, at_time)``, no state.
+        """
+        data = (float(self.mass_kg), float(self.at_time))
+        return _time_kernel(ctx, "payload_sample", data, "PayloadChange")
 
 
 @dataclass(frozen=True, eq=False)
@@ -311,6 +381,24 @@ class PulseDisturbance:
     def sample(self, state: Any, t: float, x: np.ndarray) -> tuple[np.ndarray, Any]:
         """:meth:`value_at` ``(t)`` for every batch element."""
         return _out(self.value_at(t), state), state
+
+    def compiled_kernel(self, ctx: Any) -> Any:
+        """The compiled pulses (:func:`rotorlab.sim.part_kernels.pulse_sample`): :meth:`value_at`.
+
+        Parameters
+        ----------
+        ctx : KernelContext
+            The bound loop's context.
+
+        Returns
+        -------
+        Kernel
+            Data ``(start, duration, amplitude)``, no state.
+        """
+        from rotorlab.sim.kernels import readonly
+
+        data = (readonly(self.start), float(self.duration), readonly(self.amplitude))
+        return _time_kernel(ctx, "pulse_sample", data, "PulseDisturbance")
 
 
 def push_002(

@@ -109,6 +109,12 @@ class RK4(Integrator):
             return Advance(x, state, "the state became non-finite")
         return Advance(x, state, None)
 
+    def compiled_kernel(self, ctx: Any, model: Any) -> Any:
+        """The compiled integrator (:mod:`rotorlab.sim.kernels`): ``advance(p, x, u, d, W)``
+        advances one state in place over a law period with the model kernel's ``rhs``
+        (the expressions of :meth:`advance`, element by element)."""
+        return _fixed_step_kernel(self, ctx, model, _RK4_TEMPLATE, "rk4")
+
 
 @dataclass(frozen=True)
 class Euler(Integrator):
@@ -128,6 +134,101 @@ class Euler(Integrator):
         if _nonfinite(x):
             return Advance(x, state, "the state became non-finite")
         return Advance(x, state, None)
+
+    def compiled_kernel(self, ctx: Any, model: Any) -> Any:
+        """The compiled integrator, as :meth:`RK4.compiled_kernel` (one Euler step per substep)."""
+        return _fixed_step_kernel(self, ctx, model, _EULER_TEMPLATE, "euler")
+
+
+# The compiled fixed-step integrators: p = ((h, nsub), model data); W (5, n) work rows.
+_RK4_TEMPLATE = """
+def {name}(p, x, u, d, W):
+    h = p[0][0]
+    nsub = int(p[0][1])
+    pm = p[1]
+    n = x.shape[0]
+    k1 = W[0]
+    k2 = W[1]
+    k3 = W[2]
+    k4 = W[3]
+    xt = W[4]
+    h2 = 0.5 * h
+    h6 = h / 6.0
+    for _ in range(nsub):
+        {c0.rhs}(pm, x, u, d, k1)
+        for i in range(n):
+            xt[i] = x[i] + h2 * k1[i]
+        {c0.rhs}(pm, xt, u, d, k2)
+        for i in range(n):
+            xt[i] = x[i] + h2 * k2[i]
+        {c0.rhs}(pm, xt, u, d, k3)
+        for i in range(n):
+            xt[i] = x[i] + h * k3[i]
+        {c0.rhs}(pm, xt, u, d, k4)
+        for i in range(n):
+            x[i] = x[i] + h6 * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i])
+"""
+
+_EULER_TEMPLATE = """
+def {name}(p, x, u, d, W):
+    h = p[0][0]
+    nsub = int(p[0][1])
+    pm = p[1]
+    n = x.shape[0]
+    k1 = W[0]
+    for _ in range(nsub):
+        {c0.rhs}(pm, x, u, d, k1)
+        for i in range(n):
+            x[i] = x[i] + h * k1[i]
+"""
+
+
+def _tuple_template(n: int, rk4: bool) -> str:
+    """The fixed-step template on a state held as an ``n``-tuple (``derivatives`` of the
+    model kernel takes and returns tuples), element by element the expressions above."""
+    xs = ", ".join(f"x[{i}]" for i in range(n))
+
+    def comb(expr: str) -> str:
+        return "(" + ", ".join(expr.format(i=i) for i in range(n)) + ",)"
+
+    lines = [
+        "def {{name}}(p, x, u, d, W):",
+        "    h = p[0][0]",
+        "    nsub = int(p[0][1])",
+        "    pm = p[1][0]",
+        "    h2 = 0.5 * h",
+        "    h6 = h / 6.0",
+        f"    xs = ({xs},)",
+        "    for _ in range(nsub):",
+        "        k1 = {{c0.derivatives}}(xs, u, d, pm)",
+    ]
+    if rk4:
+        lines += [
+            "        k2 = {{c0.derivatives}}(" + comb("xs[{i}] + h2 * k1[{i}]") + ", u, d, pm)",
+            "        k3 = {{c0.derivatives}}(" + comb("xs[{i}] + h2 * k2[{i}]") + ", u, d, pm)",
+            "        k4 = {{c0.derivatives}}(" + comb("xs[{i}] + h * k3[{i}]") + ", u, d, pm)",
+            "        xs = "
+            + comb("xs[{i}] + h6 * (k1[{i}] + 2.0 * (k2[{i}] + k3[{i}]) + k4[{i}])"),
+        ]
+    else:
+        lines.append("        xs = " + comb("xs[{i}] + h * k1[{i}]"))
+    lines += [f"    for i in range({n}):", "        x[i] = xs[i]"]
+    return "\n".join(lines).replace("{{", "{").replace("}}", "}")
+
+
+def _fixed_step_kernel(integ: Any, ctx: Any, model: Any, template: str, label: str) -> Any:
+    from rotorlab.sim.kernels import Kernel
+
+    n = substeps(ctx.dt, integ.dt)
+    if "derivatives" in model.functions:
+        template = _tuple_template(int(ctx.x0.shape[1]), label == "rk4")
+    return Kernel(
+        functions={"advance": template},
+        data=(ctx.dt / n, float(n)),
+        state=np.zeros((ctx.n_runs, 0)),
+        children=(model,),
+        label=label,
+    )
 
 
 # Dormand-Prince 5(4) tableau (Dormand & Prince 1980; Hairer, Norsett, Wanner I, table 5.2)

@@ -27,7 +27,7 @@ integrators; the adaptive one controls the worst element of the batch).
 ``simulate`` is two parts: :func:`~rotorlab.sim.bind` validates the parts and resolves
 their names once into a :class:`~rotorlab.sim.BoundLoop` (and, when every part is one
 the compiled loop supports, its plan), then :func:`run` runs it: :func:`run_numpy` here,
-or :func:`rotorlab.sim._fast.run_compiled`, both in the order above. The parts follow
+or :func:`rotorlab.sim.compiled.run_compiled`, both in the order above. The parts follow
 the protocols of :mod:`rotorlab.sim.protocols`.
 """
 
@@ -75,6 +75,18 @@ class FullStateOutput:
     @property
     def input_bounds(self) -> tuple[np.ndarray, np.ndarray]:
         return self.model.input_bounds  # type: ignore[no-any-return]
+
+    def compiled_kernel(self, ctx: Any) -> Any:
+        """The wrapped model's kernel with ``h`` the state itself."""
+        from dataclasses import replace
+
+        from rotorlab.sim.kernels import kernel_of
+
+        inner = kernel_of(self.model, ctx, "model")
+        if isinstance(inner, str):
+            return inner
+        functions = {**inner.functions, "h": "rotorlab.models.kernels:full_state"}
+        return replace(inner, functions=functions, label=f"FullStateOutput({inner.label})")
 
     def h(self, x: ArrayLike, u: ArrayLike, p: Any = None) -> np.ndarray:
         """The state itself (a copy), shape (..., n)."""
@@ -138,8 +150,11 @@ def simulate(
     record_every : int
         Record every ``record_every``-th law sample (the first one always).
     fast : bool, optional
-        None (default): use the compiled loop of :mod:`rotorlab.sim._fast` when every
-        part is one it supports (same trajectory to round-off), else the NumPy loop;
+        None (default): use the compiled loop of :mod:`rotorlab.sim.compiled` when every
+        part has a compiled kernel (same trajectory to round-off) and either the loop is
+        already compiled (this process or the disk cache) or the NumPy loop would take
+        longer than compiling it (``COMPILE_WORTH_S``); else the NumPy loop
+        (``SimResult.backend`` says which ran, ``backend_note`` why not compiled);
         False: always the NumPy loop; True: the compiled loop or an error saying why not.
 
     Returns
@@ -185,9 +200,9 @@ def run(bound: BoundLoop, rng: np.random.Generator | None = None) -> SimResult:
         :func:`run_numpy` (the same trajectory to round-off).
     """
     if bound.compiled is not None:
-        from rotorlab.sim import _fast
+        from rotorlab.sim import compiled
 
-        return _fast.run_compiled(bound, rng)
+        return compiled.run_compiled(bound, rng)
     return run_numpy(bound, rng)
 
 
@@ -307,8 +322,9 @@ class _NumpyLoop:
         y_true = b.model.h(x, self.u_prev)  # 2. true outputs with the previous input
         y = self._measure(k, t, y_true)  # 3. sensors
         r, self.rstate, revents = b.reference.step(self.rstate, t, x)  # 4. reference
-        if revents:
-            self.ends.events.extend(revents)
+        if revents:  # the events of runs still going (an ended run's reference is moot)
+            alive = self.ends.alive
+            self.ends.events.extend(e for e in revents if e.run is None or alive[e.run])
         est = b.law.estimate_of(self.lstate) if b.has_estimate else None  # 5. law
         u_cmd, self.lstate = b.law.step(self.lstate, y, r)
         if np.shape(u_cmd)[-1:] != self.u_prev.shape[-1:]:

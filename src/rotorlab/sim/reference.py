@@ -67,6 +67,17 @@ class ConstantReference:
     def step(self, state: None, t: float, x: np.ndarray) -> tuple[np.ndarray, None, list[Event]]:
         return self.value, None, []  # type: ignore[return-value]
 
+    def compiled_kernel(self, ctx: Any) -> Any:
+        """The compiled reference (:func:`rotorlab.sim.part_kernels.constant_reference_step`)."""
+        from rotorlab.sim.kernels import Kernel, readonly
+
+        return Kernel(
+            functions={"step": "rotorlab.sim.part_kernels:constant_reference_step"},
+            data=(readonly(self.value),),
+            state=np.zeros((ctx.n_runs, 0)),
+            label="ConstantReference",
+        )
+
 
 def ZeroReference(size: int) -> ConstantReference:
     """``r = 0`` with ``size`` channels (the default reference of :func:`simulate`)."""
@@ -109,6 +120,21 @@ class FunctionReference:
                 f"({self.size},) as declared by size."
             )
         return r, None, []
+
+    def compiled_kernel(self, ctx: Any) -> Any:
+        """The compiled form of ``fn`` when it has one (``fn.compiled_kernel(ctx)``, e.g. a
+        :class:`KeyframeProfile`); a plain Python function has none."""
+        make = getattr(self.fn, "compiled_kernel", None)
+        if make is None:
+            return f"its function {_name(self.fn)} is Python code"
+        size = getattr(self.fn, "size", self.size)
+        if size != self.size:
+            return f"its function has {size} channels, not {self.size}"
+        return make(ctx)
+
+
+def _name(fn: Any) -> str:
+    return str(getattr(fn, "__qualname__", None) or type(fn).__name__)
 
 
 @dataclass(frozen=True, eq=False)
@@ -173,8 +199,28 @@ class StepReference:
         i = int(np.searchsorted(self.times, t, side="right"))  # type: ignore[arg-type]
         events: list[Event] = []
         if state is not None and i != state:
-            events.append(Event(t, "reference step", f"reference -> {self._table[i].tolist()}"))
+            events.append(self._event(t, i))
         return self._table[i], i, events
+
+    def _event(self, t: float, i: int) -> Event:
+        return Event(t, "reference step", f"reference -> {self._table[i].tolist()}")
+
+    def compiled_kernel(self, ctx: Any) -> Any:
+        """The compiled reference (:func:`rotorlab.sim.reference_kernels.step_reference_step`).
+
+        Its events are the NumPy reference's: one per switch, without a run (for a batch
+        too; in a batch whose first run has ended, the compiled loop drops the events of
+        later switches, which the NumPy loop keeps).
+        """
+        from rotorlab.sim.kernels import Kernel, readonly
+
+        return Kernel(
+            functions={"step": "rotorlab.sim.reference_kernels:step_reference_step"},
+            data=(readonly(self.times), readonly(self._table)),
+            state=np.full((ctx.n_runs, 1), -1.0),
+            label="StepReference",
+            info={"event": lambda code, t, run: self._event(t, int(code))},
+        )
 
 
 @dataclass(frozen=True, eq=False)
@@ -257,5 +303,25 @@ class KeyframeProfile:
         return out
 
     def reference(self) -> FunctionReference:
-        """As a :class:`rotorlab.sim.FunctionReference` for :func:`rotorlab.sim.simulate`."""
+        """As a :class:`rotorlab.sim.FunctionReference` for :func:`rotorlab.sim.simulate`
+        (``fn`` is the profile itself, so the compiled loop uses :meth:`compiled_kernel`)."""
         return FunctionReference(self, self.size)
+
+    def compiled_kernel(self, ctx: Any) -> Any:
+        """The compiled reference of :meth:`__call__`
+        (:func:`rotorlab.sim.reference_kernels.keyframe_reference_step`)."""
+        from rotorlab.sim.kernels import Kernel, readonly
+
+        C = self.size
+        L = max([tt.size for tt in self._t], default=1)
+        T, B, A = np.zeros((C, L)), np.zeros((C, L)), np.zeros((C, L))
+        for c in range(C):
+            n = self._t[c].size
+            T[c, :n], B[c, :n], A[c, :n] = self._t[c], self._before[c], self._after[c]
+        lens = [tt.size for tt in self._t]
+        return Kernel(
+            functions={"step": "rotorlab.sim.reference_kernels:keyframe_reference_step"},
+            data=(readonly(T), readonly(B), readonly(A), readonly(lens, np.int64)),
+            state=np.zeros((ctx.n_runs, 0)),
+            label="KeyframeProfile",
+        )

@@ -7,7 +7,10 @@ A :class:`SimResult` holds, at the recorded law samples ``t_k`` (shape ``(K,)``)
   actuators and the model's input bounds), ``d`` disturbance channels, and ``estimates``
   (the law's state estimate ``x̂[k|k-1]`` before its step at ``t_k``, or None);
 - ``events`` (``Event(t, kind, detail, run)``) and the ``outcome`` (``Outcome(status,
-  reason, t)`` with status ``"completed"``, ``"diverged"`` or ``"stopped"``).
+  reason, t)`` with status ``"completed"``, ``"diverged"`` or ``"stopped"``);
+- ``backend``: which loop ran it, ``"compiled"`` (:mod:`rotorlab.sim.compiled`) or
+  ``"numpy"`` (:func:`rotorlab.sim.run_numpy`); ``backend_note`` says why a run that
+  could have been compiled was not (the first part without a compiled kernel).
 
 A batch of N runs stores arrays of shape ``(K, N, ·)``; the samples after a run stopped
 are NaN, ``outcomes`` has one entry per run and :meth:`SimResult.run` extracts one run as
@@ -131,6 +134,8 @@ class SimResult:
     outcome: Outcome
     outcomes: tuple[Outcome, ...] = ()
     lengths: tuple[int, ...] = ()
+    backend: str = "numpy"
+    backend_note: str = ""
     _batch: bool = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
@@ -250,6 +255,8 @@ class SimResult:
             units=self.units,
             events=events,
             outcome=self.outcomes[i],
+            backend=self.backend,
+            backend_note=self.backend_note,
         )
 
     # ------------------------------------------------------------ export

@@ -49,7 +49,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -279,7 +279,8 @@ class Sensor:
     @property
     def is_white_noise_only(self) -> bool:
         """True if the only corruption is white noise: no bias, random walk, outliers,
-        dropout, quantization or delay (the sensors the compiled simulator runs)."""
+        dropout, quantization or delay (the compiled kernel, :meth:`compiled_kernel`,
+        covers every corruption, not only these)."""
         has_bias, has_walk, _, has_outliers, has_dropout = self._active
         return not (
             has_bias
@@ -336,6 +337,66 @@ class Sensor:
             buffer=(),
             last=None,
             dropped=np.zeros(shape, dtype=bool),
+        )
+
+    def compiled_kernel(self, ctx: Any, generators: Any = None) -> Any:
+        """The compiled sensor (:func:`rotorlab.sim.part_kernels.sensor_measure`).
+
+        Every corruption of :meth:`measure` in its order (bias, random walk, white noise,
+        outliers, quantization, delay, dropout), drawing the same numbers from the same
+        generator.
+
+        Parameters
+        ----------
+        ctx : KernelContext
+            The bound loop's context (rows, the loop's generator).
+        generators : numba.typed.List, optional
+            One generator per run (per-run sensors of a campaign: row ``i`` draws from
+            ``generators[i]`` as ``measure`` of run ``i`` alone would); default the loop's
+            generator for the whole batch.
+
+        Returns
+        -------
+        Kernel
+            Data the sensor's parameters and flags; state ``(N, 2k + 2 + (delay + 1) k)``:
+            the random-walk bias, the latest sample time, the number of samples, the
+            latest output and the delay's ring buffer (see ``sensor_measure``).
+        """
+        from rotorlab.sim.kernels import Kernel, readonly
+
+        rngs = ctx.rngs() if generators is None else generators
+        k = len(self.outputs)
+        has_bias, has_walk, has_noise, has_outliers, has_dropout = self._active
+
+        def per_output(a: Any, default: float) -> np.ndarray:
+            return readonly(np.broadcast_to(default if a is None else np.asarray(a), (k,)))
+
+        values = self.outlier_values
+        data = (
+            per_output(self.bias, 0.0),
+            bool(has_bias),
+            per_output(self.bias_random_walk, 0.0),
+            bool(has_walk),
+            per_output(self._std, 0.0),
+            bool(has_noise),
+            per_output(self.outlier_probability, 0.0),
+            bool(has_outliers),
+            readonly(np.zeros(1) if values is None else values),
+            values is not None,
+            per_output(self.outlier_magnitude, 0.0),
+            per_output(self.quantization, 1.0),
+            self.quantization is not None,
+            per_output(self.dropout_probability, 0.0),
+            bool(has_dropout),
+            int(self.delay_samples),
+            rngs,
+        )
+        ns = 2 * k + 2 + (self.delay_samples + 1) * k
+        return Kernel(
+            functions={"measure": "rotorlab.sim.part_kernels:sensor_measure"},
+            data=data,
+            state=np.zeros((ctx.n_runs, ns)),
+            label="Sensor",
         )
 
     def measure(

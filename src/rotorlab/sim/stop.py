@@ -128,6 +128,17 @@ class StateBounds(StopCondition):
         hi.setflags(write=False)
         return idx, lo, hi
 
+    def compiled_kernel(self, ctx: Any) -> Any:
+        """The compiled check (:func:`rotorlab.sim.part_kernels.bounds_check`)."""
+        from rotorlab.sim.kernels import Kernel
+
+        return Kernel(
+            functions={"check": "rotorlab.sim.part_kernels:bounds_check"},
+            data=self.index_form(),
+            state=np.zeros((ctx.n_runs, 0)),
+            label="StateBounds",
+        )
+
     def check(self, t: float, x: np.ndarray, u: np.ndarray) -> np.ndarray:
         v = x[..., list(self._idx)]
         return np.asarray(((v < self._lo) | (v > self._hi)).any(axis=-1))
