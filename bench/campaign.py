@@ -5,7 +5,7 @@ under a 12-state discrete LQR (``Q = I``, ``R = I``, ZOH at 100 Hz) about hover,
 1 kHz (10 substeps per law period), 10 s of flight, every law sample recorded; run ``k``
 starts from hover offset by its own random position (±0.5 m) and attitude (±0.1 rad) and
 carries a random payload (mass ±20 %, through the ``m_payload`` disturbance channel).
-``simulate_batch`` runs the 1,000 runs in one compiled call (``rotorlab.sim._fast``).
+``simulate_batch`` runs the 1,000 runs in one compiled call (``rotorlab.sim.compiled``).
 
 Rows (times in µs per plant RK4 step, i.e. per run and 1 ms substep; medians of
 ``REPEATS`` measurements, each after a warm-up that loads numba's cache):
@@ -149,13 +149,16 @@ def worker_cpu() -> float:
     return time.process_time()
 
 
+def warm() -> None:
+    """Load the compiled loop (compiled in the main process, so from the disk cache)."""
+    batch(2, fast=True)
+
+
 def main() -> None:
     from dask.distributed import Client, LocalCluster
 
-    from rotorlab.sim._fast import warm_up
-
     where = machine()
-    warm_up()
+    warm()  # compile the loop (or load it from the disk cache) once
     # peer: compiled single runs, one at a time
     simulate_run(PLANT, LAW, k=0, sample=sample, root_seed=0, **OPTS)
     peer = [
@@ -191,7 +194,7 @@ def main() -> None:
     client = Client(cluster)
     camps = []
     try:
-        client.run(warm_up)
+        client.run(warm)
         with tempfile.TemporaryDirectory() as tmp:
             for rep in range(REPEATS):
                 camp = Campaign(
