@@ -8,8 +8,8 @@ stops), measured in the same run:
 - one run: simulated seconds per wall second, compiled and NumPy (``fast=False``);
 - a batch of ``BATCH`` runs (``simulate_batch``, the runs a campaign chunk simulates, one
   core): plant RK4 steps per second, compiled, beside the NumPy loop's on a smaller
-  batch (``NUMPY_BATCH`` runs: it is that slow) and the first-call compile (or cache-load)
-  time of the loop.
+  batch (``NUMPY_BATCH`` runs: it is that slow), and ``first_call_s``: compiling the
+  loop (a fresh loop cache; the kernels it calls are already cached).
 
 The peer of the reference quadrotor loop against python-control is bench/sim.py.
 Rows are µs per simulated second of one run (median of repeats). Writes
@@ -24,16 +24,21 @@ from __future__ import annotations
 import json
 import os
 import statistics
+import tempfile
 import time
 from pathlib import Path
 from typing import Any
 
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+# a fresh loop cache: the first call of each scenario measures compiling its loop (the
+# kernels it calls are cached beside rotorlab's sources, as after any earlier run)
+os.environ.setdefault("ROTORLAB_CACHE_DIR", tempfile.mkdtemp(prefix="rotorlab-bench-"))
 
 import numpy as np
 
 from _common import machine
 from rotorlab.campaign import simulate_batch
+from rotorlab.errors import InvalidOptionError
 from rotorlab.scenarios.registry import (
     CapabilityError,
     campaign_plan,
@@ -49,8 +54,10 @@ NUMPY_BATCH = 20
 
 
 def _batch(sc: Any, plan: Any, n: int, fast: bool | None, t_final: float) -> float:
+    """Wall seconds per simulated second of a batch of ``n`` runs (simulated: each run
+    until it ends, e.g. the course finished)."""
     t0 = time.perf_counter()
-    simulate_batch(
+    b = simulate_batch(
         sc.model,
         sc.law,
         n_runs=n,
@@ -66,7 +73,9 @@ def _batch(sc: Any, plan: Any, n: int, fast: bool | None, t_final: float) -> flo
         record_every=max(1, sc.record_every),
         fast=fast,
     )
-    return time.perf_counter() - t0
+    wall = time.perf_counter() - t0
+    simulated = sum(o.t for o in b.result.outcomes) or t_final * n
+    return wall / simulated
 
 
 def _rk4_steps(sc: Any, t_final: float) -> float:
@@ -92,22 +101,25 @@ def measure(name: str) -> dict[str, Any] | None:
         "reference": sc.reference,
         "stop": sc.stop,
     }
-    bound = bind(sc.model, sc.law, x0=x0, u0=spec.u0, rng=np.random.default_rng(0), **kw)
-    backend = "compiled" if bound.compiled is not None else "numpy"
+    try:
+        bind(sc.model, sc.law, x0=x0, u0=spec.u0, rng=np.random.default_rng(0), fast=True, **kw)
+        backend, note, fast = "compiled", "", True
+    except InvalidOptionError as e:
+        backend, note, fast = "numpy", str(e), False
     t_short = min(sc.t_final, 2.0)
     t0 = time.perf_counter()
-    _batch(sc, plan, 2, None, sc.dt_law * 2)  # first call: compile or load the cache
+    _batch(sc, plan, 2, fast, sc.dt_law * 2)  # first call: compile the loop (kernels cached)
     first = time.perf_counter() - t0
-    row: dict[str, Any] = {"backend": backend, "note": bound.compiled_note, "first_call_s": first}
-    fast_t = [_batch(sc, plan, 1, None, sc.t_final) for _ in range(3)]
+    row: dict[str, Any] = {"backend": backend, "note": note, "first_call_s": first}
+    fast_t = [_batch(sc, plan, 1, fast, sc.t_final) for _ in range(3)]
     slow_t = [_batch(sc, plan, 1, False, t_short) for _ in range(2)]
-    row["single_sim_s_per_s"] = sc.t_final / statistics.median(fast_t)
-    row["numpy_single_sim_s_per_s"] = t_short / statistics.median(slow_t)
+    row["single_sim_s_per_s"] = 1.0 / statistics.median(fast_t)
+    row["numpy_single_sim_s_per_s"] = 1.0 / statistics.median(slow_t)
     tb = min(sc.t_final, 2.0)
-    wall = _batch(sc, plan, BATCH, None, tb) if backend == "compiled" else float("nan")
-    row["batch_rk4_steps_per_s"] = BATCH * _rk4_steps(sc, tb) / wall
-    wn = _batch(sc, plan, NUMPY_BATCH, False, min(tb, 0.5))
-    row["numpy_batch_rk4_steps_per_s"] = NUMPY_BATCH * _rk4_steps(sc, min(tb, 0.5)) / wn
+    per = _batch(sc, plan, BATCH, True, tb) if backend == "compiled" else float("nan")
+    row["batch_rk4_steps_per_s"] = _rk4_steps(sc, 1.0) / per
+    pn = _batch(sc, plan, NUMPY_BATCH, False, min(tb, 0.5))
+    row["numpy_batch_rk4_steps_per_s"] = _rk4_steps(sc, 1.0) / pn
     return row
 
 
