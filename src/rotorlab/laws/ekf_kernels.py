@@ -69,14 +69,12 @@ def _all_finite(A):  # type: ignore[no-untyped-def]
 def _gain(S, PHt):  # type: ignore[no-untyped-def]
     """``K = solve(S, PHt^T)^T`` (C-contiguous); NaN where LAPACK would refuse (a
     non-finite or singular S: numba's solve raises, the filter ends the run instead)."""
-    K = np.full(PHt.shape, np.nan)
     if not (_all_finite(S) and _all_finite(PHt)):
-        return K
+        return np.full(PHt.shape, np.nan)
     try:
-        K = np.ascontiguousarray(np.linalg.solve(S, np.ascontiguousarray(PHt.T)).T)
-    except Exception:
-        pass
-    return K
+        return np.ascontiguousarray(np.linalg.solve(S, np.ascontiguousarray(PHt.T)).T)
+    except Exception:  # singular S: NaN gain, the loop ends the run as "diverged"
+        return np.full(PHt.shape, np.nan)
 
 
 # ---------------------------------------------------------------- EKF
