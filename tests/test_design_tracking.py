@@ -202,8 +202,11 @@ def test_reference_gain_equals_Nu_plus_K_Nx(seed, n, m, dt):
     if cond > 1e8:
         return  # nearly singular static gain: both answers lose most digits
     F = reference_gain(sys, K)
-    # Two different linear solves of conditioning cond(W): 1e3 * eps * cond, relative.
-    tol = 1e3 * np.finfo(float).eps * cond * max(1.0, np.linalg.norm(F))
+    # Two different linear solves of conditioning cond(W): 1e3 * eps * cond, relative to
+    # the largest term summed: Nu + K Nx cancels when K is large (hypothesis found seed
+    # 152: |K| 1270, |K Nx| 1450 against |F| 1.4, a 1e-11 difference at cond(W) = 10).
+    scale = max(1.0, np.linalg.norm(F), np.linalg.norm(K) * np.linalg.norm(g.Nx))
+    tol = 1e3 * np.finfo(float).eps * cond * scale
     np.testing.assert_allclose(F, g.Nu + K @ g.Nx, rtol=0, atol=tol)
     if dt is None:
         # 001's P = (C (B K - A)^-1 B)^-1 is the same gain for D = 0 continuous systems.

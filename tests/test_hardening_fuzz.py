@@ -425,3 +425,28 @@ def test_pid_ekf_ukf_refuse_malformed_arguments_with_a_rotorlab_error(bad):
     for make in cases:
         with pytest.raises(RotorlabError):
             make()
+
+
+def test_weights_that_would_overflow_the_riccati_pencil_are_refused():
+    """Found by the fuzzing above: Q = 1e308 everywhere (positive semidefinite) made the
+    pencil's balancing overflow (a RuntimeWarning, an error under the test settings)."""
+    from rotorlab.design import kalman
+    from rotorlab.errors import InvalidWeightError
+
+    huge = np.full((2, 2), 1e308)
+    with pytest.raises(InvalidWeightError, match="would overflow"):
+        lqr(SYS, huge, np.eye(1))
+    with pytest.raises(InvalidWeightError, match="would overflow"):
+        kalman(DSYS, huge, np.eye(1))
+
+
+def test_a_batch_of_no_runs_is_refused():
+    """Found by the fuzzing above: x0 of shape (0, n) reached the result assembly."""
+    from rotorlab.errors import DimensionError
+    from rotorlab.laws import StateFeedback
+    from rotorlab.models import WheelPendulum
+    from rotorlab.sim import simulate
+
+    with pytest.raises(DimensionError, match="a batch of no runs"):
+        simulate(WheelPendulum(), StateFeedback(np.zeros((1, 4))), x0=np.zeros((0, 4)),
+                 t_final=0.1, dt_law=0.01)  # fmt: skip

@@ -151,13 +151,27 @@ def symmetric_eig(name: str, a: np.ndarray) -> Weight:
     return Weight(s, w, v)
 
 
+#: Largest weight or covariance entry accepted: the Riccati pencil forms products of two
+#: entries, which stay finite (below 1.8e308) for entries up to 1e150.
+MAX_WEIGHT = 1e150
+
+
 def weight_matrix(name: str, value: ArrayLike, n: int, *, definite: bool, what: str) -> Weight:
     """Validate a symmetric weight / covariance of size ``n`` (see the module docstring).
 
     ``definite`` demands positive definiteness (R, Rv), else semidefiniteness (Q, Qw).
     ``what`` is a short description used in messages (e.g. "input weight").
     """
-    w = symmetric_eig(name, _as_square(name, value, n, what))
+    a = _as_square(name, value, n, what)
+    big = float(np.max(np.abs(a))) if a.size else 0.0
+    if big > MAX_WEIGHT:
+        raise InvalidWeightError(
+            f"{name} ({what}) has an entry of magnitude {big:.3g}, above {MAX_WEIGHT:.0e}: the "
+            "Riccati pencil multiplies weights together and would overflow; scale the "
+            "weights down together (LQR gains and Kalman gains depend only on the ratios "
+            "of the weights and covariances)."
+        )
+    w = symmetric_eig(name, a)
     need = "definite" if definite else "semidefinite"
     require_semidefinite(
         name, w, what=what, fix=f"use a positive {need} {what}", need=f"positive {need}"

@@ -400,6 +400,11 @@ def _state_array(name: str, value: ArrayLike, n: int, names: Sequence[str]) -> n
             f"{name} must have shape ({n},) or (N, {n}) for the {n} entries {list(names)}, got "
             f"{a.shape}."
         )
+    if a.ndim == 2 and a.shape[0] == 0:
+        raise DimensionError(
+            f"{name} has shape {a.shape}: a batch of no runs; give at least one row (one "
+            "initial state per run)."
+        )
     if not np.all(np.isfinite(a)):
         bad = np.argwhere(~np.isfinite(a))[0]
         raise NonFiniteError(
