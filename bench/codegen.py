@@ -45,6 +45,7 @@ from rotorlab.laws import (
     TiltCorrection,
 )
 from rotorlab.linear import StateSpace
+from rotorlab.scenarios.eagle import setup as eagle_setup
 
 N, M, P, Q = 12, 4, 6, 3  # plant states, inputs, measurements, tracked outputs
 OUT = Path(__file__).resolve().parent / "results" / "codegen.json"
@@ -86,6 +87,9 @@ def laws(rng: np.random.Generator) -> dict[str, object]:
         "pid4": PID(1.0, 0.5, 0.1, 0.01, Tf=0.02, u_min=-1, u_max=1, anti_windup="clamping"),
         "median5": MedianFilter(5, nchannels=1),
         "tilt": TiltCorrection(),
+        # 000's EAGLE attitude loop as the scenario flies it (issue 14): LQI with the
+        # multiplicative Kalman filter (13-entry estimate), the RC conversion and the mixer
+        "eagle_attitude": eagle_setup().law("lqi"),
     }
 
 
@@ -330,11 +334,13 @@ def main() -> None:
                         "step_ns": ns,
                     }
                 )
-                if name in ("lqg_ss", "lqg_kf") or (name == "kf12" and scalar == "double"):
+                timed = ("lqg_ss", "lqg_kf", "eagle_attitude")
+                if name in timed or (name == "kf12" and scalar == "double"):
                     label = {
                         "lqg_ss": "LQI 15 (12+3) + steady-state Kalman 12",
                         "lqg_kf": "LQI 15 (12+3) + time-varying Kalman 12 (Joseph)",
                         "kf12": "time-varying Kalman 12 alone",
+                        "eagle_attitude": "EAGLE attitude (000): RC, LQI, quaternion Kalman, mixer",
                     }[name]
                     nin, nref = (
                         (law.noutputs, law.ninputs) if name == "kf12" else (law.nin, law.nref)

@@ -179,7 +179,7 @@ def test_heli_figures_distinguish_voltages_and_measured_traces(monkeypatch, writ
     from rotorlab.report import heli_figures
 
     figs: list[Any] = []
-    monkeypatch.setattr(heli_figures, "_save", lambda fig, path, w: figs.append(fig))
+    monkeypatch.setattr(heli_figures, "save_figure", lambda fig, path, w: figs.append(fig))
     runs = {"LQR": SimResult.load(next(written["heli-observer-2"][1].glob("trajectory_3*")))}
     heli_figures._tracking(runs, Path("t.png"), [], "t")
     volts = figs[-1].axes[2]

@@ -79,7 +79,10 @@ _ESTIMATOR_HELP = (
 )
 _EQUILIBRIUM_HELP = "pendulum-lqr, -mpc, -compare: down-down, up-down, down-up or up-up"
 _TASK_HELP = "pendulum-lqr, -mpc, -compare: regulate or track"
-_DT_LAW_HELP = "heli-*: law period in s (default: the data's run.dt_law, 0.002 s)"
+_DT_LAW_HELP = (
+    "heli-*, eagle-attitude: law period in s (default: the data's run.dt_law, 0.002 s for "
+    "heli-*, 0.005 s for eagle-attitude)"
+)
 
 
 def _fail(message: str, code: int = 2) -> None:

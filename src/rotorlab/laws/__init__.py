@@ -1,6 +1,7 @@
 """Runtime laws with explicit state: ``init() -> s``, ``step(s, ...) -> (out, s')``, pure."""
 
 from rotorlab.laws.allocation import Allocated, RotorPriorityAllocation
+from rotorlab.laws.attitude import QuaternionAttitudeFeedback, QuaternionKalman
 from rotorlab.laws.base import Controller, Estimator
 from rotorlab.laws.differentiator import DifferentiatorState, EncoderDifferentiator
 from rotorlab.laws.ekf import ExtendedKalmanFilter
@@ -52,6 +53,8 @@ __all__ = [
     "OutputFeedbackState",
     "PIDState",
     "QPResult",
+    "QuaternionAttitudeFeedback",
+    "QuaternionKalman",
     "RotorPriorityAllocation",
     "ScheduledStateFeedback",
     "StateFeedback",

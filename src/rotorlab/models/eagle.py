@@ -125,7 +125,8 @@ _IXX, _IYY, _IZZ = estimate_eagle_inertia(_M, _L, _MM, _MP)
 _INERTIA_SOURCE = (
     "assumed: not printed in 000; estimated from its masses (estimate_eagle_inertia): "
     "4 motors+props (0.122 kg) as point masses at (±L/√2, ±L/√2), the remaining 1.362 kg "
-    "as a solid 0.20 x 0.20 x 0.10 m box"
+    "as a solid 0.20 x 0.20 x 0.10 m box; measure them with 000's bifilar pendulum "
+    "(rotorlab.modeling.bifilar_inertia) and set them in eagle.toml"
 )
 _GEN = "000 table: General properties of the EAGLE quadcopter"
 _PROP = "000 table: Parameters of the propellers (12x4.5 Thin Electric)"
@@ -492,6 +493,50 @@ class EagleQuadcopter(Model):
     def hover_input(self) -> FloatArray:
         """The hover voltages ``v_i = n_h / k1``."""
         return np.full(4, self.hover_voltage())
+
+    def attitude_model(self, p: Params | None = None, *, inputs: str = "torque") -> Any:
+        """000's reduced attitude model, linearized at hover (continuous StateSpace).
+
+        States ``(q1, q2, q3, wx, wy, wz, n_x, n_y, n_z)``: the quaternion's vector part
+        (``q0 = sqrt(1 - |q_v|²)`` is eliminated, 000 "Closed-loop system"), the body
+        rates and the differential motor speeds ``n_j = ¼ Σ_i s_ij n_i`` with the mixer's
+        column signs ``s_j`` (so ``n_i = n_c + Σ_j s_ij n_j``). Outputs ``(q1, q2, q3, wx,
+        wy, wz)`` (the IMU). With 000's constants (:meth:`attitude_constants`)::
+
+            q̇_v = ½ ω,   ω̇_j = k3_j n_j + k4_j ṅ_j,   ṅ_j = k2 (k1 u_j - n_j)
+
+        i.e. ``ω̇_j = (k3_j - k2 k4_j) n_j + k2 k4_j k1 u_j``. ``inputs="torque"`` gives
+        the inputs ``(u_x, u_y, u_z)`` of the mixer; ``inputs="voltage"`` the relative
+        voltages ``(v1..v4)`` themselves (``u_j = ¼ Σ_i s_ij v_i``, :meth:`unmix`), what
+        an estimator fed the applied motor commands needs. The common signal ``c`` and
+        ``n_c`` do not enter (they move the altitude, not the attitude).
+        """
+        from rotorlab.linear import StateSpace
+
+        if inputs not in ("torque", "voltage"):
+            raise ParameterError(f"inputs must be 'torque' or 'voltage', got {inputs!r}.")
+        k = self.attitude_constants(p)
+        A = np.zeros((9, 9))
+        B = np.zeros((9, 3))
+        A[0:3, 3:6] = 0.5 * np.eye(3)
+        for j in range(3):
+            A[3 + j, 6 + j] = k.k3[j] - k.k2 * k.k4[j]
+            A[6 + j, 6 + j] = -k.k2
+            B[3 + j, j] = k.k2 * k.k4[j] * k.k1
+            B[6 + j, j] = k.k2 * k.k1
+        names: tuple[str, ...] = ("u_x", "u_y", "u_z")
+        if inputs == "voltage":
+            B = B @ (0.25 * np.stack((_ROLL, _PITCH, _YAW)))
+            names = self.inputs
+        return StateSpace(
+            A,
+            B,
+            np.eye(9)[:6],
+            np.zeros((6, B.shape[1])),
+            states=("q1", "q2", "q3", "wx", "wy", "wz", "n_x", "n_y", "n_z"),
+            inputs=names,
+            outputs=("q1", "q2", "q3", "wx", "wy", "wz"),
+        )
 
     def attitude_constants(self, p: Params | None = None) -> EagleAttitudeConstants:
         """000's ``k1, k2, k3, k4`` of the linearized attitude model at hover."""

@@ -18,30 +18,15 @@ from typing import Any
 import numpy as np
 
 from rotorlab.errors import InvalidOptionError
+from rotorlab.report.pyplot import agg_pyplot, save_figure
 
 __all__ = ["write"]
 
 _STATE_LABELS = ("p", "p_dot", "e", "e_dot", "lam", "lam_dot")
 
 
-def _plt() -> Any:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
-def _save(fig: Any, path: Path, written: list[str]) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110, bbox_inches="tight")
-    _plt().close(fig)
-    written.append(str(path))
-
-
 def _pitch_steps(runs: Mapping[str, Any], path: Path, written: list[str]) -> None:
-    plt = _plt()
+    plt = agg_pyplot()
     fig, ax = plt.subplots(figsize=(7, 4))
     for i, (label, res) in enumerate(runs.items()):
         line = ax.plot(res.t, np.degrees(res.x[:, 0]), label=label)[0]
@@ -52,11 +37,11 @@ def _pitch_steps(runs: Mapping[str, Any], path: Path, written: list[str]) -> Non
     ax.set_title("PD pitch steps (001 eq. 21, table 1); dashed: reference")
     ax.legend(fontsize=7)
     ax.grid(True, alpha=0.3)
-    _save(fig, path, written)
+    save_figure(fig, path, written)
 
 
 def _travel(runs: Mapping[str, Any], path: Path, written: list[str]) -> None:
-    plt = _plt()
+    plt = agg_pyplot()
     fig, (a1, a2) = plt.subplots(2, 1, figsize=(7, 5), sharex=True)
     for label, res in runs.items():
         line = a1.plot(res.t, np.degrees(res.x[:, 5]), label=label)[0]
@@ -70,11 +55,11 @@ def _travel(runs: Mapping[str, Any], path: Path, written: list[str]) -> None:
     a1.legend(fontsize=7)
     for a in (a1, a2):
         a.grid(True, alpha=0.3)
-    _save(fig, path, written)
+    save_figure(fig, path, written)
 
 
 def _tracking(runs: Mapping[str, Any], path: Path, written: list[str], title: str) -> None:
-    plt = _plt()
+    plt = agg_pyplot()
     fig, (a1, a2, a3) = plt.subplots(3, 1, figsize=(7, 7), sharex=True)
     for label, res in runs.items():
         line = a1.plot(res.t, np.degrees(res.x[:, 0]), label=label)[0]
@@ -96,7 +81,7 @@ def _tracking(runs: Mapping[str, Any], path: Path, written: list[str], title: st
     a1.legend(fontsize=7)
     for a in (a1, a2, a3):
         a.grid(True, alpha=0.3)
-    _save(fig, path, written)
+    save_figure(fig, path, written)
 
 
 def _estimates(
@@ -106,7 +91,7 @@ def _estimates(
     all of the result's measurements), the measurement."""
     if res.estimates is None:
         return
-    plt = _plt()
+    plt = agg_pyplot()
     fig, axes = plt.subplots(3, 2, figsize=(9, 7), sharex=True)
     # state index -> measurement column, by name: only the encoders the estimator reads
     # are drawn as "measured" (heli-observer-2's (e, lam) loop has no pitch measurement)
@@ -129,11 +114,11 @@ def _estimates(
     axes[0, 0].set_title(title)
     for ax in axes[-1]:
         ax.set_xlabel("t [s]")
-    _save(fig, path, written)
+    save_figure(fig, path, written)
 
 
 def _poles(poles: Mapping[str, Any], path: Path, written: list[str]) -> None:
-    plt = _plt()
+    plt = agg_pyplot()
     fig, ax = plt.subplots(figsize=(5, 5))
     markers = "xo+sd^"
     for i, (label, p) in enumerate(poles.items()):
@@ -147,11 +132,11 @@ def _poles(poles: Mapping[str, Any], path: Path, written: list[str]) -> None:
     ax.set_aspect("equal", adjustable="datalim")
     ax.legend(fontsize=7)
     ax.grid(True, alpha=0.3)
-    _save(fig, path, written)
+    save_figure(fig, path, written)
 
 
 def _sweep(sweep: Sequence[Mapping[str, float]], path: Path, written: list[str]) -> None:
-    plt = _plt()
+    plt = agg_pyplot()
     fig, a1 = plt.subplots(figsize=(6, 4))
     s = [r["sigma"] for r in sweep]
     a1.plot(s, [r["jitter_V_s"] for r in sweep], "o-", label="V_s jitter")
@@ -165,7 +150,7 @@ def _sweep(sweep: Sequence[Mapping[str, float]], path: Path, written: list[str])
     a1.legend(loc="upper left", fontsize=7)
     a2.legend(loc="lower right", fontsize=7)
     a1.grid(True, alpha=0.3)
-    _save(fig, path, written)
+    save_figure(fig, path, written)
 
 
 def write(kind: str, outdir: Path, **data: Any) -> list[str]:

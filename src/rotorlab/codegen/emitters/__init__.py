@@ -15,11 +15,13 @@ module                 registers
 ``tracking``           TrackingIntegral
 ``output_feedback``    OutputFeedback (any registered controller, estimator, applied map)
 ``actuators``          Saturation, RotorSaturation (OutputFeedback.applied)
+``attitude``           QuaternionKalman, QuaternionAttitudeFeedback (000's quaternion loop)
 =====================  ===============================================================
 """
 
 from rotorlab.codegen.emitters import (
     actuators,
+    attitude,
     differentiator,
     ekf,
     estimators,
@@ -35,6 +37,7 @@ from rotorlab.codegen.emitters import (
 
 __all__ = [
     "actuators",
+    "attitude",
     "differentiator",
     "ekf",
     "estimators",
