@@ -79,8 +79,10 @@ def test_goals_of_the_issue(report):
 def test_filter_errors_stay_inside_their_3_sigma(report):
     rep, _ = report
     est = rep["lqi"]["estimation"]
-    # the attitude, rate and bias errors are what the linear design predicts (the motor
-    # speeds are not: the thrust is quadratic in n, the design linear, see the report)
+    # the attitude, rate and bias errors are what the linear design predicts; the motor
+    # speeds are not, after 18 s: the filter does not model the disturbance torque and
+    # explains it by offsets of the differential speeds (-0.75 rev/s on x, outside 3σ)
+    # and of the rates and gyro bias (inside 3σ, but visible in estimates.png)
     for group in ("attitude", "body_rates", "gyro_bias"):
         assert min(est[group]["inside_3sigma_pct"]) > 98.0, group
 

@@ -212,3 +212,44 @@ def test_scenario_loop_compiled_equals_numpy(name: str) -> None:
     tol = 1e-9 if name.startswith("pendulum-mpc") else 1e-11
     for field in ("x", "u", "y"):
         np.testing.assert_allclose(getattr(a, field), getattr(b, field), rtol=tol, atol=tol)
+
+
+def test_kernels_built_at_bind_serve_only_the_first_run_with_that_generator() -> None:
+    """bind builds the kernels with the run's generator and the first run with it uses
+    them (a short run builds them once); a second run of the same bound loop, or one with
+    another generator, builds fresh kernels: every run equals a fresh simulate."""
+    from rotorlab.sim import run
+
+    kw = {**OPTS, "x0": X_EQ, "u0": U_EQ, "sensors": SENSORS}
+    ref = simulate(PLANT, LAW, fast=False, rng=np.random.default_rng(7), **kw)
+    g = np.random.default_rng(7)
+    b = bind(PLANT, LAW, rng=g, fast=True, **kw)
+    assert b.compiled is not None and b.compiled.source
+    first = run(b, g)
+    assert_same(first, ref)
+    again = run(b, np.random.default_rng(7))  # the kept kernels are used up: rebuilt
+    assert_same(again, ref)
+    other = bind(PLANT, LAW, rng=np.random.default_rng(99), fast=True, **kw)
+    assert_same(run(other, np.random.default_rng(7)), ref)  # a different generator
+
+
+def test_a_parameter_spread_batch_compiles_when_the_whole_batch_is_worth_it(monkeypatch) -> None:
+    """Runs that differ in parameters are one group each: alone each is too short to be
+    worth compiling a new loop (fast=None), but the batch as a whole may be. The first
+    group decides for all: compiled when the NumPy loop would exceed COMPILE_WORTH_S over
+    every run, else each group decides alone (NumPy for a loop not built yet)."""
+    from rotorlab.sim import compiled
+
+    def spread(rng: np.random.Generator, k: int) -> RunSpec:
+        return RunSpec(x0=X_EQ, u0=U_EQ, params={"m": 1.0 + 0.1 * rng.uniform()})
+
+    kw = {**OPTS, "t_final": 0.1, "n_runs": 3, "sample": spread, "root_seed": 2}
+    monkeypatch.setattr(compiled, "is_built", lambda source: False)  # as on a cold cache
+    monkeypatch.setattr(compiled, "COMPILE_WORTH_S", 1e9)
+    assert simulate_batch(PLANT, LAW, **kw).result.backend == "numpy"
+    # between one run's NumPy estimate and the three runs': no group alone is worth it
+    one = bind(PLANT, LAW, x0=X_EQ, u0=U_EQ, fast=False, **{**OPTS, "t_final": 0.1})
+    monkeypatch.setattr(compiled, "COMPILE_WORTH_S", 2.0 * compiled.numpy_estimate_s(one))
+    fast = simulate_batch(PLANT, LAW, **kw)
+    assert fast.result.backend == "compiled"
+    assert_same(fast.result, simulate_batch(PLANT, LAW, fast=False, **kw).result)

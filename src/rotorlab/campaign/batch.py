@@ -22,7 +22,9 @@ How the batch is vectorized:
   each with its run's generator: exact per-run streams at a per-run cost. Deterministic
   sensors (``needs_rng = False``) are shared and vectorized.
 - When every part of the group has a compiled kernel (:mod:`rotorlab.sim.compiled`),
-  the whole group runs in one compiled call; each run's sensors draw from its own
+  the whole group runs in one compiled call (with ``fast=None``, runs that differ in
+  parameters compile the loop when the NumPy loop would take long over the whole batch,
+  though each group alone is short); each run's sensors draw from its own
   generator inside the compiled loop, the same draws in the same order as the
   run-by-run evaluation, so the results equal the NumPy loop's to round-off (tests) and
   run ``k`` stays reproducible on its own.
@@ -313,6 +315,44 @@ def _simulate_group(
     batch: bool,
 ) -> SimResult:
     """One simulate call for runs sharing a model (batch=False: exactly one run, unbatched)."""
+    return simulate(model, law, **_group_loop(model, specs, rngs, options, batch=batch))
+
+
+def _whole_batch_fast(
+    model: Any,
+    law: Any,
+    specs: Sequence[RunSpec],
+    rngs: Sequence[np.random.Generator],
+    options: Mapping[str, Any],
+    n_total: int,
+) -> bool | None:
+    """``fast`` for every group of a batch whose runs differ in parameters (``fast=None``).
+
+    Each group alone is a run or a few, too short to be worth compiling a new loop; the
+    whole batch may be. The first group's loop decides: True when it has a compiled form
+    not built yet and the NumPy loop would take over ``COMPILE_WORTH_S`` for all
+    ``n_total`` runs; else None (each group decides, as ``simulate`` does).
+    """
+    from rotorlab.sim import bind, compiled
+
+    kw = _group_loop(model, specs, rngs, options, batch=len(specs) > 1)
+    bound = bind(model, law, **{**kw, "fast": False})
+    plan = compiled.compiled_plan(bound)
+    if isinstance(plan, str) or plan.built:
+        return None
+    per_run = compiled.numpy_estimate_s(bound) / bound.n_runs
+    return True if per_run * n_total >= compiled.COMPILE_WORTH_S else None
+
+
+def _group_loop(
+    model: Any,
+    specs: Sequence[RunSpec],
+    rngs: Sequence[np.random.Generator],
+    options: Mapping[str, Any],
+    *,
+    batch: bool,
+) -> dict[str, Any]:
+    """The keyword arguments of ``simulate`` (after model and law) for one group."""
     sensors = options.get("sensors")
     sensor_list = None if sensors is None else _listify(sensors)
     channels = _d_const_channels(model, specs)
@@ -340,16 +380,14 @@ def _simulate_group(
         u0 = specs[0].u0
         dists.extend(specs[0].disturbances)
         rng = rngs[0]
-    return simulate(
-        model,
-        law,
-        x0=x0,
-        u0=u0,
-        sensors=sensor_list,
-        disturbances=dists,
-        rng=rng,
+    return {
+        "x0": x0,
+        "u0": u0,
+        "sensors": sensor_list,
+        "disturbances": dists,
+        "rng": rng,
         **{k: v for k, v in options.items() if k != "sensors"},
-    )
+    }
 
 
 def _check_runs(n_runs: int, runs: Sequence[int] | None) -> tuple[int, ...]:
@@ -514,6 +552,16 @@ def simulate_batch(
     groups: dict[tuple[tuple[str, float], ...], list[int]] = {}
     for i, s in enumerate(specs):
         groups.setdefault(tuple(sorted(s.params.items())), []).append(i)
+    if fast is None and len(groups) > 1:
+        key, cols = next(iter(groups.items()))
+        options["fast"] = _whole_batch_fast(
+            _model_for(model, dict(key)),
+            law,
+            [specs[i] for i in cols],
+            [rngs[i] for i in cols],
+            options,
+            len(specs),
+        )
     parts = []
     for key, cols in groups.items():
         gmodel = _model_for(model, dict(key))

@@ -237,7 +237,9 @@ def bind(
         ``fast`` is not False and every part is one the compiled loop supports.
     rng : numpy.random.Generator, optional
         Checked as ``simulate`` checks it (required when a sensor or a disturbance is
-        random); it is not kept: the run takes the generator it draws from.
+        random). The compiled plan keeps the kernels it built with it for the first run
+        given the same generator (a run always draws from the generator it is given; a
+        different one, or a second run, builds the kernels again).
 
     Returns
     -------
@@ -304,7 +306,7 @@ def bind(
         fast=fast,
     )
     _check_record_size(bound)
-    return _choose_backend(bound)
+    return _choose_backend(bound, rng)
 
 
 #: The largest recorded result :func:`bind` accepts, in bytes (the arrays of a SimResult).
@@ -329,14 +331,15 @@ def _check_record_size(b: BoundLoop) -> None:
 # ---------------------------------------------------------------- the backend
 
 
-def _choose_backend(bound: BoundLoop) -> BoundLoop:
-    """``bound`` with the compiled plan when ``fast`` allows it and the loop qualifies."""
+def _choose_backend(bound: BoundLoop, rng: np.random.Generator | None) -> BoundLoop:
+    """``bound`` with the compiled plan when ``fast`` allows it and the loop qualifies
+    (its kernels built with ``rng``, for the first run with it)."""
     fast = bound.fast
     if fast is False:
         return bound
     from rotorlab.sim import compiled
 
-    plan = compiled.compiled_plan(bound)
+    plan = compiled.compiled_plan(bound, rng)
     if isinstance(plan, str):
         if fast:
             raise InvalidOptionError(f"fast=True but {plan}; use fast=None (automatic).")

@@ -36,7 +36,7 @@ import os
 import sys
 import tempfile
 import threading
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from types import SimpleNamespace
 from typing import TYPE_CHECKING, Any
@@ -461,26 +461,62 @@ def _load(source: str) -> Any:
 class CompiledPlan:
     """A bound loop that the compiled loop runs: the kernels' labels, in loop order.
 
-    The kernels themselves are built again at run time with the run's generator.
+    ``source`` is the generated loop's text (it depends on the loop's structure only).
+    The kernels built for the plan (with the generator given to :func:`compiled_plan`)
+    are kept for the first run with that same generator; any other run builds them
+    again, since a run updates their state in place.
     """
 
     labels: tuple[str, ...]
     built: bool = False
+    source: str = ""
+    _parts: Any = field(default=None, repr=False)
+    _rng: Any = field(default=None, repr=False)
+    _unused: list[bool] = field(default_factory=lambda: [True], repr=False)
 
     def describe(self) -> str:
         return "compiled loop of " + ", ".join(self.labels)
 
+    def take_parts(self, rng: np.random.Generator | None) -> Any:
+        """The kept kernels if they were built with ``rng`` and no run used them, else None."""
+        with _LOCK:
+            if self._parts is None or not self._unused[0] or rng is not self._rng:
+                return None
+            self._unused[0] = False
+            return self._parts
 
-def compiled_plan(bound: BoundLoop) -> CompiledPlan | str:
+
+def compiled_plan(bound: BoundLoop, rng: np.random.Generator | None = None) -> CompiledPlan | str:
     """The compiled plan of a bound loop, or a sentence saying why it cannot run compiled.
 
-    ``built`` says whether the loop is already compiled (:func:`is_built`).
+    ``built`` says whether the loop is already compiled (:func:`is_built`). With the
+    run's generator ``rng`` the kernels built here are reused by the first run with it
+    (:func:`run_compiled`), so a short run builds them once.
     """
-    parts = _kernels(bound, _context(bound, None))
+    parts = _kernels(bound, _context(bound, rng))
     if isinstance(parts, str):
         return parts
-    built = is_built(_loop_source(parts, bound))
-    return CompiledPlan(tuple(k.label for k in parts.all()), built)
+    source = _loop_source(parts, bound)
+    keep = rng is not None or not _needs_generator(parts)
+    return CompiledPlan(
+        tuple(k.label for k in parts.all()),
+        is_built(source),
+        source,
+        parts if keep else None,
+        rng,
+    )
+
+
+def _needs_generator(parts: _Parts) -> bool:
+    """True when a kernel holds generators (the placeholder of binding must not run)."""
+    from numba import typed
+
+    def holds(k: Kernel) -> bool:
+        if any(isinstance(d, typed.List) for d in k.data):
+            return True
+        return any(holds(c) for c in k.children)
+
+    return any(holds(k) for k in parts.all())
 
 
 #: Compiling a new loop costs about 10-60 s (numba, once; later runs and processes load
@@ -530,10 +566,13 @@ def run_compiled(bound: BoundLoop, rng: np.random.Generator | None = None) -> Si
         )
     bound.require_rng(rng)
     ctx = _context(bound, rng)
-    parts = _kernels(bound, ctx)
+    plan = bound.compiled
+    parts = plan.take_parts(rng)
+    if parts is None:
+        parts = _kernels(bound, ctx)
     if isinstance(parts, str):  # a part changed its mind with the real generator
         raise InvalidOptionError(f"the compiled loop cannot run this loop: {parts}")
-    run_loop = _load(_loop_source(parts, bound))
+    run_loop = _load(plan.source or _loop_source(parts, bound))
     out = _call(run_loop, bound, parts, ctx)
     return _result(bound, parts, out)
 
