@@ -10,12 +10,12 @@
     rotorlab codegen quad-course --out DIR [--float]
 
 User errors (unknown scenario, bad option, invalid course file, a payload that is negative
-or not finite, a --dt-law that is not a finite number > 0, a seed outside 0..2**63 - 1, an
---out or --db that cannot be written, a --resume database that is missing or not a result
-store, a scheduler address that is malformed or does not answer) print one line
-``error: ...`` on stderr and exit with status 2, before any simulation starts; no
-traceback, and no file or database is left behind. A campaign none of whose runs could be
-stored exits with status 1 (one line).
+or not finite, a --dt-law outside 1e-5..1 s, a seed outside 0..2**63 - 1, --runs outside
+1..10**7, --workers outside 1..512, an --out or --db that cannot be written, a --resume
+database that is missing or not a result store, a scheduler address that is malformed or
+does not answer) print one line ``error: ...`` on stderr and exit with status 2, before
+any simulation starts; no traceback, and no file or database is left behind. A campaign
+none of whose runs could be stored exits with status 1 (one line).
 """
 
 from __future__ import annotations
@@ -57,6 +57,14 @@ app = typer.Typer(
 
 #: Seeds every command accepts (the result store keeps them as signed 64-bit integers).
 SEED_MAX = 2**63 - 1
+
+#: Most runs one ``montecarlo`` campaign plans (a hundred days of 1 s runs on 2 cores):
+#: more is a typo, or a study to split into campaigns.
+MAX_RUNS = 10_000_000
+
+#: Most local Dask worker processes ``montecarlo --workers`` starts (each is a Python
+#: process with NumPy: more than this thrashes any one machine; use --scheduler).
+MAX_WORKERS = 512
 
 
 class _FlagHelpCommand(typer.core.TyperCommand):
@@ -105,33 +113,26 @@ def _check_payload(payload: float | None) -> None:
 def _check_dt_law(dt_law: float | None) -> None:
     import math
 
-    if dt_law is not None and not (math.isfinite(dt_law) and dt_law > 0):
-        _fail(f"--dt-law must be a finite number of seconds > 0, got {dt_law:g}.")
+    from rotorlab.scenarios.registry import DT_LAW_RANGE
+
+    lo, hi = DT_LAW_RANGE
+    if dt_law is not None and not (math.isfinite(dt_law) and lo <= dt_law <= hi):
+        _fail(
+            f"--dt-law must be a finite number of seconds > 0, from {lo:g} to {hi:g} s (the "
+            f"rigs' laws run at 0.002-0.005 s), got {dt_law:g}."
+        )
 
 
 def _check_out_dir(out: Path | None, option: str = "--out") -> None:
-    """``out`` can be a directory we write in; probes by creating (then removing) it."""
+    """``out`` can be a directory we write in (:func:`rotorlab.scenarios.writable_dir`)."""
+    from rotorlab.scenarios.registry import writable_dir
+
     if out is None:
         return
-    if out.exists() and not out.is_dir():
-        _fail(f"{option} {out} exists and is not a directory.")
-    created: list[Path] = []
     try:
-        missing = [p for p in [out, *out.parents] if not p.exists()]
-        for p in reversed(missing):
-            p.mkdir()
-            created.append(p)
-        probe = out / ".rotorlab-write-test"
-        probe.write_bytes(b"")
-        probe.unlink()
-    except OSError as exc:
-        _fail(f"cannot write in {option} {out}: {exc.strerror or exc}.")
-    finally:
-        for p in reversed(created):
-            try:
-                p.rmdir()
-            except OSError:
-                pass
+        writable_dir(out, option)
+    except RotorlabError as exc:
+        _fail(str(exc))
 
 
 def _check_db(db: Path, resume: bool) -> None:
@@ -238,13 +239,16 @@ def run(
         _check_payload(payload)
         _check_dt_law(dt_law)
         _check_out_dir(out)
+        console = Console(stderr=True)
         with Progress(
             SpinnerColumn(),
             TextColumn("{task.description}"),
             TimeElapsedColumn(),
-            console=Console(stderr=True),
+            console=console,
             transient=True,
-            disable=json_out,
+            # off the terminal (a pipe, a log) a transient bar would only leave a blank
+            # line before an error: the error stays the one line on stderr
+            disable=json_out or not console.is_terminal,
         ) as bar:
             bar_task = bar.add_task(f"{scenario}: start", total=None)
 
@@ -335,10 +339,13 @@ def montecarlo(
     try:
         sc = get_scenario(scenario)
         options = _scenario_options(sc, given)
-        if runs < 1:
-            _fail(f"--runs must be >= 1, got {runs}.")
-        if workers < 1:
-            _fail(f"--workers must be >= 1, got {workers}.")
+        if not 1 <= runs <= MAX_RUNS:
+            _fail(f"--runs must be >= 1 and at most {MAX_RUNS}, got {runs}.")
+        if not 1 <= workers <= MAX_WORKERS:
+            _fail(
+                f"--workers must be >= 1 and at most {MAX_WORKERS} local processes, got {workers}; "
+                "for more, start a Dask cluster and pass --scheduler."
+            )
         _check_seed(seed)
         _check_payload(payload)
         _check_dt_law(dt_law)
@@ -346,6 +353,7 @@ def montecarlo(
         _check_db(db, resume)
         if scheduler is not None:
             scheduler = check_scheduler(scheduler)
+        console = Console(stderr=True)
         with Progress(
             SpinnerColumn(),
             TextColumn("{task.description}"),
@@ -354,8 +362,9 @@ def montecarlo(
             TimeElapsedColumn(),
             TextColumn("eta"),
             TimeRemainingColumn(),
-            console=Console(stderr=True),
+            console=console,
             transient=True,
+            disable=not console.is_terminal,  # as in run: no blank line in a pipe or log
         ) as bar:
             bar_task = bar.add_task(f"{scenario}: runs", total=runs)
 

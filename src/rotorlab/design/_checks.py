@@ -18,6 +18,14 @@ symmetric float matrix and its eigendecomposition, or raises:
   is required, not positive definite (smallest eigenvalue at most
   ``10 * n * eps * max|eig|``, i.e. numerically singular).
 
+Systems
+-------
+:func:`check_system` requires a :class:`~rotorlab.linear.StateSpace` with at least one
+state (and input), whose matrix entries are at most :data:`MAX_SYSTEM_ENTRY` (1e150) in
+magnitude: the designs multiply two entries (``A^T P A``, ``A^k B``), which then stay in
+the float range; larger entries raise :class:`~rotorlab.errors.ParameterError` saying
+to rescale the states and inputs.
+
 Stabilizability and detectability, cheaply
 ------------------------------------------
 :func:`unstable_uncontrollable_modes` returns the eigenvalues of A that are not strictly
@@ -39,7 +47,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from rotorlab._arrays import check_finite, frozen, real_array
-from rotorlab.errors import ArgumentTypeError, DimensionError, InvalidWeightError
+from rotorlab.errors import ArgumentTypeError, DimensionError, InvalidWeightError, ParameterError
 from rotorlab.linear.analysis import (
     controllability,
     is_stable_eigenvalue,
@@ -91,8 +99,14 @@ def _definite_threshold(w: Weight) -> float:
     return DEFINITE_FACTOR * max(n, 1) * np.finfo(float).eps * scale
 
 
+#: Largest system matrix entry a design accepts (as :data:`MAX_WEIGHT` for the weights):
+#: the Riccati, placement and prediction products of two entries stay below 1.8e308.
+MAX_SYSTEM_ENTRY = 1e150
+
+
 def check_system(func: str, sys: object, *, need_inputs: bool = True) -> StateSpace:
-    """Require a rotorlab StateSpace (with at least one input when ``need_inputs``)."""
+    """Require a rotorlab StateSpace (with at least one input when ``need_inputs``) whose
+    matrix entries are at most :data:`MAX_SYSTEM_ENTRY` in magnitude."""
     if not isinstance(sys, StateSpace):
         raise ArgumentTypeError(
             f"{func} expects a rotorlab.linear.StateSpace, got {type(sys).__name__}; build one "
@@ -104,6 +118,16 @@ def check_system(func: str, sys: object, *, need_inputs: bool = True) -> StateSp
         )
     if sys.nstates == 0:
         raise DimensionError(f"{func} needs a system with at least one state; this one has none.")
+    for name in ("A", "B", "C", "D"):
+        a = getattr(sys, name)
+        big = float(np.max(np.abs(a))) if a.size else 0.0
+        if big > MAX_SYSTEM_ENTRY:
+            raise ParameterError(
+                f"{func}: {name} has an entry of magnitude {big:.3g}, above "
+                f"{MAX_SYSTEM_ENTRY:.0e}: the design multiplies system matrices and weights "
+                "together and would overflow; rescale the states and inputs (change their "
+                "units) so that the entries are of moderate size."
+            )
     return sys
 
 
@@ -205,7 +229,8 @@ def require_semidefinite(
 
 
 def cross_matrix(name: str, value: ArrayLike, rows: int, cols: int, what: str) -> np.ndarray:
-    """Validate a cross weight / cross covariance of shape (rows, cols), 2-D only."""
+    """Validate a cross weight / cross covariance of shape (rows, cols), 2-D only, with
+    entries at most :data:`MAX_WEIGHT` in magnitude."""
     a = real_array(name, value)
     if a.ndim == 0 and rows == cols == 1:
         a = a.reshape(1, 1)
@@ -217,6 +242,13 @@ def cross_matrix(name: str, value: ArrayLike, rows: int, cols: int, what: str) -
     if a.shape != (rows, cols):
         raise DimensionError(f"{name} ({what}) must have shape ({rows}, {cols}), got {a.shape}.")
     check_finite(name, a)
+    big = float(np.max(np.abs(a))) if a.size else 0.0
+    if big > MAX_WEIGHT:  # as for the weights: N R^-1 N^T multiplies two entries
+        raise InvalidWeightError(
+            f"{name} ({what}) has an entry of magnitude {big:.3g}, above {MAX_WEIGHT:.0e}: "
+            "the design multiplies it with itself and would overflow; scale all the weights "
+            "(or covariances) down together."
+        )
     return a
 
 

@@ -51,10 +51,18 @@ import numpy as np
 import scipy.sparse as sp
 from numpy.typing import ArrayLike
 
-from rotorlab._arrays import as_matrix, frozen
-from rotorlab.design._checks import check_system, weight_matrix
+from rotorlab._arrays import as_matrix, frozen, real_array
+from rotorlab.design._checks import MAX_WEIGHT, check_system, weight_matrix
 from rotorlab.design.lqr import lqr
-from rotorlab.errors import DimensionError, DomainError, InvalidOptionError, InvalidWeightError
+from rotorlab.errors import (
+    ArgumentTypeError,
+    DimensionError,
+    DomainError,
+    InvalidNamesError,
+    InvalidOptionError,
+    InvalidWeightError,
+    NonFiniteError,
+)
 from rotorlab.linear.augment import with_input_disturbance, with_output_disturbance
 from rotorlab.linear.statespace import StateSpace
 
@@ -95,30 +103,140 @@ def prediction_matrices(A: ArrayLike, B: ArrayLike, horizon: int) -> tuple[np.nd
     """
     A = as_matrix("A", A, (None, None))
     n = A.shape[0]
+    if A.shape != (n, n):
+        raise DimensionError(f"A must be a square (n, n) matrix, got shape {A.shape}.")
     B = as_matrix("B", B, (n, None))
-    N = _horizon(horizon)
     m = B.shape[1]
+    N = _horizon(horizon, n, m)
     T = np.empty(((N + 1) * n, n))
     S = np.zeros(((N + 1) * n, N * m))
     T[:n] = np.eye(n)
-    for i in range(1, N + 1):
-        T[i * n : (i + 1) * n] = A @ T[(i - 1) * n : i * n]
-    # column block j holds B, A B, ..., A^{N-1-j} B from block row j + 1 down
-    powers_B = np.empty((N * n, m))
-    powers_B[:n] = B
-    for i in range(1, N):
-        powers_B[i * n : (i + 1) * n] = A @ powers_B[(i - 1) * n : i * n]
+    with np.errstate(over="ignore", invalid="ignore"):  # overflow: refused below
+        for i in range(1, N + 1):
+            T[i * n : (i + 1) * n] = A @ T[(i - 1) * n : i * n]
+        # column block j holds B, A B, ..., A^{N-1-j} B from block row j + 1 down
+        powers_B = np.empty((N * n, m))
+        powers_B[:n] = B
+        for i in range(1, N):
+            powers_B[i * n : (i + 1) * n] = A @ powers_B[(i - 1) * n : i * n]
+    if not (np.all(np.isfinite(T)) and np.all(np.isfinite(powers_B))):
+        raise NonFiniteError(
+            f"the predictions A^k and A^k B overflow within the horizon N = {N} (largest "
+            f"|A| entry {np.max(np.abs(A)):.3g}, |B| entry {np.max(np.abs(B), initial=0.0):.3g})"
+            "; shorten the horizon, or rescale the model (units) so that A^N stays below "
+            "1e308."
+        )
     for j in range(N):
         S[(j + 1) * n :, j * m : (j + 1) * m] = powers_B[: (N - j) * n]
     return T, S
 
 
-def _horizon(horizon: int) -> int:
-    if isinstance(horizon, bool) or not isinstance(horizon, (int, np.integer)) or horizon < 1:
+#: Largest number of float entries of the dense matrices a design holds at once (the
+#: block-diagonal stage weights ((N + 1) n)^2, the predictions (N + 1) n x N m and the
+#: input blocks (N m)^2): 1.25e8 entries are 1 GB. 002's pendulum (n = 4, m = 1) reaches
+#: it at N = 2330; bench/mpc.py goes to N = 1000 (0.18 GB).
+MAX_DENSE_ENTRIES = 125_000_000
+
+
+def _dense_entries(N: int, n: int, m: int) -> int:
+    return ((N + 1) * n) ** 2 + (N + 1) * n * N * m + 3 * (N * m) ** 2
+
+
+def _horizon(horizon: object, n: int = 1, m: int = 1) -> int:
+    """A positive integer horizon whose dense matrices fit (:data:`MAX_DENSE_ENTRIES`)."""
+    if (
+        isinstance(horizon, (bool, np.bool_))
+        or not isinstance(horizon, (int, np.integer))
+        or horizon < 1
+    ):
         raise InvalidOptionError(
             f"horizon must be a positive integer number of steps, got {horizon!r}."
         )
-    return int(horizon)
+    N = int(horizon)
+    entries = _dense_entries(N, n, m)  # Python ints: no overflow for any N
+    if entries > MAX_DENSE_ENTRIES:
+        longest = N
+        while longest > 1 and _dense_entries(longest, n, m) > MAX_DENSE_ENTRIES:
+            longest = max(1, min(longest // 2, int((MAX_DENSE_ENTRIES**0.5) / max(n, m))))
+        while _dense_entries(longest + 1, n, m) <= MAX_DENSE_ENTRIES:
+            longest += 1
+        shown = N if N < 10**15 else _count(N)
+        raise InvalidOptionError(
+            f"horizon N = {shown} is too long for {n} state(s) and {m} input(s): the "
+            f"design's dense prediction and weight matrices would hold {_count(entries)} "
+            f"numbers ({_count(entries * 8 // 10**6, 1e-3)} GB, limit "
+            f"{MAX_DENSE_ENTRIES * 8 / 1e9:g} GB); "
+            f"use at most N = {longest}, or a longer sample time for the same preview."
+        )
+    return N
+
+
+def _count(k: int, unit: float = 1.0) -> str:
+    """``k * unit`` for a possibly astronomically large integer ``k``, readably."""
+    return f"{float(k) * unit:.3g}" if k < 10**300 else "more than 1e300"
+
+
+def _flag(name: str, value: object, *, allow_none: bool = False) -> bool | None:
+    """A bool option (``np.bool_`` accepted; None too when ``allow_none``)."""
+    if value is None and allow_none:
+        return None
+    if not isinstance(value, (bool, np.bool_)):
+        choices = "True, False or None" if allow_none else "True or False"
+        raise ArgumentTypeError(f"{name} must be {choices}, got {_short(value)}.")
+    return bool(value)
+
+
+def _weight_number(name: str, value: object, *, positive: bool) -> float:
+    """A finite real slack weight (> 0 or >= 0), at most :data:`MAX_WEIGHT`."""
+    need = "positive" if positive else ">= 0"
+    if isinstance(value, (bool, np.bool_)) or not isinstance(
+        value, (int, float, np.integer, np.floating)
+    ):
+        raise InvalidWeightError(f"{name} must be a real number {need}, got {_short(value)}.")
+    try:
+        v = float(value)
+    except OverflowError:
+        v = float("inf")
+    if not np.isfinite(v) or v < 0.0 or (positive and v == 0.0):
+        raise InvalidWeightError(f"{name} must be a finite number {need}, got {_short(value)}.")
+    if v > MAX_WEIGHT:
+        raise InvalidWeightError(
+            f"{name} = {v:.3g} is above {MAX_WEIGHT:.0e}: the QP would overflow; scale all "
+            "the weights down together (the optimum depends only on their ratios)."
+        )
+    return v
+
+
+def _name_list(name: str, value: object, known: Sequence[str], kind: str) -> list[str]:
+    """A sequence of distinct signal names (not a single string)."""
+    if isinstance(value, str):
+        raise InvalidNamesError(
+            f"{name} must be a sequence of {kind} names, got the string {value!r}; write "
+            f"[{value!r}]."
+        )
+    try:
+        names = list(value)  # type: ignore[call-overload]
+    except TypeError:
+        raise InvalidNamesError(
+            f"{name} must be a sequence of {kind} names, got {_short(value)}; the {kind}s "
+            f"are {list(known)}."
+        ) from None
+    for w in names:
+        if not isinstance(w, str) or w not in known:
+            raise InvalidNamesError(
+                f"{name}: unknown {kind} {_short(w)}; the {kind}s are {list(known)}."
+            )
+    if len(set(names)) != len(names):
+        raise InvalidNamesError(f"{name} names a {kind} twice: {names}; give each once.")
+    return names
+
+
+def _short(value: object) -> str:
+    try:
+        text = repr(value)
+    except Exception:
+        text = f"<{type(value).__name__}>"
+    return text if len(text) <= 60 else text[:57] + "..."
 
 
 # --------------------------------------------------------------------------- results
@@ -431,12 +549,21 @@ def _bounds(name_lo: str, lo: ArrayLike | None, name_hi: str, hi: ArrayLike | No
         if v is None:
             out.append(np.full(size, fill))
             continue
-        a = np.atleast_1d(np.array(v, dtype=float))
+        a = np.atleast_1d(real_array(name, v))
         if a.shape == (1,) and size != 1:
             a = np.full(size, a[0])
-        if a.shape != (size,) or np.any(np.isnan(a)):
+        if a.shape != (size,):
             raise DimensionError(
-                f"{name} must be a scalar or {size} numbers (inf for none), got {v!r}."
+                f"{name} must be a scalar or {size} numbers (inf for none), got {_short(v)}."
+            )
+        if np.any(np.isnan(a)):
+            raise NonFiniteError(
+                f"{name} has a NaN entry ({_short(v)}); give a number, or {fill:g} for no bound."
+            )
+        if np.any(a == -fill):
+            raise NonFiniteError(
+                f"{name} has an entry {-fill:g}, which no value satisfies ({_short(v)}); use "
+                f"{fill:g} for no bound."
             )
         out.append(a)
     if np.any(out[0] > out[1]):
@@ -466,7 +593,9 @@ def _state_rows(sys, x_min, x_max, y_min, y_max, F_x, F_u, f):
     if F_x is not None or F_u is not None or f is not None:
         if f is None:
             raise DimensionError("a polytope F_x x + F_u u <= f needs f.")
-        fv = np.atleast_1d(np.array(f, dtype=float))
+        fv = np.atleast_1d(real_array("f", f))
+        if fv.ndim != 1:
+            raise DimensionError(f"f must be a vector (one entry per row of F_x), got {f!r}.")
         r = fv.shape[0]
         Fx = np.zeros((r, n)) if F_x is None else as_matrix("F_x", F_x, (r, n))
         Fu = np.zeros((r, m)) if F_u is None else as_matrix("F_u", F_u, (r, m))
@@ -748,6 +877,18 @@ def _target(sys, Bd, Cd, tracked_idx, Wy, xl, xh, u_min, u_max, Gx, Gu, g) -> Ta
     )
 
 
+def _require_finite(N: int, **arrays: np.ndarray) -> None:
+    """NonFiniteError with the fix when a design array left the float range."""
+    for name, a in arrays.items():
+        if not np.all(np.isfinite(a)):
+            raise NonFiniteError(
+                f"the MPC problem overflows floating point ({name} has entries beyond 1e308 "
+                f"or NaN): the weights times the predictions over N = {N} steps "
+                "are too large; scale the weights Q, R, P, R_rate down together, rescale the "
+                "model (units), or shorten the horizon."
+            )
+
+
 def mpc(
     sys: StateSpace,
     Q: ArrayLike,
@@ -826,14 +967,23 @@ def mpc(
     Returns
     -------
     MPCDesign
+
+    Raises
+    ------
+    RotorlabError
+        A subclass naming the argument and the fix for every malformed argument (wrong
+        shapes or types, NaN, complex entries, unknown names, a lower bound of +inf, a
+        horizon whose dense matrices would exceed :data:`MAX_DENSE_ENTRIES`), and
+        :class:`~rotorlab.errors.NonFiniteError` when valid inputs still overflow the
+        float range (predictions ``A^k`` or weighted products beyond 1e308).
     """
     sys = check_system("mpc", sys)
     if sys.dt is None:
         raise DomainError(
             "mpc needs a discrete model; discretize first, e.g. sys.discretize(0.01, method='zoh')."
         )
-    N = _horizon(horizon)
     n, m = sys.nstates, sys.ninputs
+    N = _horizon(horizon, n, m)
     q = weight_matrix("Q", Q, n, definite=False, what="state weight").matrix
     r = weight_matrix("R", R, m, definite=True, what="input weight").matrix
     rd = (
@@ -841,23 +991,35 @@ def mpc(
         if R_rate is None
         else weight_matrix("R_rate", R_rate, m, definite=False, what="input-rate weight").matrix
     )
-    if P is None:
-        Pm = lqr(sys, q, r).P
-    else:
-        Pm = weight_matrix("P", P, n, definite=False, what="terminal weight").matrix
-    K = np.linalg.solve(r + sys.B.T @ Pm @ sys.B, sys.B.T @ Pm @ sys.A)
-    if disturbance not in DISTURBANCES:
+    if not (disturbance is None or isinstance(disturbance, str)) or (
+        disturbance not in DISTURBANCES
+    ):
         raise InvalidOptionError(
-            f"disturbance must be None, 'input' or 'output', got {disturbance!r}."
+            f"disturbance must be None, 'input' or 'output', got {_short(disturbance)}."
         )
-    if not (np.isfinite(slack_quadratic) and slack_quadratic > 0):
-        raise InvalidWeightError(f"slack_quadratic must be positive, got {slack_quadratic!r}.")
-    if not (np.isfinite(slack_linear) and slack_linear >= 0):
-        raise InvalidWeightError(f"slack_linear must be >= 0, got {slack_linear!r}.")
+    soft = bool(_flag("soft", soft))
+    prestabilize = _flag("prestabilize", prestabilize, allow_none=True)
+    rq = _weight_number("slack_quadratic", slack_quadratic, positive=True)
+    rl = _weight_number("slack_linear", slack_linear, positive=False)
+    names = (
+        list(sys.outputs)
+        if tracked is None
+        else _name_list("tracked", tracked, sys.outputs, "output")
+    )
     if disturbance == "input":
-        aug = with_input_disturbance(sys, disturbance_channels)
+        chans = (
+            None
+            if disturbance_channels is None
+            else _name_list("disturbance_channels", disturbance_channels, sys.inputs, "input")
+        )
+        aug = with_input_disturbance(sys, chans)
     elif disturbance == "output":
-        aug = with_output_disturbance(sys, disturbance_channels)
+        chans = (
+            None
+            if disturbance_channels is None
+            else _name_list("disturbance_channels", disturbance_channels, sys.outputs, "output")
+        )
+        aug = with_output_disturbance(sys, chans)
     else:
         aug = sys
     nd = aug.nstates - n
@@ -866,30 +1028,6 @@ def mpc(
     umin, umax = _bounds("u_min", u_min, "u_max", u_max, m)
     dumin, dumax = _bounds("du_min", du_min, "du_max", du_max, m)
     Gx, Gu, g, xl, xh = _state_rows(sys, x_min, x_max, y_min, y_max, F_x, F_u, f)
-    T, S = prediction_matrices(sys.A, sys.B, N)
-    Qbar = np.kron(np.eye(N + 1), q)
-    Qbar[N * n :, N * n :] = Pm
-    Rbar = np.kron(np.eye(N), r)
-    Rd_bar = np.kron(np.eye(N), rd)
-    Dm = _diff_matrix(N, m)
-    rest = (Qbar, Rbar, Rd_bar, Dm, n, m, N, umin, umax, dumin, dumax, Gx, Gu, g)
-    plain = (sys.A, T, S, *rest)
-    rho = float(np.max(np.abs(np.linalg.eigvals(sys.A))))
-    if prestabilize is None:
-        prestabilize = N * np.log10(max(rho, 1e-300)) > 3.0
-    if prestabilize:
-        Tk, Sk = prediction_matrices(sys.A - sys.B @ K, sys.B, N)
-        args, Kp = (sys.A, Tk, Sk, *rest), K
-    else:
-        args, Kp = plain, None
-    rq, rl = slack_quadratic, slack_linear
-    cq = _condensed(*args, soft=soft, rho_q=rq, rho_l=rl, Kp=Kp)
-    cq_soft = None
-    if g.size and not soft:
-        cq_soft = _condensed(*args, soft=True, rho_q=rq, rho_l=rl, Kp=Kp)
-    cq_plain = cq if Kp is None else _condensed(*plain, soft=soft, rho_q=rq, rho_l=rl)
-    sq = _sparse(sys.A, sys.B, q, r, Pm, rd, Dm, n, m, N, cq_plain, Gx, Gu, g)
-    names = list(sys.outputs) if tracked is None else list(tracked)
     tidx = sys.output_index(names)
     Wy = (
         np.eye(len(tidx))
@@ -898,7 +1036,51 @@ def mpc(
             "output_weight", output_weight, len(tidx), definite=True, what="target output weight"
         ).matrix
     )
-    tgt = _target(sys, Bd, Cd, tidx, Wy, xl, xh, umin, umax, Gx, Gu, g)
+    if P is None:
+        Pm = lqr(sys, q, r).P
+    else:
+        Pm = weight_matrix("P", P, n, definite=False, what="terminal weight").matrix
+    T, S = prediction_matrices(sys.A, sys.B, N)
+    # Every input is valid here, but the products below can still leave the float range
+    # (weights near MAX_WEIGHT times predictions that grow over the horizon): computed
+    # quietly, then refused by _require_finite with the fix.
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+        K = np.linalg.solve(r + sys.B.T @ Pm @ sys.B, sys.B.T @ Pm @ sys.A)
+        _require_finite(N, K=K)
+        Qbar = np.kron(np.eye(N + 1), q)
+        Qbar[N * n :, N * n :] = Pm
+        Rbar = np.kron(np.eye(N), r)
+        Rd_bar = np.kron(np.eye(N), rd)
+        Dm = _diff_matrix(N, m)
+        rest = (Qbar, Rbar, Rd_bar, Dm, n, m, N, umin, umax, dumin, dumax, Gx, Gu, g)
+        plain = (sys.A, T, S, *rest)
+        rho = float(np.max(np.abs(np.linalg.eigvals(sys.A))))
+        if prestabilize is None:
+            prestabilize = N * np.log10(max(rho, 1e-300)) > 3.0
+        if prestabilize:
+            Tk, Sk = prediction_matrices(sys.A - sys.B @ K, sys.B, N)
+            args, Kp = (sys.A, Tk, Sk, *rest), K
+        else:
+            args, Kp = plain, None
+        cq = _condensed(*args, soft=soft, rho_q=rq, rho_l=rl, Kp=Kp)
+        cq_soft = None
+        if g.size and not soft:
+            cq_soft = _condensed(*args, soft=True, rho_q=rq, rho_l=rl, Kp=Kp)
+        cq_plain = cq if Kp is None else _condensed(*plain, soft=soft, rho_q=rq, rho_l=rl)
+        sq = _sparse(sys.A, sys.B, q, r, Pm, rd, Dm, n, m, N, cq_plain, Gx, Gu, g)
+        for c in (cq, cq_soft, cq_plain):
+            if c is not None:
+                _require_finite(N, H=c.H, G=c.G, M=c.M, Tu=c.Tu, Su=c.Su)
+                _require_finite(N, c=np.where(np.isinf(c.c), 0.0, c.c))
+        _require_finite(N, sparse_M=sq.M, sparse_P=sq.P.data, sparse_A=sq.A.data)
+        try:
+            tgt = _target(sys, Bd, Cd, tidx, Wy, xl, xh, umin, umax, Gx, Gu, g)
+        except np.linalg.LinAlgError as exc:
+            raise NonFiniteError(
+                f"the target selection (002 eq. 4.9) could not be factored ({exc}): the model "
+                "is numerically too badly scaled; rescale its states and inputs (units)."
+            ) from None
+        _require_finite(N, Zy=tgt.Zy, Zd=tgt.Zd, Ep=tgt.Ep, Z=tgt.Z)
     return MPCDesign(
         sys=sys,
         augmented=aug,

@@ -40,8 +40,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from rotorlab._arrays import frozen
-from rotorlab.errors import DimensionError, NonFiniteError, ParameterError
+from rotorlab._arrays import as_matrix, frozen, real_array
+from rotorlab.errors import ArgumentTypeError, DimensionError, ParameterError
+from rotorlab.laws.base import finite_number
 
 __all__ = ["Allocated", "RotorPriorityAllocation"]
 
@@ -57,6 +58,17 @@ def _times(v: np.ndarray, A: np.ndarray) -> np.ndarray:
     for j in range(1, A.shape[1]):
         out = out + v[..., j, None] * A[:, j]
     return out
+
+
+def _command(u: ArrayLike) -> np.ndarray:
+    """``u`` as a float array with 4 entries in its last axis (RotorlabError otherwise)."""
+    us = u if type(u) is np.ndarray and u.dtype == np.float64 else real_array("u", u)
+    if us.shape[-1:] != (4,):
+        raise DimensionError(
+            f"u must have 4 entries (thrust, tau_x, tau_y, tau_z) in its last axis, got "
+            f"shape {us.shape}."
+        )
+    return us
 
 
 @dataclass(frozen=True, eq=False)
@@ -77,17 +89,26 @@ class RotorPriorityAllocation:
     _Minv: np.ndarray = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
-        M = np.asarray(self.mixer, dtype=float)
+        M = real_array("mixer", self.mixer)
         if M.shape != (4, 4):
             raise DimensionError(f"mixer must be 4 x 4 (u = M F), got shape {M.shape}.")
-        if not np.all(np.isfinite(M)):
-            raise NonFiniteError("mixer has non-finite entries.")
-        if not (np.isfinite(self.f_max) and self.f_max > 0.0):
+        M = as_matrix("mixer", M, (4, 4))  # finite
+        f_max = finite_number("f_max (the largest rotor thrust, N)", self.f_max)
+        if not f_max > 0.0:
             raise ParameterError(f"f_max must be a positive rotor thrust (N), got {self.f_max!r}.")
-        try:
-            Minv = np.linalg.inv(M)
-        except np.linalg.LinAlgError:
-            raise ParameterError("mixer is singular: the rotors cannot produce every u.") from None
+        with np.errstate(all="ignore"):  # entries near 1e308: refused as singular below
+            try:
+                sv = np.linalg.svd(M, compute_uv=False)
+            except np.linalg.LinAlgError:
+                sv = np.array([np.inf, 0.0])
+            cond = float(sv[0] / sv[-1]) if sv[-1] > 0.0 else np.inf
+        Minv = np.linalg.inv(M) if cond < 1e12 else None
+        if Minv is None or not np.all(np.isfinite(Minv)):
+            raise ParameterError(
+                "mixer is singular (or numerically so, condition number "
+                f"{cond:.3g}): the rotors cannot produce every u; check its rows (thrust, "
+                "roll, pitch, yaw torque per rotor thrust)."
+            )
         c = Minv[:, 0]
         if not (c[0] > 0.0 and np.allclose(c, c[0], rtol=1e-9, atol=0.0)):
             raise ParameterError(
@@ -95,19 +116,29 @@ class RotorPriorityAllocation:
                 f"(first column of M^-1 constant and positive), got {c}."
             )
         object.__setattr__(self, "mixer", frozen(M.copy()))
-        object.__setattr__(self, "f_max", float(self.f_max))
+        object.__setattr__(self, "f_max", f_max)
         object.__setattr__(self, "_Minv", frozen(Minv))
 
     @classmethod
     def for_model(cls, model: Any) -> RotorPriorityAllocation:
         """From a model with ``rotor_thrusts_to_inputs`` and ``params.max_rotor_thrust``
         (e.g. :class:`~rotorlab.models.Quadrotor6DOF`)."""
-        M = np.asarray(model.rotor_thrusts_to_inputs(np.eye(4))).T
-        return cls(M, float(model.params.max_rotor_thrust))
+        to_inputs = getattr(model, "rotor_thrusts_to_inputs", None)
+        params = getattr(model, "params", None)
+        if not callable(to_inputs) or not hasattr(params, "max_rotor_thrust"):
+            raise ArgumentTypeError(
+                "RotorPriorityAllocation.for_model needs a model with rotor_thrusts_to_inputs "
+                f"and params.max_rotor_thrust (e.g. Quadrotor6DOF), got {type(model).__name__}; "
+                "or build RotorPriorityAllocation(mixer, f_max) directly."
+            )
+        M = np.asarray(to_inputs(np.eye(4))).T
+        return cls(M, params.max_rotor_thrust)
 
     def rotor_thrusts(self, u: ArrayLike) -> np.ndarray:
         """``F = M⁻¹ u`` (N), shape ``(..., 4)``, without limits."""
-        return _times(np.asarray(u, dtype=float), self._Minv)
+        us = _command(u)
+        with np.errstate(over="ignore", invalid="ignore"):  # |u| near 1e308: inf thrusts
+            return _times(us, self._Minv)
 
     def compiled_kernel(self, ctx: Any) -> Any:
         """The compiled allocation: ``allocate(p, U, OUT)``, ``OUT (N, 4)`` the allocated
@@ -123,10 +154,21 @@ class RotorPriorityAllocation:
         )
 
     def __call__(self, u: ArrayLike) -> np.ndarray:
-        """The allocated command, shape of ``u`` (``(4,)`` or ``(N, 4)``)."""
-        us = np.asarray(u, dtype=float)
-        if us.shape[-1:] != (4,):
-            raise DimensionError(f"u must have 4 entries in its last axis, got {us.shape}.")
+        """The allocated command, shape of ``u`` (``(4,)`` or ``(N, 4)``).
+
+        A command with a NaN or inf entry, or one so large that the rotor thrusts
+        overflow (entries near 1e308), is allocated as NaN in all four inputs (a
+        diverging controller stays visible: the simulator ends such a run as diverged).
+        """
+        us = _command(u)
+        with np.errstate(all="ignore"):  # non-finite commands: NaN rows, set below
+            out = self._allocate(us)
+            bad = ~(np.isfinite(us).all(axis=-1) & np.isfinite(out).all(axis=-1))
+        if bad.any():
+            out = np.where(bad[..., None], np.nan, out)
+        return out
+
+    def _allocate(self, us: np.ndarray) -> np.ndarray:
         fm = self.f_max
         share = self._Minv[0, 0]  # rotor thrust per N of collective thrust
         zero = np.zeros(us.shape[:-1])
@@ -175,7 +217,21 @@ class Allocated:
     allocation: RotorPriorityAllocation
 
     def __post_init__(self) -> None:
-        if int(self.inner.nout) != 4:
+        if not isinstance(self.allocation, RotorPriorityAllocation):
+            raise ArgumentTypeError(
+                "Allocated needs a RotorPriorityAllocation as its allocation, got "
+                f"{type(self.allocation).__name__}; build one with "
+                "RotorPriorityAllocation(mixer, f_max) or RotorPriorityAllocation.for_model(m)."
+            )
+        missing = [a for a in ("nin", "nref", "nout", "init", "step") if not hasattr(self.inner, a)]
+        nout = getattr(self.inner, "nout", None)
+        if missing or isinstance(nout, bool) or not isinstance(nout, (int, np.integer)):
+            raise ArgumentTypeError(
+                "Allocated needs a controller (nin, nref, nout, init, step: the Controller "
+                f"protocol of rotorlab.laws) as its inner law, got {type(self.inner).__name__}"
+                + (f" (no {', '.join(missing)})." if missing else f" (nout = {nout!r}).")
+            )
+        if int(nout) != 4:
             raise DimensionError(
                 f"the allocation takes 4 inputs (thrust, tau_x, tau_y, tau_z); the controller "
                 f"outputs {self.inner.nout}."

@@ -38,15 +38,16 @@ from typing import Any, NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike
 
+from rotorlab._arrays import real_array
 from rotorlab.design.mpc import CondensedQP, MPCDesign, SparseQP
-from rotorlab.errors import DimensionError, InvalidOptionError
-from rotorlab.laws.base import ro, vec_or_default
-from rotorlab.laws.qp_solvers import DAQPSolver, OSQPSolver
+from rotorlab.errors import ArgumentTypeError, DimensionError, InvalidOptionError, NonFiniteError
+from rotorlab.laws.base import finite_number, ro, vec_or_default
+from rotorlab.laws.qp_solvers import QP_INFINITY, DAQPSolver, OSQPSolver
 
 __all__ = ["MPC", "SOLVERS", "MPCInfo", "MPCState"]
 
 SOLVERS = ("daqp", "osqp", "osqp-sparse")
-FALLBACKS = ("none", "soft", "lqr")
+FALLBACKS = ("none", "soft", "lqr", "non-finite")
 
 
 class MPCInfo(NamedTuple):
@@ -61,18 +62,23 @@ class MPCInfo(NamedTuple):
         Solver iterations (summed over the QPs tried).
     solve_time : float
         Solver-reported solve time in seconds (summed over the QPs tried).
-    fallback : {"none", "soft", "lqr"}
+    fallback : {"none", "soft", "lqr", "non-finite"}
         ``"soft"``: the hard QP was infeasible and the soft one was applied;
-        ``"lqr"``: the saturated terminal LQR was applied.
+        ``"lqr"``: the saturated terminal LQR was applied; ``"non-finite"``: the input
+        ``x`` or ``r`` held NaN, inf or a magnitude of 1e30 or more (which the solvers
+        read as infinite): no QP was solved and the command is NaN (status
+        ``"non-finite input"``).
     lam : ndarray
-        Multipliers of the applied QP (zeros when ``fallback == "lqr"``).
+        Multipliers of the applied QP (empty when ``fallback`` is ``"lqr"`` or
+        ``"non-finite"``).
     names : tuple of str
         Constraint labels matching ``lam`` (from the design's condensed QP).
     z : ndarray
         The applied QP's solution: its first ``N m`` entries are the decision moves V
         (``u_k - u_r``, or ``v_k`` when the condensed QP is prestabilized: use
         ``design.condensed.input_plan(z, x - x_r)``), in the sparse form followed by the
-        planned ``x_k - x_r``; then the slacks. Empty when ``fallback == "lqr"``.
+        planned ``x_k - x_r``; then the slacks. Empty when ``fallback`` is ``"lqr"`` or
+        ``"non-finite"``.
     """
 
     status: str
@@ -126,6 +132,36 @@ def _at_bounds(z: np.ndarray, lam: np.ndarray, upper: np.ndarray, lower: np.ndar
     return np.where(lz > 0, upper[:nz], np.where(lz < 0, lower[:nz], z))
 
 
+_F64 = np.dtype(np.float64)
+
+
+def _in_range(a: np.ndarray) -> bool:
+    """Every entry finite and below :data:`QP_INFINITY` in magnitude (True if empty)."""
+    return a.size == 0 or bool(a.max() < QP_INFINITY and a.min() > -QP_INFINITY)
+
+
+def _sample(name: str, value: Any, size: int) -> np.ndarray:
+    """One sample as a float vector of ``size`` entries (RotorlabError otherwise).
+
+    The common case (a float64 vector of the right size) costs one type and shape test.
+    """
+    if type(value) is np.ndarray and value.dtype is _F64 and value.shape == (size,):
+        return value
+    a = real_array(name, value)
+    if a.shape != (size,):
+        extra = (
+            "; the MPC solves one QP per sample: step each run of a batch on its own, or "
+            "simulate the batch with the compiled loop (simulate(..., fast=True))"
+            if a.ndim > 1
+            else ""
+        )
+        raise DimensionError(
+            f"MPC.step: {name} must be one sample of {size} entries (shape ({size},)), got "
+            f"shape {a.shape}{extra}."
+        )
+    return a
+
+
 @dataclass(frozen=True, eq=False)
 class MPC:
     """Linear MPC law for a :class:`~rotorlab.design.MPCDesign`.
@@ -170,6 +206,8 @@ class MPC:
     _names: tuple[str, ...] = field(init=False, repr=False)
     _n: int = field(init=False, repr=False)
     _m: int = field(init=False, repr=False)
+    _nin: int = field(init=False, repr=False)
+    _q: int = field(init=False, repr=False)
     _nd: int = field(init=False, repr=False)
     _skip: int = field(init=False, repr=False)
     _kernel_data: Any = field(init=False, repr=False, compare=False)
@@ -177,10 +215,11 @@ class MPC:
     def __post_init__(self) -> None:
         d = self.design
         if not isinstance(d, MPCDesign):
-            raise TypeError(
-                f"MPC needs an MPCDesign (rotorlab.design.mpc), got {type(d).__name__}."
+            raise ArgumentTypeError(
+                f"MPC needs an MPCDesign, got {type(d).__name__}; build one with "
+                "rotorlab.design.mpc(sys, Q, R, horizon, ...)."
             )
-        if self.solver not in SOLVERS:
+        if not isinstance(self.solver, str) or self.solver not in SOLVERS:
             raise InvalidOptionError(f"solver must be one of {SOLVERS}, got {self.solver!r}.")
         n, m = d.nstates, d.ninputs
         x_eq = vec_or_default("x_eq", self.x_eq, n)
@@ -189,8 +228,11 @@ class MPC:
         y_eq = d.sys.C[tidx] @ x_eq + d.sys.D[tidx] @ u_eq
         cq = d.condensed
         set_ = object.__setattr__
-        tol = (1e-9 if self.solver == "daqp" else 1e-6) if self.tol is None else float(self.tol)
-        if not (np.isfinite(tol) and tol > 0):
+        if self.tol is None:
+            tol = 1e-9 if self.solver == "daqp" else 1e-6
+        else:
+            tol = finite_number("tol", self.tol)
+        if not tol > 0:
             raise InvalidOptionError(f"tol must be a positive number, got {self.tol!r}.")
         set_(self, "tol", tol)
         set_(self, "x_eq", x_eq)
@@ -249,6 +291,8 @@ class MPC:
         set_(self, "_skip", len(names) - len(cq.names))  # dynamics rows of the sparse form
         set_(self, "_n", n)
         set_(self, "_m", m)
+        set_(self, "_nin", n + d.nd)
+        set_(self, "_q", len(d.tracked))
         set_(self, "_nd", d.nd)
         set_(self, "_kernel_data", None)  # compiled_kernel's data, built on first use
 
@@ -274,9 +318,11 @@ class MPC:
         if u_prev is None:
             up = np.zeros(m)
         else:
-            up = np.atleast_1d(np.array(u_prev, dtype=float)).reshape(-1)
+            up = np.atleast_1d(real_array("u_prev", u_prev))
             if up.shape != (m,):
-                raise DimensionError(f"u_prev must have {m} entries, got {up.shape}.")
+                raise DimensionError(f"u_prev must have {m} entries, got shape {up.shape}.")
+            if not np.all(np.isfinite(up)):
+                raise NonFiniteError(f"u_prev must be finite, got {up}.")
             up = up - np.asarray(self.u_eq, dtype=float)
         return MPCState(up, None, None, np.zeros(n), np.zeros(m), None)
 
@@ -415,8 +461,27 @@ class MPC:
         return z[:n], z[n:]
 
     def step(self, state: MPCState, x: np.ndarray, r: np.ndarray) -> tuple[np.ndarray, MPCState]:
-        """Command for the (augmented) state estimate ``x`` and the reference ``r``."""
+        """Command for the (augmented) state estimate ``x`` and the reference ``r``.
+
+        One sample: ``x`` of shape ``(nin,)`` and ``r`` of shape ``(nref,)`` (any other
+        shape, or entries that are not real numbers, raise a
+        :class:`~rotorlab.errors.RotorlabError`; a batch is stepped one run at a time, or
+        simulated by the compiled loop, ``simulate(..., fast=True)``). A sample with a
+        NaN or inf entry, or one of magnitude 1e30 or more (which both solvers read as
+        infinite), solves no QP: the command is NaN, ``state.info.fallback ==
+        "non-finite"``, and the rest of the state is kept (a simulator ends such a run as
+        diverged).
+        """
+        x = _sample("x", x, self._nin)
+        r = _sample("r", r, self._q)
+        # NaN, inf and numbers the solvers read as infinite (1e30) never reach a QP; the
+        # check costs two reductions (NaN propagates through max / min, compares False)
+        w = np.concatenate((x, state.u_prev))
+        if not (w.max() < QP_INFINITY and w.min() > -QP_INFINITY):
+            return self._non_finite(state)
         if self._nd:
+            if not _in_range(r):
+                return self._non_finite(state)
             x_r, u_r = self.target(r, x[self._n :])
             key = None
             offset = self._offset(x_r, u_r)
@@ -425,9 +490,11 @@ class MPC:
             if key == state.r and state.offset is not None:
                 x_r, u_r, offset = state.x_ref, state.u_ref, state.offset
             else:
+                if not _in_range(r):
+                    return self._non_finite(state)
                 x_r, u_r = self.target(r, None)
                 offset = self._offset(x_r, u_r)
-        v = self._Mxu @ np.concatenate((x, state.u_prev)) + offset
+        v = self._Mxu @ w + offset
         a, b, c = self._cuts
         res = self._qp.solve(v[:a], v[a:b], v[b:c], state.lam)
         if res.ok:
@@ -445,6 +512,11 @@ class MPC:
             warm = None
         out = u + self.u_eq if self._has_u_eq else u
         return out, MPCState(u, warm, key, x_r, u_r, info, offset)
+
+    def _non_finite(self, state: MPCState) -> tuple[np.ndarray, MPCState]:
+        """The NaN command of a non-finite sample (:meth:`step`); the state is kept."""
+        info = MPCInfo("non-finite input", 0, 0.0, "non-finite", np.zeros(0), (), np.zeros(0))
+        return np.full(self._m, np.nan), state._replace(info=info)
 
     def _offset(self, x_r: np.ndarray, u_r: np.ndarray) -> np.ndarray:
         """Constant part ``c_r`` of the QP vectors for the target (and x_eq)."""

@@ -21,6 +21,7 @@ runtime objects; the designs stay plain arrays.
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 import numpy as np
@@ -28,7 +29,30 @@ import scipy.sparse as sp
 
 from rotorlab.errors import DimensionError, DomainError
 
-__all__ = ["DAQPSolver", "OSQPSolver", "QPResult"]
+__all__ = ["QP_INFINITY", "DAQPSolver", "OSQPSolver", "QPResult"]
+
+#: Both solvers read a bound of this magnitude or more as infinite (DAQP_INF, OSQP_INFTY).
+QP_INFINITY = 1e30
+
+
+def _invalid(f: np.ndarray, upper: np.ndarray, lower: np.ndarray) -> str:
+    """Why the solvers cannot take this data, or ``""``: a non-finite or infinite-sized
+    linear term, NaN bounds, or a lower bound the solvers read as +inf (upper as -inf).
+
+    Checked before the data reach OSQP's C library, which would print "ERROR in
+    osqp_update_data_vec" and solve its previous data again, reporting "solved". Four
+    reductions (NaN propagates through max and min, and compares False).
+    """
+    if f.size and not (f.max() < QP_INFINITY and f.min() > -QP_INFINITY):
+        return "invalid data: the linear term is NaN, inf or beyond 1e30"
+    if lower.size and not (lower.max() < QP_INFINITY and upper.min() > -QP_INFINITY):
+        return "invalid data: a NaN bound, a lower bound of +inf or an upper bound of -inf"
+    return ""
+
+
+def _failed(nz: int, ncon: int, why: str) -> QPResult:
+    return QPResult(np.full(nz, np.nan), np.zeros(ncon), False, why, 0, 0.0)
+
 
 DAQP_STATUS = {
     1: "optimal",
@@ -117,7 +141,11 @@ class DAQPSolver:
     def solve(
         self, f: np.ndarray, upper: np.ndarray, lower: np.ndarray, warm: np.ndarray | None
     ) -> QPResult:
-        """Solve with linear term ``f`` and bounds; ``warm`` is a previous ``lam`` or None."""
+        """Solve with linear term ``f`` and bounds; ``warm`` is a previous ``lam`` or None.
+
+        A NaN in the data gives DAQP's "optimal" with a NaN solution: that result is
+        returned as failed (``ok`` False, status ``"invalid data: NaN"``).
+        """
         if warm is not None and warm is not self._last_lam:
             sense = np.zeros(self._ncon, dtype=np.int32)
             sense[warm > 0] = 1  # active upper bound
@@ -132,14 +160,11 @@ class DAQPSolver:
         z, _, flag, info = self._model.solve()
         lam = info["lam"]
         self._last_lam = lam
-        return QPResult(
-            z,
-            lam,
-            flag > 0,
-            DAQP_STATUS.get(flag, f"exitflag {flag}"),
-            info["iterations"],
-            info["solve_time"],
-        )
+        status = DAQP_STATUS.get(flag, f"exitflag {flag}")
+        ok = flag > 0
+        if ok and math.isnan(z.sum()):  # NaN data: DAQP says optimal (no FP flag: no warning)
+            ok, status = False, "invalid data: NaN"
+        return QPResult(z, lam, ok, status, info["iterations"], info["solve_time"])
 
     @staticmethod
     def active(result: QPResult) -> np.ndarray:
@@ -208,7 +233,14 @@ class OSQPSolver:
     def solve(
         self, f: np.ndarray, upper: np.ndarray, lower: np.ndarray, warm: np.ndarray | None
     ) -> QPResult:
-        """Solve with linear term ``f`` and bounds; ``warm`` is a previous ``lam`` or None."""
+        """Solve with linear term ``f`` and bounds; ``warm`` is a previous ``lam`` or None.
+
+        Data the solver cannot take (:func:`_invalid`) give a failed result (``ok`` False,
+        the reason as ``status``) without calling OSQP.
+        """
+        why = _invalid(f, upper, lower)
+        if why:
+            return _failed(self.nz, self._ncon, why)
         self._prob.update(q=f, l=lower, u=upper)
         if warm is not None and (self._last is None or warm is not self._last[1]):
             self._prob.warm_start(y=warm)

@@ -30,10 +30,11 @@ import numpy as np
 import scipy.linalg as sla
 from numpy.typing import ArrayLike
 
-from rotorlab._arrays import frozen, make_names
+from rotorlab._arrays import frozen, make_names, real_array
+from rotorlab.design._checks import weight_matrix
 from rotorlab.design.lqr import riccati_step
-from rotorlab.errors import DimensionError, InvalidWeightError, NonFiniteError, ParameterError
-from rotorlab.laws.base import limits, matrix
+from rotorlab.errors import ArgumentTypeError, DimensionError, NonFiniteError, ParameterError
+from rotorlab.laws.base import limits, positive_seconds
 
 __all__ = ["ScheduledStateFeedback"]
 
@@ -80,21 +81,12 @@ class ScheduledStateFeedback:
     _sat: bool = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
-        n, m = int(self.model.nstates), int(self.model.ninputs)
-        Q = matrix("Q", self.Q, (n, n))
-        R = matrix("R", self.R, (m, m))
-        P0 = matrix("P0", self.P0, (n, n))
-        if not np.allclose(Q, Q.T, rtol=1e-10, atol=1e-12) or np.linalg.eigvalsh(
-            0.5 * (Q + Q.T)
-        ).min() < -1e-10 * max(1.0, float(np.abs(Q).max())):
-            raise InvalidWeightError("Q must be symmetric positive semidefinite.")
-        if (
-            not np.allclose(R, R.T, rtol=1e-10, atol=1e-12)
-            or np.linalg.eigvalsh(0.5 * (R + R.T)).min() <= 0.0
-        ):
-            raise InvalidWeightError("R must be symmetric positive definite.")
-        if not (np.isfinite(self.dt) and self.dt > 0.0):
-            raise ParameterError(f"dt must be a positive sample time (s), got {self.dt!r}.")
+        n, m = _model_sizes(self.model)
+        Q = weight_matrix("Q", self.Q, n, definite=False, what="state weight").matrix
+        R = weight_matrix("R", self.R, m, definite=True, what="input weight").matrix
+        P0 = weight_matrix("P0", self.P0, n, definite=False, what="initial Riccati matrix")
+        P0 = P0.matrix
+        dt = positive_seconds("dt (the law's sample time)", self.dt)
         if (
             isinstance(self.iterations, (bool, np.bool_))
             or not isinstance(self.iterations, (int, np.integer))
@@ -103,10 +95,10 @@ class ScheduledStateFeedback:
             raise ParameterError(f"iterations must be an integer >= 1, got {self.iterations!r}.")
         lo, hi, sat = limits(self.u_min, self.u_max, m)
         set_ = object.__setattr__
-        set_(self, "Q", Q)
-        set_(self, "R", R)
+        set_(self, "Q", frozen(np.array(Q)))
+        set_(self, "R", frozen(np.array(R)))
         set_(self, "P0", frozen(0.5 * (P0 + P0.T)))
-        set_(self, "dt", float(self.dt))
+        set_(self, "dt", dt)
         set_(self, "iterations", int(self.iterations))
         set_(self, "u_min", lo)
         set_(self, "u_max", hi)
@@ -178,10 +170,24 @@ class ScheduledStateFeedback:
     def discrete_model(self, x_ref: ArrayLike, u_ref: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
         """``(A, B)`` of the zero-order-hold discretization of f linearized at the point."""
         n, m = self.nin, self.nout
-        z = np.concatenate([np.asarray(x_ref, float), np.asarray(u_ref, float)])
+        xr, ur = real_array("x_ref", x_ref), real_array("u_ref", u_ref)
+        if xr.shape != (n,) or ur.shape != (m,):
+            raise DimensionError(
+                f"discrete_model needs x_ref of shape ({n},) and u_ref of shape ({m},), got "
+                f"{xr.shape} and {ur.shape}."
+            )
+        z = np.concatenate([xr, ur])
+        if not np.all(np.isfinite(z)):
+            raise NonFiniteError(f"the operating point (x_ref, u_ref) must be finite, got {z}.")
         Z = np.tile(z.astype(complex), (n + m, 1))
         Z[np.arange(n + m), np.arange(n + m)] += 1j * _H
-        J = (self.model.f(Z[:, :n], Z[:, n:]).imag / _H).T  # (n, n + m) = [A_c, B_c]
+        with np.errstate(all="ignore"):  # a model overflowing at this point: refused below
+            J = (self.model.f(Z[:, :n], Z[:, n:]).imag / _H).T  # (n, n + m) = [A_c, B_c]
+        if not np.all(np.isfinite(J)):
+            raise NonFiniteError(
+                "the model's Jacobian at the reference (x_ref, u_ref) is not finite; keep the "
+                "reference within the model's range."
+            )
         E = np.zeros((n + m, n + m))
         E[:n] = J * self.dt
         Phi = sla.expm(E)
@@ -199,31 +205,88 @@ class ScheduledStateFeedback:
     def _step1(self, P: np.ndarray, x: np.ndarray, r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         n = self.nin
         x_ref, u_ref = r[:n], r[n:]
-        K, P = self.gain(P, *self.discrete_model(x_ref, u_ref))
-        u = u_ref - K @ (x - x_ref)
-        if not np.all(np.isfinite(u)):
-            raise NonFiniteError("the scheduled LQR produced a non-finite command.")
+        if not (np.all(np.isfinite(x)) and np.all(np.isfinite(r))):
+            raise NonFiniteError(
+                "the scheduled LQR was given a non-finite "
+                + ("state x" if not np.all(np.isfinite(x)) else "reference r = (x_ref, u_ref)")
+                + f" ({x if not np.all(np.isfinite(x)) else r}); no command can be computed."
+            )
+        A, B = self.discrete_model(x_ref, u_ref)
+        with np.errstate(all="ignore"):  # overflowing Riccati steps: refused below
+            ok = bool(np.all(np.isfinite(A)) and np.all(np.isfinite(B)))
+            if ok:
+                K, P = self.gain(P, A, B)
+                u = u_ref - K @ (x - x_ref)
+                ok = bool(np.all(np.isfinite(u)) and np.all(np.isfinite(P)))
+        if not ok:
+            raise NonFiniteError(
+                "the scheduled LQR produced a non-finite command: the model's linearization at "
+                "the reference, or the Riccati steps from the state P, overflow; keep the "
+                "reference within the model's range and P finite (start from init())."
+            )
         if self._sat:
             u = np.minimum(np.maximum(u, self._lo), self._hi)
         return u, P
 
     def step(self, state: np.ndarray, x: np.ndarray, r: np.ndarray) -> tuple[np.ndarray, Any]:
         """Command for state ``x`` (n,) and reference ``r = (x_ref, u_ref)``; batches
-        ``(N, n)`` run sample by sample with a state ``P`` of shape ``(N, n, n)``."""
-        xs, rs = np.asarray(x, dtype=float), np.asarray(r, dtype=float)
-        if xs.shape[-1:] != (self.nin,) or rs.shape[-1:] != (self.nref,):
+        ``(N, n)`` run sample by sample with a state ``P`` of shape ``(N, n, n)``.
+
+        Wrong shapes or non-numbers raise a :class:`~rotorlab.errors.RotorlabError`; a
+        non-finite ``x`` or ``r`` (or a linearization that overflows) raises
+        :class:`~rotorlab.errors.NonFiniteError`.
+        """
+        xs, rs = real_array("x", x), real_array("r", r)
+        n = self.nin
+        if xs.shape[-1:] != (n,) or rs.shape[-1:] != (self.nref,) or xs.ndim > 2 or rs.ndim > 2:
             raise DimensionError(
-                f"x needs {self.nin} and r {self.nref} (x_ref, u_ref) entries in the last "
-                f"axis; got {xs.shape} and {rs.shape}."
+                f"x needs {n} and r {self.nref} (x_ref, u_ref) entries in the last "
+                f"axis (one sample, or a batch (N, .)); got {xs.shape} and {rs.shape}."
+            )
+        Ps = real_array("state (the Riccati matrix P)", state)
+        if Ps.shape[-2:] != (n, n) or Ps.ndim > 3:
+            raise DimensionError(
+                f"the state must be the Riccati matrix P of shape ({n}, {n}) (or (N, {n}, {n}) "
+                f"for a batch), from init(); got shape {Ps.shape}."
             )
         if xs.ndim == 1:
-            return self._step1(np.asarray(state), xs, rs)
+            if rs.ndim != 1 or Ps.ndim != 2:
+                raise DimensionError(
+                    f"one sample x {xs.shape} needs one reference ({self.nref},) and one P "
+                    f"({n}, {n}); got {rs.shape} and {Ps.shape}."
+                )
+            return self._step1(Ps, xs, rs)
         N = xs.shape[0]
-        Ps = np.asarray(state)
-        Ps = np.broadcast_to(Ps, (N, *Ps.shape[-2:]))
+        if N == 0:
+            raise DimensionError(
+                f"x has shape {xs.shape}: a batch of no samples; give at least one state."
+            )
+        if (rs.ndim == 2 and rs.shape[0] != N) or (Ps.ndim == 3 and Ps.shape[0] != N):
+            raise DimensionError(
+                f"a batch of {N} states needs {N} references and Riccati matrices (or one of "
+                f"each); got {rs.shape} and {Ps.shape}."
+            )
+        Ps = np.broadcast_to(Ps, (N, n, n))
         rs = np.broadcast_to(rs, (N, self.nref))
         out = [self._step1(Ps[k], xs[k], rs[k]) for k in range(N)]
         return np.stack([o[0] for o in out]), np.stack([o[1] for o in out])
+
+
+def _model_sizes(model: Any) -> tuple[int, int]:
+    """(n, m) of a model with ``nstates``, ``ninputs`` and ``f`` (ArgumentTypeError otherwise)."""
+    n, m = getattr(model, "nstates", None), getattr(model, "ninputs", None)
+    if (
+        not callable(getattr(model, "f", None))
+        or not all(isinstance(k, (int, np.integer)) and not isinstance(k, bool) for k in (n, m))
+        or n < 1  # type: ignore[operator]
+        or m < 1  # type: ignore[operator]
+    ):
+        raise ArgumentTypeError(
+            "ScheduledStateFeedback needs a continuous nonlinear model (nstates, ninputs and "
+            f"a complex-safe f(x, u), e.g. rotorlab.models.Quadrotor6DOF), got "
+            f"{type(model).__name__}."
+        )
+    return int(n), int(m)  # type: ignore[arg-type]
 
 
 def _complex_rhs(model_kernel: Any, n: int, m: int, nd: int) -> str:

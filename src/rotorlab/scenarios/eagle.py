@@ -61,6 +61,8 @@ from rotorlab.scenarios.registry import (
     FlightLaw,
     ScenarioOption,
     check_options,
+    check_run,
+    check_seed,
     register,
 )
 from rotorlab.sim import RK4, KeyframeProfile, SimResult, StateBounds, StepDisturbance, simulate
@@ -670,7 +672,7 @@ class EagleAttitudeScenario:
     def _setup(self, seed: int, options: Mapping[str, Any]) -> tuple[EagleSetup, dict[str, Any]]:
         opts = check_options(self, options)
         cfg = load_config()
-        cfg["sensors"] = {**cfg["sensors"], "seed": int(seed)}
+        cfg["sensors"] = {**cfg["sensors"], "seed": seed}
         dt = None if opts["dt_law"] is None else float(opts["dt_law"])
         return setup(cfg, dt=dt), opts
 
@@ -683,7 +685,8 @@ class EagleAttitudeScenario:
         progress: Callable[[str], None] | None = None,
         **options: Any,
     ) -> dict[str, Any]:
-        """Design, fly both laws, run the mismatch study; the report dict."""
+        """Design, fly the laws, run the mismatch study; the report dict."""
+        seed, out, plots, progress = check_run(seed=seed, out=out, plots=plots, progress=progress)
         S, _ = self._setup(seed, options)
         return eagle_attitude(S, outdir=out, plots=plots, progress=progress)
 
@@ -704,7 +707,7 @@ class EagleAttitudeScenario:
 
     def flight_law(self, *, seed: int = 0, **options: Any) -> FlightLaw:
         """The LQI law with its filter, RC conversion and mixer; one recorded run."""
-        S, _ = self._setup(seed, options)
+        S, _ = self._setup(check_seed(seed), options)
         law = S.law("lqi")
         res = S.run(law)
         n = min(len(res.y), len(res.r))

@@ -82,6 +82,8 @@ from rotorlab.scenarios.registry import (
     FlightLaw,
     ScenarioOption,
     check_options,
+    check_run,
+    check_seed,
     register,
 )
 from rotorlab.sim import (
@@ -1268,6 +1270,7 @@ class HeliScenario:
     ) -> dict[str, Any]:
         """Run the scenario (see the class docstring)."""
         opts = check_options(self, options)
+        seed, out, plots, progress = check_run(seed=seed, out=out, plots=plots, progress=progress)
         cfg = load_config()
         cfg["encoders"] = {**cfg["encoders"], "seed": int(seed)}
         dt = None if opts["dt_law"] is None else float(opts["dt_law"])
@@ -1314,6 +1317,7 @@ class HeliScenario:
     def flight_law(self, *, seed: int = 0, **options: Any) -> FlightLaw:
         """The flagship law (:func:`flagship`) and its recorded run with encoder seed ``seed``."""
         opts = check_options(self, options)
+        seed = check_seed(seed)
         cfg = load_config()
         cfg["encoders"] = {**cfg["encoders"], "seed": int(seed)}
         S = setup(cfg, dt=None if opts["dt_law"] is None else float(opts["dt_law"]))

@@ -57,6 +57,8 @@ from rotorlab.scenarios.registry import (
     FlightLaw,
     ScenarioOption,
     check_options,
+    check_run,
+    check_seed,
     register,
 )
 from rotorlab.sim import (
@@ -727,6 +729,7 @@ class PendulumScenario:
     ) -> dict[str, Any]:
         """Run the scenario; the report is JSON-serializable, files only under ``out``."""
         opts = check_options(self, options)
+        seed, out, plots, progress = check_run(seed=seed, out=out, plots=plots, progress=progress)
         eq, task, est = opts["equilibrium"], opts["task"], opts["estimator"]
         if progress is not None:
             progress(f"{self.name}: {eq}, {task}, {est} on the nonlinear pendulum")
@@ -774,6 +777,7 @@ class PendulumScenario:
         from functools import partial
 
         opts = check_options(self, options)
+        seed = check_seed(seed)
         ctl = "mpc" if self.controller == "compare" else self.controller
         eq, task, est = opts["equilibrium"], opts["task"], opts["estimator"]
         run = run_pendulum(ctl, eq, task, estimator=est, seed=seed, latency=False)

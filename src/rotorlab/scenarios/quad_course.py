@@ -74,6 +74,8 @@ from rotorlab.scenarios.registry import (
     FlightLaw,
     ScenarioOption,
     check_options,
+    check_run,
+    check_seed,
     register,
 )
 from rotorlab.sim.actuators import RotorSaturation
@@ -954,12 +956,12 @@ class QuadCourseScenario:
     ) -> dict[str, Any]:
         """Design, plan, fly and report; write files under ``out`` if given."""
         opts = check_options(self, options)
+        seed, out, plots, progress = check_run(seed=seed, out=out, plots=plots, progress=progress)
+        est = resolve_estimator(opts["controller"], opts["estimator"])
         note = progress if progress is not None else (lambda _msg: None)
         config = config_for(opts["course"])
-        payload = config.payload_kg if opts["payload"] is None else float(opts["payload"])
-        if not (math.isfinite(payload) and payload >= 0.0):
-            raise ParameterError(f"the payload must be >= 0 kg, got {payload:g} kg.")
-        est = resolve_estimator(opts["controller"], opts["estimator"])
+        payload = config.payload_kg if opts["payload"] is None else opts["payload"]
+        check_payload(Quadrotor6DOF.preset(config.preset), payload)  # before any design
         note("design")
         design = design_course_controllers(config, opts["reference"])
         note("plan and fly")
@@ -995,7 +997,7 @@ class QuadCourseScenario:
         from rotorlab.campaign import ParameterSpread
 
         opts = check_options(self, options)
-        payload = 0.1 if opts["payload"] is None else float(opts["payload"])
+        payload = 0.1 if opts["payload"] is None else opts["payload"]
         resolve_estimator(opts["controller"], opts["estimator"])
         config = config_for(opts["course"])
         model = Quadrotor6DOF.preset(config.preset)
@@ -1020,15 +1022,17 @@ class QuadCourseScenario:
         from rotorlab.errors import CapabilityError
 
         opts = check_options(self, options)
+        seed = check_seed(seed)
         if opts["controller"] == "lqr" and opts["reference"] == "planned":
             raise CapabilityError(
                 "the planned lqr is an LQR re-designed along the reference with rotor "
                 "allocation; it has no C generator (it needs a Jacobian and Riccati step on "
                 "board): generate 'lqg' or 'lqi', or 'lqr' with --reference steps."
             )
-        config = config_for(opts["course"])
         est = resolve_estimator(opts["controller"], opts["estimator"])
-        payload = config.payload_kg if opts["payload"] is None else float(opts["payload"])
+        config = config_for(opts["course"])
+        payload = config.payload_kg if opts["payload"] is None else opts["payload"]
+        check_payload(Quadrotor6DOF.preset(config.preset), payload)  # before any design
         design = design_course_controllers(config, opts["reference"])
         fly = partial(
             _fly_report,

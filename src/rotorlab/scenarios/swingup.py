@@ -31,6 +31,8 @@ from rotorlab.scenarios.registry import (
     FlightLaw,
     ScenarioOption,
     check_options,
+    check_run,
+    check_seed,
     register,
 )
 from rotorlab.sim import RK4, ConstantReference, Sensor, SimResult, simulate
@@ -228,6 +230,8 @@ class SwingUpScenario:
 
     def flight_law(self, *, seed: int = 0, **options: Any) -> FlightLaw:
         """Refused: no C emitter for the swing-up law (see the message)."""
+        check_options(self, options)
+        check_seed(seed)
         raise CapabilityError(
             "pendulum-swingup's law switches between the energy swing-up (which evaluates "
             "the pendulum's nonlinear f for its partial feedback linearization) and the "
@@ -251,6 +255,7 @@ class SwingUpScenario:
         from rotorlab.scenarios.pendulum import TRAJECTORY_UNITS
 
         opts = check_options(self, options)
+        seed, out, plots, progress = check_run(seed=seed, out=out, plots=plots, progress=progress)
         if progress is not None:
             progress(f"{self.name}: swinging up, then {opts['controller']}")
         run = run_swingup(opts["controller"], seed=seed)
