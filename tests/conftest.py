@@ -1,15 +1,17 @@
-"""Test configuration: hypothesis runs deterministically in CI (CI=true)."""
+"""Test configuration: hypothesis runs deterministically unless asked to explore."""
 
 import os
 
 import pytest
 from hypothesis import settings
 
-# Locally hypothesis explores new random examples each run; in CI the examples are
-# derived from the test itself, so a green main stays green on a re-run.
+# Every run of the suite (make test, .ci/run, a plain pytest) derives hypothesis's examples
+# from the test itself, so a green main stays green on a re-run whatever the CI runner's
+# environment. ROTORLAB_HYPOTHESIS=explore draws new random examples each run (to hunt for
+# new failures locally; a failure prints the blob that reproduces it).
 settings.register_profile("ci", derandomize=True, print_blob=True)
-if os.environ.get("CI"):
-    settings.load_profile("ci")
+settings.register_profile("explore", derandomize=False, print_blob=True)
+settings.load_profile("explore" if os.environ.get("ROTORLAB_HYPOTHESIS") == "explore" else "ci")
 
 
 @pytest.fixture(autouse=True)

@@ -119,7 +119,7 @@ def test_kernel_in_place_and_non_finite() -> None:
     V = U.copy()
     rotor_priority_allocate(k.full_data(), V, V)  # OUT may be U
     np.testing.assert_array_equal(V, ref)  # NaN where NumPy has NaN
-    assert not np.all(np.isfinite(ref[3:7]))
+    assert np.isnan(ref[3:7]).all() and np.isfinite(ref[np.r_[0:3, 7:200]]).all()
 
 
 def test_allocated_kernel_structure() -> None:

@@ -238,3 +238,38 @@ def test_simulate_refuses_a_result_that_cannot_be_recorded():
             t_final=1e12,
             dt_law=0.01,
         )
+
+
+def test_lqr_cross_weight_overflowing_the_float_range_is_refused_without_a_warning():
+    # N R^-1 N^T = 1e400 for N = 1e150, R = 1e-100: not representable, so the joint weight
+    # cannot be judged; a clear ParameterError, not an overflow warning and a -inf Schur
+    # complement
+    sys = StateSpace(np.array([[0.0, 1.0], [0.0, 0.0]]), np.array([[0.0], [1.0]]))
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        with pytest.raises(ParameterError, match="overflows the float range"):
+            lqr(sys, np.eye(2), np.array([[1e-100]]), N=np.array([[1e150], [0.0]]))
+    # a large but representable cross weight is still judged (indefinite: refused as such)
+    from rotorlab.errors import InvalidWeightError
+
+    with pytest.raises(InvalidWeightError, match="Schur complement"):
+        lqr(sys, np.eye(2), np.array([[1.0]]), N=np.array([[1e10], [0.0]]))
+
+
+@pytest.mark.parametrize("method", ["zoh", "tustin", "backward_euler"])
+def test_discretize_with_an_overflowing_sample_time_says_so(method):
+    import warnings
+
+    from rotorlab.errors import InvalidTimeStepError
+    from rotorlab.linear import discretize
+
+    # the double integrator: every method's Bd grows like dt^2 and overflows at 1e308 s
+    sys = StateSpace(np.array([[0.0, 1.0], [0.0, 0.0]]), np.array([[0.0], [1.0]]))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        with pytest.raises(InvalidTimeStepError, match="too long for this system"):
+            discretize(sys, 1e308, method)
+    d = discretize(sys, 0.1, method)  # an ordinary dt is unchanged by the check
+    assert np.all(np.isfinite(d.A)) and d.dt == 0.1

@@ -283,6 +283,39 @@ def test_kernel_rows_are_independent_runs() -> None:
             np.testing.assert_allclose(U[i], u, rtol=0, atol=QP_TOL)
 
 
+@pytest.mark.parametrize("name", ["box", "input disturbance"])
+def test_kernel_non_finite_samples_follow_mpc_step(name: str) -> None:
+    # NaN, inf or 1e30-sized x or r: a NaN command and the state kept, in both; the
+    # finite samples between them give the same commands (warm start and target intact)
+    from rotorlab.laws.qp_kernels import mpc_step
+
+    kw, law_kw = DESIGNS[name]
+    law = MPC(mpc(SYS, Q_UP, R1, 10, **kw), **law_kw)
+    d = law.design
+    k = kernel_of(law)
+    S, s, U = k.state.copy(), law.init(), np.empty((1, 1))
+    rng = np.random.default_rng(3)
+    bad = {3: ("x", np.nan), 7: ("x", np.inf), 11: ("x", -1e30), 15: ("r", np.nan), 19: ("r", 1e31)}
+    n_nan = 0
+    for step, (x, r) in enumerate(random_inputs(rng, law, 24)):
+        if step in bad:
+            which, value = bad[step]
+            x, r = x.copy(), r.copy()
+            (x if which == "x" else r)[0] = value
+        S_before = S.copy()
+        u, s = law.step(s, x, r)
+        mpc_step(k.data, S, x[None], r[None], U)
+        if step in bad:
+            assert s.info.fallback == "non-finite" and np.isnan(u).all()
+            assert np.isnan(U[0]).all()
+            np.testing.assert_array_equal(S, S_before)  # the row's state is kept
+            n_nan += 1
+        else:
+            assert np.isfinite(U[0]).all()
+            np.testing.assert_allclose(U[0], u, rtol=0, atol=QP_TOL)
+    assert n_nan == len(bad) and d.ninputs == 1
+
+
 def test_osqp_laws_have_no_kernel() -> None:
     law = MPC(mpc(SYS, Q_UP, R1, 10, **BOX), solver="osqp")
     ctx = KernelContext(n_runs=1, dt=0.01, u0=np.zeros((1, 1)), x0=np.zeros((1, 4)), rng=None)

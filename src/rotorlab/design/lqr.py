@@ -56,6 +56,7 @@ from rotorlab.errors import (
     InvalidOptionError,
     NotDetectableError,
     NotStabilizableError,
+    ParameterError,
     RiccatiError,
 )
 from rotorlab.linear.analysis import eigenvalue_condition, is_stable_eigenvalue
@@ -381,8 +382,19 @@ def _check_lqr_pair(sys: StateSpace, q: Weight, r: Weight, N: np.ndarray | None)
     if N is None:
         qe, Ae, label = q, A, "(Q^1/2, A)"
     else:
-        RinvNt = np.linalg.solve(r.matrix, N.T)
-        qe = symmetric_eig("Q - N R^-1 N^T", q.matrix - N @ RinvNt)
+        with np.errstate(over="ignore", invalid="ignore"):  # judged just below
+            RinvNt = np.linalg.solve(r.matrix, N.T)
+            NRN = N @ RinvNt
+            Ae = A - B @ RinvNt
+        if not (np.all(np.isfinite(NRN)) and np.all(np.isfinite(Ae))):
+            raise ParameterError(
+                "N R^-1 N^T or B R^-1 N^T overflows the float range (the cross weight N is "
+                "huge beside the input weight R), so the joint weight [[Q, N], [N^T, R]] cannot be "
+                "checked and the Riccati equation cannot be solved in floating point. "
+                "Remedy: rescale the inputs or states so that N R^-1 N^T stays below 1e300 "
+                "(for instance R and N of similar scale to Q)."
+            )
+        qe = symmetric_eig("Q - N R^-1 N^T", q.matrix - NRN)
         require_semidefinite(
             "Q - N R^-1 N^T",
             qe,
@@ -390,7 +402,7 @@ def _check_lqr_pair(sys: StateSpace, q: Weight, r: Weight, N: np.ndarray | None)
             fix="the joint weight [[Q, N], [N^T, R]] must be positive semidefinite: reduce "
             "the cross weight N or increase Q",
         )
-        Ae, label = A - B @ RinvNt, "((Q - N R^-1 N^T)^1/2, A - B R^-1 N^T)"
+        label = "((Q - N R^-1 N^T)^1/2, A - B R^-1 N^T)"
     if qe.is_definite:
         return  # a definite weight sees every mode
     F = psd_factor(qe)

@@ -14,6 +14,8 @@ the kernel's command equals the NumPy method's bit for bit.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numba import njit
 
@@ -142,5 +144,11 @@ def rotor_priority_allocate(p, U, OUT):  # type: ignore[no-untyped-def]
         for a in range(4):
             u[a] = U[i, a]
         _allocate_row(Minv, M, fm, u, rp, yaw, q, slope, f, out)
+        # a NaN or inf command (or one whose rotor thrusts overflow) is allocated as NaN
+        # in all four inputs, as RotorPriorityAllocation.__call__ does
+        ok = True
         for a in range(4):
-            OUT[i, a] = out[a]
+            if not (math.isfinite(u[a]) and math.isfinite(out[a])):
+                ok = False
+        for a in range(4):
+            OUT[i, a] = out[a] if ok else np.nan

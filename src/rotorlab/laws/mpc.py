@@ -115,24 +115,40 @@ class MPCState(NamedTuple):
     offset: np.ndarray | None = None
 
 
-def _at_bounds(z: np.ndarray, lam: np.ndarray, upper: np.ndarray, lower: np.ndarray) -> np.ndarray:
-    """DAQP's solution with its active simple bounds exact (``z_i`` = the bound).
+def _at_bounds(
+    z: np.ndarray, lam: np.ndarray, upper: np.ndarray, lower: np.ndarray, m: int
+) -> None:
+    """Set DAQP's first ``m`` entries of ``z`` (the applied move) exactly to their active
+    simple bounds, in place (``z`` is DAQP's fresh solution array).
 
     DAQP computes z from the multipliers, so a variable at an active bound carries a few
     ulps of rounding either side of it; a command exactly at |u| = 1 would otherwise
     reach a plant clipping at the same bound as 1 + 4e-16, a saturation onset that
     depends on rounding. Setting the active bounds exactly changes z by rounding only,
     and the compiled solver (:func:`rotorlab.laws.qp_kernels.qp_solve`) does the same,
-    so both agree on such onsets. The first ``nz`` constraints are the simple bounds.
+    so both agree on such onsets. The first constraints are the simple bounds, the first
+    ``m`` variables the applied move; the later moves (a plan, never applied) keep
+    DAQP's rounding: snapping them cost 7 µs a step.
     """
-    nz = z.shape[0]
-    lz = lam[:nz]
-    if not lz.any():
-        return z
-    return np.where(lz > 0, upper[:nz], np.where(lz < 0, lower[:nz], z))
+    for i in range(m):
+        li = lam[i]
+        if li > 0.0:
+            z[i] = upper[i]
+        elif li < 0.0:
+            z[i] = lower[i]
 
 
 _F64 = np.dtype(np.float64)
+
+
+def _list_in_range(t: list[float]) -> bool:
+    """:func:`_in_range` of a short vector as a list: Python's min, max and sum on a list
+    cost about 1 µs where two NumPy reductions of a small array cost 3 µs. A NaN passes
+    min and max (it compares False) but makes the sum NaN; an inf fails min or max."""
+    if not t:
+        return True
+    total = sum(t)
+    return -QP_INFINITY < min(t) and max(t) < QP_INFINITY and total == total
 
 
 def _in_range(a: np.ndarray) -> bool:
@@ -474,10 +490,9 @@ class MPC:
         """
         x = _sample("x", x, self._nin)
         r = _sample("r", r, self._q)
-        # NaN, inf and numbers the solvers read as infinite (1e30) never reach a QP; the
-        # check costs two reductions (NaN propagates through max / min, compares False)
+        # NaN, inf and numbers the solvers read as infinite (1e30) never reach a QP
         w = np.concatenate((x, state.u_prev))
-        if not (w.max() < QP_INFINITY and w.min() > -QP_INFINITY):
+        if not _list_in_range(w.tolist()):
             return self._non_finite(state)
         if self._nd:
             if not _in_range(r):
@@ -498,7 +513,9 @@ class MPC:
         a, b, c = self._cuts
         res = self._qp.solve(v[:a], v[a:b], v[b:c], state.lam)
         if res.ok:
-            z = _at_bounds(res.z, res.lam, v[a:b], v[b:c]) if self.solver == "daqp" else res.z
+            z = res.z
+            if self.solver == "daqp":
+                _at_bounds(z, res.lam, v[a:b], v[b:c], self._m)
             u = z[: self._m] + u_r
             if self._Tu0 is not None:
                 u = u + self._Tu0 @ (x[: self._n] - self.x_eq - x_r)
@@ -535,7 +552,8 @@ class MPC:
             if rs.ok:
                 cs = d.condensed_soft
                 names = cs.names if cs is not None else ()
-                z = _at_bounds(rs.z, rs.lam, v[a:b], v[b:c])
+                z = rs.z
+                _at_bounds(z, rs.lam, v[a:b], v[b:c], m)
                 u = z[:m] + u_r
                 if cs is not None and cs.prestabilized:
                     u = u + cs.Tu[:m] @ dx0

@@ -65,6 +65,7 @@ from typing import Any
 import numpy as np
 from numba import njit
 
+from rotorlab.laws.qp_solvers import QP_INFINITY
 from rotorlab.sim.compiled import NUMBA_CACHE
 
 __all__ = [
@@ -399,6 +400,15 @@ def qp_solve(qp, f, upper, lower, act, z, lam_out, ws):  # type: ignore[no-untyp
 
 
 @_jit
+def _in_range(a):  # type: ignore[no-untyped-def]
+    """Every entry finite and below QP_INFINITY (1e30) in magnitude (laws.mpc._in_range)."""
+    for v in a:
+        if not (v < QP_INFINITY and v > -QP_INFINITY):
+            return False
+    return True
+
+
+@_jit
 def _maximum(a, b):  # type: ignore[no-untyped-def]
     """``np.maximum`` of two numbers (NaN propagates)."""
     if a != a or b != b:
@@ -618,6 +628,16 @@ def mpc_step(p, S, X, R, U):  # type: ignore[no-untyped-def]
         Si = S[i]
         x = X[i]
         r = R[i]
+        # a NaN, inf or 1e30-sized x, u_prev or (new) r solves no QP: the command is NaN
+        # and the row's state is kept, as MPC.step does (fallback "non-finite")
+        for a in range(nin):
+            w[a] = x[a]
+        for a in range(m):
+            w[nin + a] = Si[a]
+        if not _in_range(w):
+            for j in range(m):
+                U[i, j] = np.nan
+            continue
         cached = False
         if nd == 0 and Si[o_c] != 0.0:
             cached = True
@@ -630,6 +650,10 @@ def mpc_step(p, S, X, R, U):  # type: ignore[no-untyped-def]
             for a in range(nv):
                 off[a] = Si[o_off + a]
         else:
+            if not _in_range(r):
+                for j in range(m):
+                    U[i, j] = np.nan
+                continue
             _target(p, r, x, zt)
             _offset(p, zt, off)
             if nd == 0:
@@ -641,10 +665,6 @@ def mpc_step(p, S, X, R, U):  # type: ignore[no-untyped-def]
                 for a in range(nv):
                     Si[o_off + a] = off[a]
         # v = Mxu (x, u_prev) + offset
-        for a in range(nin):
-            w[a] = x[a]
-        for a in range(m):
-            w[nin + a] = Si[a]
         for j in range(nv):
             acc = 0.0
             for a in range(nin + m):

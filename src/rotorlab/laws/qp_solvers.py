@@ -162,7 +162,9 @@ class DAQPSolver:
         self._last_lam = lam
         status = DAQP_STATUS.get(flag, f"exitflag {flag}")
         ok = flag > 0
-        if ok and math.isnan(z.sum()):  # NaN data: DAQP says optimal (no FP flag: no warning)
+        # NaN data: DAQP says optimal (no FP flag: no warning). Python's sum of the list
+        # costs 0.5 µs where a NumPy reduction of a small array costs 1.6 µs.
+        if ok and math.isnan(sum(z.tolist())):
             ok, status = False, "invalid data: NaN"
         return QPResult(z, lam, ok, status, info["iterations"], info["solve_time"])
 

@@ -71,28 +71,45 @@ def discretize(sys: StateSpace, dt: float, method: Method = "zoh") -> StateSpace
     T = check_dt(dt)
     assert T is not None
     A, B, C, D = sys.A, sys.B, sys.C, sys.D
+    try:
+        Ad, Bd, Cd, Dd = _discrete_matrices(A, B, C, D, T, method)
+        finite = all(np.all(np.isfinite(a)) for a in (Ad, Bd, Cd, Dd))
+    except ValueError:  # scipy's check_finite on an overflowed A dt
+        finite = False
+    if not finite:
+        raise InvalidTimeStepError(
+            f"discretize: dt = {T:g} s is too long for this system: the discrete matrices "
+            f"({method}) overflow the float range (|A| dt = {np.abs(A).max() * T:.3g}). Use a "
+            "sample time short beside the system's time constants."
+        )
+    return StateSpace(Ad, Bd, Cd, Dd, T, states=sys.states, inputs=sys.inputs, outputs=sys.outputs)
+
+
+def _discrete_matrices(
+    A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray, T: float, method: str
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(Ad, Bd, Cd, Dd) of :func:`discretize`. A dt so long that A dt or exp(A dt) leaves
+    the float range gives inf/NaN entries (judged by the caller), not a warning."""
     n, m = B.shape
     eye = np.eye(n)
-    if method == "zoh":
-        M = np.zeros((n + m, n + m))
-        M[:n, :n] = A * T
-        M[:n, n:] = B * T
-        E = sla.expm(M)
-        Ad, Bd, Cd, Dd = E[:n, :n], E[:n, n:], C, D
-    elif method == "tustin":
-        lu = sla.lu_factor(eye - A * (T / 2.0))
-        Ad = sla.lu_solve(lu, eye + A * (T / 2.0))
-        Bd = sla.lu_solve(lu, B * T)
-        # C (I - A T/2)^-1 = ((I - A T/2)^-T C^T)^T
-        Cd = sla.lu_solve(lu, C.T, trans=1).T
-        Dd = D + Cd @ B * (T / 2.0)
-    elif method == "euler":
-        Ad, Bd, Cd, Dd = eye + A * T, B * T, C, D
-    elif method == "backward_euler":
+    with np.errstate(all="ignore"):
+        if method == "zoh":
+            M = np.zeros((n + m, n + m))
+            M[:n, :n] = A * T
+            M[:n, n:] = B * T
+            E = sla.expm(M)
+            return E[:n, :n], E[:n, n:], C, D
+        if method == "tustin":
+            lu = sla.lu_factor(eye - A * (T / 2.0))
+            Ad = sla.lu_solve(lu, eye + A * (T / 2.0))
+            Bd = sla.lu_solve(lu, B * T)
+            # C (I - A T/2)^-1 = ((I - A T/2)^-T C^T)^T
+            Cd = sla.lu_solve(lu, C.T, trans=1).T
+            return Ad, Bd, Cd, D + Cd @ B * (T / 2.0)
+        if method == "euler":
+            return eye + A * T, B * T, C, D
+        # backward_euler (the method was checked by discretize)
         lu = sla.lu_factor(eye - A * T)
         Ad = sla.lu_solve(lu, eye)
         Bd = sla.lu_solve(lu, B * T)
-        Cd, Dd = C @ Ad, D + C @ Bd
-    else:
-        raise InvalidOptionError(f"unknown discretization method {method!r}; use one of {METHODS}.")
-    return StateSpace(Ad, Bd, Cd, Dd, T, states=sys.states, inputs=sys.inputs, outputs=sys.outputs)
+        return Ad, Bd, C @ Ad, D + C @ Bd
