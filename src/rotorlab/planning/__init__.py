@@ -8,7 +8,13 @@ from rotorlab.planning.checkpoints import (
     RefState,
     smoothed_reference,
 )
-from rotorlab.planning.course import Course, course_from_dict, load_course, random_course
+from rotorlab.planning.course import (
+    Course,
+    course_from_dict,
+    load_course,
+    random_course,
+    varied_course,
+)
 from rotorlab.planning.point_mass import (
     PlannedPath,
     plan_smoothed,
@@ -30,4 +36,5 @@ __all__ = [
     "random_course",
     "rest_to_rest_accel",
     "smoothed_reference",
+    "varied_course",
 ]

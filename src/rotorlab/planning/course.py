@@ -47,6 +47,7 @@ __all__ = [
     "course_from_dict",
     "load_course",
     "random_course",
+    "varied_course",
 ]
 
 #: Most checkpoints of a course.
@@ -319,4 +320,98 @@ def random_course(
         volume_min=volume_min,
         volume_max=volume_max,
         name="random",
+    )
+
+
+#: Segment kinds of :func:`varied_course`, drawn with equal probability.
+SEGMENT_KINDS = ("random", "steep", "reversal", "wall", "short", "long")
+
+
+def varied_course(
+    rng: np.random.Generator,
+    *,
+    n_checkpoints: int = 7,
+    volume_min: ArrayLike = (-3.0, -3.0, 0.0),
+    volume_max: ArrayLike = (3.0, 3.0, 3.0),
+    clearance: float = 0.1,
+    start_height: float | None = 1.0,
+    time_limit: float = 40.0,
+    radius: float = 0.1,
+) -> Course:
+    """A random valid course that covers what users fly (tests and campaigns).
+
+    Unlike :func:`random_course` (segments of 1-4 m well inside the volume), each segment
+    is one of :data:`SEGMENT_KINDS`, drawn with equal probability:
+
+    - ``random``: 1-4 m in a random 3-D direction;
+    - ``steep``: 1-2.5 m climbing or descending within 20° of the vertical;
+    - ``reversal``: 1-3 m back within 35° of the direction the previous segment came from;
+    - ``wall``: to a point ``clearance`` from a random wall, the floor or the ceiling;
+    - ``short``: 0.3-1 m; ``long``: 3-6 m.
+
+    Every checkpoint lies at least ``clearance`` (m) inside the volume (so its sphere of
+    ``radius`` is inside for ``radius <= clearance``); the start is at ``start_height``
+    (m; None: a random height) at a random horizontal position. A kind with no valid point
+    from where the course is (e.g. a long segment from the middle of a small volume) is
+    redrawn.
+    """
+    lo = np.asarray(volume_min, dtype=float) + clearance
+    hi = np.asarray(volume_max, dtype=float) - clearance
+    if np.any(hi <= lo):
+        raise ParameterError("varied_course: the clearance leaves no room inside the volume.")
+    z0 = rng.uniform(lo[2], hi[2]) if start_height is None else float(start_height)
+    if not lo[2] <= z0 <= hi[2]:
+        raise ParameterError(
+            f"varied_course: start_height {z0:g} m is not within the volume's clearance "
+            f"[{lo[2]:g}, {hi[2]:g}] m."
+        )
+    start = np.array([rng.uniform(lo[0], hi[0]), rng.uniform(lo[1], hi[1]), z0])
+
+    def unit(v: np.ndarray) -> np.ndarray:
+        return v / np.linalg.norm(v)
+
+    def cone(axis: np.ndarray, half_angle: float) -> np.ndarray:
+        """A random unit vector within ``half_angle`` (rad) of ``axis``."""
+        while True:
+            d = unit(rng.normal(size=3))
+            if float(d @ axis) >= math.cos(half_angle):
+                return d
+
+    pts: list[np.ndarray] = []
+    prev, came = start, unit(rng.normal(size=3))
+    while len(pts) < n_checkpoints:
+        cand = None
+        for _attempt in range(200):
+            kind = SEGMENT_KINDS[int(rng.integers(len(SEGMENT_KINDS)))]
+            if kind == "wall":
+                axis = int(rng.integers(3))
+                c = rng.uniform(lo, hi)
+                c[axis] = lo[axis] if rng.random() < 0.5 else hi[axis]
+            else:
+                if kind == "steep":
+                    d = cone(np.array([0.0, 0.0, 1.0 if rng.random() < 0.5 else -1.0]), 0.35)
+                elif kind == "reversal":
+                    d = cone(-came, 0.6)
+                else:
+                    d = unit(rng.normal(size=3))
+                length = {"random": (1.0, 4.0), "steep": (1.0, 2.5), "reversal": (1.0, 3.0)}.get(
+                    kind, (0.3, 1.0) if kind == "short" else (3.0, 6.0)
+                )
+                c = prev + rng.uniform(*length) * d
+            if np.all(c >= lo) and np.all(c <= hi) and np.linalg.norm(c - prev) >= 0.3:
+                cand = c
+                break
+        if cand is None:  # pragma: no cover - the kinds cover the volume
+            raise ParameterError("varied_course: no valid next checkpoint found.")
+        came = unit(cand - prev)
+        pts.append(cand)
+        prev = cand
+    return Course(
+        checkpoints=np.array(pts),
+        start=start,
+        time_limit=time_limit,
+        radii=radius,
+        volume_min=volume_min,
+        volume_max=volume_max,
+        name="varied",
     )

@@ -35,7 +35,13 @@ from scipy.optimize import minimize
 from rotorlab._arrays import frozen
 from rotorlab.errors import DomainError, ParameterError
 
-__all__ = ["PlannedPath", "plan_smoothed", "plan_time_optimal", "rest_to_rest_accel"]
+__all__ = [
+    "PlannedPath",
+    "interval_points",
+    "plan_smoothed",
+    "plan_time_optimal",
+    "rest_to_rest_accel",
+]
 
 _E3 = np.array([0.0, 0.0, 1.0])
 
@@ -202,6 +208,100 @@ class PlannedPath:
         return out
 
 
+def interval_points(
+    T: np.ndarray, U: np.ndarray, p0: np.ndarray, v0: np.ndarray, g: float, N: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """Positions at the midpoint and the end of every thrust interval, and their Jacobian.
+
+    ``T`` (S,) segment times, ``U`` (S N, 3) specific thrusts (N intervals per segment),
+    from ``p0`` moving at ``v0``. Returns ``P`` (2 S N, 3), the midpoint then the end of
+    each interval in order, and ``J`` (2 S N, 3, S + 3 S N), ``dP / d(T, U.ravel())``.
+    Closed form of the double integrator: the position at ``τ`` inside interval k is
+    ``p0 + v0 τ + Σ_{j<k} a_j h_j (τ - tm_j) + a_k (τ - t_k)² / 2`` with ``a = U - g e3``,
+    ``h_j`` the interval lengths and ``tm_j`` their midpoints.
+    """
+    S = T.shape[0]
+    K = S * N
+    seg = np.repeat(np.arange(S), N)
+    loc = np.tile(np.arange(N), S) + 0.5
+    q_int = np.repeat(np.arange(K), 2)  # interval of each query point
+    q_f = np.tile([0.5, 1.0], K)  # fraction of its interval
+    q_seg = seg[q_int]
+    q_idx = (loc - 0.5)[q_int]  # index of the interval inside its segment
+    before = (q_int[:, None] > np.arange(K)[None, :]).astype(float)  # (Q, K)
+    segs = np.arange(S)[:, None]
+    h = T[seg] / N
+    t_start = np.cumsum(T) - T
+    tm = t_start[seg] + loc * h
+    tau = t_start[q_seg] + (q_idx + q_f) * h[q_int]
+    Cq = before * h[None, :] * (tau[:, None] - tm[None, :])
+    Cq[np.arange(2 * K), q_int] = 0.5 * q_f * q_f * h[q_int] ** 2
+    dh = (seg[None, :] == segs).astype(float) / N  # (S, K): d h_k / d T_s
+    dtau = (segs < q_seg[None, :]) + (segs == q_seg[None, :]) * ((q_idx + q_f)[None, :] / N)
+    dtm = (segs < seg[None, :]) + dh * loc[None, :]  # (S, K)
+    dC = dh[None, :, :] * (tau[:, None, None] - tm[None, None, :]) + h[None, None, :] * (
+        dtau.T[:, :, None] - dtm[None, :, :]
+    )  # (Q, S, K)
+    dC = dC * before[:, None, :]
+    dC[np.arange(2 * K), :, q_int] = (q_f * q_f * h[q_int])[:, None] * dh[:, q_int].T
+    A = U - g * _E3
+    P = p0 + tau[:, None] * v0 + Cq @ A
+    jT = np.einsum("qsk,kc->qcs", dC, A) + v0[None, :, None] * dtau.T[:, None, :]
+    jU = Cq[:, None, :, None] * np.eye(3)[None, :, None, :]  # (Q, c, K, c')
+    return P, np.concatenate([jT, jU.reshape(2 * K, 3, 3 * K)], axis=2)
+
+
+def _end_velocity_box(
+    end_speed: float | None, end_velocity: tuple[ArrayLike, ArrayLike] | None
+) -> tuple[np.ndarray | None, np.ndarray | None]:
+    """(lo, hi) of the final velocity (m/s) from ``end_speed`` and ``end_velocity``, or
+    (None, None) when neither is given."""
+    if end_speed is None and end_velocity is None:
+        return None, None
+    lo, hi = np.full(3, -np.inf), np.full(3, np.inf)
+    if end_speed is not None:
+        if not end_speed >= 0.0:
+            raise ParameterError(f"end_speed must be >= 0 m/s, got {end_speed:g}.")
+        lo, hi = np.maximum(lo, -end_speed), np.minimum(hi, end_speed)
+    if end_velocity is not None:
+        try:
+            elo, ehi = (np.asarray(v, dtype=float).reshape(3) for v in end_velocity)
+        except (TypeError, ValueError):
+            raise ParameterError(
+                f"end_velocity must be a pair (lo, hi) of three numbers each (m/s), got "
+                f"{end_velocity!r}."
+            ) from None
+        if not (np.all(elo <= 0.0) and np.all(ehi >= 0.0)):
+            raise ParameterError(
+                f"end_velocity needs lo <= 0 <= hi on every axis (rest must be allowed), got "
+                f"lo = {elo.tolist()}, hi = {ehi.tolist()}."
+            )
+        lo, hi = np.maximum(lo, elo), np.minimum(hi, ehi)
+    # the SLSQP rows are finite: an open side becomes a bound no path reaches
+    return np.maximum(lo, -1e6), np.minimum(hi, 1e6)
+
+
+def _volume_box(
+    volume: tuple[ArrayLike, ArrayLike] | None,
+) -> tuple[np.ndarray, np.ndarray, tuple[np.ndarray, np.ndarray]]:
+    """(lo, hi, (finite lower sides, finite upper sides)) of ``plan_time_optimal``'s box."""
+    if volume is None:
+        inf = np.full(3, np.inf)
+        return -inf, inf, (np.zeros(3, bool), np.zeros(3, bool))
+    try:
+        lo, hi = (np.asarray(v, dtype=float).reshape(3) for v in volume)
+    except (TypeError, ValueError):
+        raise ParameterError(
+            f"volume must be a pair (lo, hi) of three numbers each (m), got {volume!r}."
+        ) from None
+    if np.isnan(lo).any() or np.isnan(hi).any() or np.any(lo >= hi) or np.any(lo == np.inf):
+        raise ParameterError(
+            f"volume (lo, hi) must satisfy lo < hi on every axis, got lo = {lo.tolist()}, "
+            f"hi = {hi.tolist()}."
+        )
+    return lo, hi, (np.isfinite(lo), np.isfinite(hi))
+
+
 def plan_time_optimal(
     start: ArrayLike,
     checkpoints: ArrayLike,
@@ -218,6 +318,8 @@ def plan_time_optimal(
     min_vertical: float = 0.0,
     start_velocity: ArrayLike | None = None,
     end_speed: float | None = None,
+    end_velocity: tuple[ArrayLike, ArrayLike] | None = None,
+    volume: tuple[ArrayLike, ArrayLike] | None = None,
 ) -> PlannedPath:
     """Minimum-time point-mass path from rest through the checkpoints (module docstring).
 
@@ -242,6 +344,10 @@ def plan_time_optimal(
         Bound (m/s, >= 0) on each component of the final velocity, ``|v_end|_∞ <=
         end_speed``: a path that arrives at the last checkpoint fast but not flat out
         (a tracking vehicle can still catch it); ignored with ``stop_at_end``.
+    end_velocity : (lo, hi), optional
+        Bounds (m/s; each a (3,) array_like with ``lo <= 0 <= hi``) on the final velocity
+        per axis, with ``end_speed`` if both are given (e.g. slow enough toward a near wall
+        to brake before it); ignored with ``stop_at_end``.
     min_segment_time : float
         Lower bound on each segment time (s).
     max_iterations : int
@@ -257,6 +363,12 @@ def plan_time_optimal(
     start_velocity : (3,) array_like, optional
         Velocity (m/s) at the start (default rest): a plan from a moving vehicle's state
         (re-planning after a missed checkpoint). The closed forms gain ``v0 t``.
+    volume : (lo, hi), optional
+        A box (m; each a (3,) array_like, ``-inf``/``inf`` for an open side) the path must
+        stay in: its position at the midpoint and the end of every thrust interval lies
+        within ``[lo, hi]`` (between those points a path can bulge out by at most
+        ``|a| h² / 32``, 2 cm for 10 m/s² at h = 0.25 s: give the box a margin). Default
+        none. The start is not constrained (a re-plan may start outside it).
     warm_start : PlannedPath, optional
         A solution of the same course with ``intervals`` a multiple of its own; its
         segment times and (repeated) thrusts start the optimizer. By default a solution
@@ -360,6 +472,24 @@ def plan_time_optimal(
             J[c, S + 3 * np.arange(K) + c] = h
         return J
 
+    # the volume: positions at the midpoint (f = 1/2) and end (f = 1) of every interval
+    box_lo, box_hi, vol_rows = _volume_box(volume)
+    v_lo, v_hi = _end_velocity_box(end_speed, end_velocity)
+
+    def cons_vol(z: np.ndarray) -> np.ndarray:
+        T, U = unpack(z)
+        P = interval_points(T, U, p0, v0, g, N)[0]
+        return np.concatenate(
+            [(box_hi - P)[:, vol_rows[1]].ravel(), (P - box_lo)[:, vol_rows[0]].ravel()]
+        )
+
+    def jac_vol(z: np.ndarray) -> np.ndarray:
+        T, U = unpack(z)
+        J = interval_points(T, U, p0, v0, g, N)[1]
+        return np.concatenate(
+            [-J[:, vol_rows[1]].reshape(-1, S + 3 * K), J[:, vol_rows[0]].reshape(-1, S + 3 * K)]
+        )
+
     # feasible start: each segment rest to rest, bang-bang along it, aimed at the centre
     T0 = np.empty(S)
     U0 = np.empty((K, 3))
@@ -406,6 +536,8 @@ def plan_time_optimal(
                 min_vertical=min_vertical,
                 start_velocity=v0,
                 end_speed=end_speed,
+                end_velocity=end_velocity,
+                volume=volume,
             )
         except DomainError:
             warm_start = None  # the coarse problem failed: start from the guess instead
@@ -459,19 +591,25 @@ def plan_time_optimal(
             return J
 
         constraints.append({"type": "ineq", "fun": cons_tilt, "jac": jac_tilt})
+    has_volume = bool(vol_rows[0].any() or vol_rows[1].any())
+    if has_volume:
+        sv = 10.0  # 1 / (0.1 m): a row is O(1) near activity
+        constraints.append(
+            {
+                "type": "ineq",
+                "fun": lambda w: sv * cons_vol(w * xs),
+                "jac": lambda w: sv * jac_vol(w * xs) * xs,
+            }
+        )
     if stop_at_end:
         constraints.append(
             {"type": "eq", "fun": lambda w: cons_v(w * xs), "jac": lambda w: jac_v(w * xs) * xs}
         )
-    elif end_speed is not None:
-        if not end_speed >= 0.0:
-            raise ParameterError(f"end_speed must be >= 0 m/s, got {end_speed:g}.")
+    elif v_lo is not None and v_hi is not None:
         constraints.append(
             {
                 "type": "ineq",
-                "fun": lambda w: np.concatenate(
-                    [end_speed - cons_v(w * xs), end_speed + cons_v(w * xs)]
-                ),
+                "fun": lambda w: np.concatenate([v_hi - cons_v(w * xs), cons_v(w * xs) - v_lo]),
                 "jac": lambda w: np.vstack([-jac_v(w * xs) * xs, jac_v(w * xs) * xs]),
             }
         )
@@ -499,7 +637,12 @@ def plan_time_optimal(
             np.all(cons_cp(z) >= -tol * 1e2)
             and np.all(cons_u(z) >= -1e-6 * u_max**2)
             and (not stop_at_end or np.all(np.abs(cons_v(z)) < 1e-5))
-            and (stop_at_end or end_speed is None or np.all(np.abs(cons_v(z)) <= end_speed + 1e-5))
+            and (
+                stop_at_end
+                or v_lo is None
+                or bool(np.all(cons_v(z) <= v_hi + 1e-5) and np.all(cons_v(z) >= v_lo - 1e-5))
+            )
+            and (not has_volume or bool(np.all(cons_vol(z) >= -1e-6)))
         )
         if feasible:
             break
@@ -550,9 +693,10 @@ def plan_smoothed(
     smoothing, ``iterations`` times (the displacement changes little from one plan to
     the next; one iteration brings the misses of the default course to the radius), so
     that ``p_w(t_i)`` lands within ``radii`` of ``c_i``; each re-plan starts from the
-    previous one (``warm_start``). ``options`` go to
-    :func:`plan_time_optimal` (``u_max`` required). The result's ``miss_distance`` is
-    ``|p_w(t_i) - c_i|`` and ``smoothing`` is ``window``.
+    previous one (``warm_start``); with a ``volume``, a shifted target beyond its box is
+    moved onto it (the smoothed path then passes a checkpoint at a wall as close as the
+    box allows). ``options`` go to :func:`plan_time_optimal` (``u_max`` required). The
+    result's ``miss_distance`` is ``|p_w(t_i) - c_i|`` and ``smoothing`` is ``window``.
     """
     w = float(window)
     if not (math.isfinite(w) and w >= 0.0):
@@ -560,15 +704,20 @@ def plan_smoothed(
     if isinstance(iterations, bool) or not isinstance(iterations, int) or iterations < 0:
         raise ParameterError(f"iterations must be an integer >= 0, got {iterations!r}.")
     cps = np.atleast_2d(np.asarray(checkpoints, dtype=float))
+    volume = options.get("volume")
+    box_lo, box_hi, _ = _volume_box(volume)  # type: ignore[arg-type]
     plan = plan_time_optimal(start, cps, radii, **options)  # type: ignore[arg-type]
     if w == 0.0:
         return plan
     for _ in range(iterations):
         te = plan.segment_end_times
         shift = plan.sample(te)[0] - plan.smoothed(te, w)[0]
+        targets = cps + shift
+        if volume is not None:  # a shifted target beyond a wall: as close as the box allows
+            targets = np.clip(targets, box_lo, box_hi)
         plan = plan_time_optimal(
             start,
-            cps + shift,
+            targets,
             radii,
             warm_start=plan,
             **options,  # type: ignore[arg-type]

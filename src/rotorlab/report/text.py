@@ -31,6 +31,10 @@ Course report schema (``schema = "rotorlab.course-report/1"``; JSON types in bra
 ``outcome`` [str]                 simulator outcome and reason (the text report adds a
                                   ``Diagnosis:`` line when the course was not finished,
                                   :func:`course_diagnosis`)
+``loss`` [dict|null]              how the vehicle was lost (the scenario's loss-of-control
+                                  guard): ``kind`` (tilt, floor, non-finite), ``t_s``,
+                                  ``checkpoints_reached``, ``flying_to``, ``reason``; null
+                                  when it was not (the text report's second line says it)
 ``files`` [dict]                  written files (name -> path), when ``--out`` is given
 ================================  ==============================================================
 
@@ -89,6 +93,7 @@ COURSE_REPORT_FIELDS = (
     "rms_estimate_error_m",
     "plan_holds",
     "outcome",
+    "loss",
 )
 
 _CONTROLLER_TEXT = {
@@ -107,6 +112,7 @@ def _course_text(r: Mapping[str, Any]) -> str:
     lines = [
         f"{r['scenario']}: {_CONTROLLER_TEXT.get(r['controller'], r['controller'])}, "
         f"{r['reference']} reference, course {r['course']!r}",
+        *_loss_headline(r.get("loss")),
         "",
         f"Full state vector: {est}",
         f"Number of checkpoints reached: {r['checkpoints_reached']}/{r['checkpoints_total']}",
@@ -142,6 +148,24 @@ def _course_text(r: Mapping[str, Any]) -> str:
     if diagnosis is not None:
         lines.append(diagnosis)
     return "\n".join(lines) + "\n"
+
+
+_LOSS_TEXT = {
+    "tilt": "the vehicle tilted beyond the loss-of-control limit",
+    "floor": "the vehicle hit the floor of the flight volume",
+    "non-finite": "the state or the command became non-finite",
+}
+
+
+def _loss_headline(loss: Mapping[str, Any] | None) -> list[str]:
+    """The report's second line when the vehicle was lost (the report's ``loss``)."""
+    if not loss:
+        return []
+    what = _LOSS_TEXT.get(str(loss["kind"]), str(loss["kind"]))
+    return [
+        f"LOST at t = {float(loss['t_s']):.2f} s, flying to checkpoint {loss['flying_to']} "
+        f"({loss['checkpoints_reached']} reached): {what}; the numbers below stop there"
+    ]
 
 
 #: Controllers of the course without integral action (they cannot reject a constant force).

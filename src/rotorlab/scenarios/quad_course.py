@@ -116,9 +116,27 @@ _SECTIONS = {
     "planner": {"intervals", "plan_radius_m", "end_speed_mps"},
 }
 _PLAN_FIELDS = ("thrust_margin", "max_tilt_deg", "min_thrust_g", "smoothing_s", "lead_in_s")
-_CONTROLLER_TABLES = ("lqr", "lqi")
+_CONTROLLER_TABLES = ("lqr", "lqi", "recovery")  # [planner.*] plan settings
 #: The states 004's sensors measure (positions and Euler angles), the order of y.
 MEASURED = ("x", "y", "z", "phi", "theta", "psi")
+
+#: Loss-of-control guard (:func:`loss_guard`): a tilt beyond this (deg) ends the run. 004's
+#: quadrotor (thrust-to-weight 2.0, 1.67 with the 0.1 kg payload) cannot hold its altitude
+#: beyond 60° (53° loaded); flights of hard courses bank past that for a moment and
+#: recover; beyond 80° the thrust's vertical share (17 %) cannot carry the weight and the
+#: attitude loop, linearized at hover, no longer recovers (a flip follows).
+LOSS_TILT_DEG = 80.0
+
+#: Margins (m) the planned path keeps from the flight volume's walls and ceiling, and from
+#: its floor (:func:`plan_volume`). The floor's is the larger: with the unknown payload
+#: the vehicle sags up to 0.2 m below a steep descent's reference before its integrators
+#: and the Kalman filter's thrust-bias state take the extra weight.
+PLAN_VOLUME_MARGIN_M = 0.1
+PLAN_FLOOR_MARGIN_M = 0.25
+
+#: Share of the point mass's braking acceleration the plan's final velocity assumes
+#: (:func:`braking_end_velocity`).
+END_BRAKING_SHARE = 0.5
 
 
 def _num(where: str, value: Any, *, positive: bool = False, nonneg: bool = False) -> float:
@@ -198,9 +216,9 @@ class QuadCourseConfig:
             raise ParameterError(
                 f"control.discretization must be 'zoh' or 'tustin', got {self.discretization!r}."
             )
-        if set(self.plan_settings) != {"lqr", "lqi"}:
+        if set(self.plan_settings) != set(_CONTROLLER_TABLES):
             raise ParameterError(
-                f"plan_settings needs 'lqr' and 'lqi', got {sorted(self.plan_settings)}."
+                f"plan_settings needs {list(_CONTROLLER_TABLES)}, got {sorted(self.plan_settings)}."
             )
         if self.intervals < 1:
             raise ParameterError(f"planner.intervals must be >= 1, got {self.intervals}.")
@@ -541,25 +559,108 @@ def plan_for(
     stop_at_end: bool = False,
     end_speed: float | None = None,
     smoothing: float = 0.0,
+    brake_in_volume: bool = True,
 ) -> PlannedPath:
     """Time-optimal point-mass path for ``config.course``: ``u_max = margin F_max / mass``;
     with ``smoothing`` > 0, one whose smoothed path passes the checkpoints
-    (:func:`~rotorlab.planning.plan_smoothed`)."""
+    (:func:`~rotorlab.planning.plan_smoothed`). The path stays inside
+    :func:`plan_volume`; with ``brake_in_volume`` (the default, for a path to be flown) and
+    a free final velocity, that velocity lets the vehicle brake inside the volume
+    (:func:`braking_end_velocity`) with the ``[planner.recovery]`` limits, those of the
+    re-plan that brakes it after the last checkpoint."""
     u_max = margin * 4.0 * model.params.max_rotor_thrust / mass
     c = config.course
+    g = model.params.g
+    volume = plan_volume(c)
+    rec = config.plan_settings["recovery"]  # the braking after the last checkpoint re-plans
     return plan_smoothed(
         c.start,
         c.checkpoints,
         radius,
         window=smoothing,
         u_max=u_max,
-        g=model.params.g,
+        g=g,
         intervals=config.intervals,
         max_tilt=max_tilt,
         min_vertical=min_vertical,
         stop_at_end=stop_at_end,
         end_speed=end_speed,
+        end_velocity=(
+            braking_end_velocity(
+                c.checkpoints[-1],
+                volume,
+                u_max=rec.thrust_margin * 4.0 * model.params.max_rotor_thrust / model.params.m,
+                g=g,
+                max_tilt=math.radians(rec.max_tilt_deg),
+                min_vertical=rec.min_thrust_g * g,
+            )
+            if brake_in_volume and not stop_at_end
+            else None
+        ),
+        volume=volume,
     )
+
+
+def plan_volume(course: Course) -> tuple[np.ndarray, np.ndarray]:
+    """The box (lo, hi) the planned path keeps inside (m): the flight volume shrunk by
+    :data:`PLAN_FLOOR_MARGIN_M` above the floor and :data:`PLAN_VOLUME_MARGIN_M` on the
+    other sides (tracking errors stay off the floor and the walls), widened where needed
+    to take in every checkpoint (one nearer a wall than the margin is still reached)."""
+    pts = np.asarray(course.checkpoints, dtype=float)
+    margin = np.array([PLAN_VOLUME_MARGIN_M, PLAN_VOLUME_MARGIN_M, PLAN_FLOOR_MARGIN_M])
+    lo = np.asarray(course.volume_min, dtype=float) + margin
+    hi = np.asarray(course.volume_max, dtype=float) - PLAN_VOLUME_MARGIN_M
+    return np.minimum(lo, pts.min(axis=0)), np.maximum(hi, pts.max(axis=0))
+
+
+def braking_end_velocity(
+    last: ArrayLike,
+    volume: tuple[np.ndarray, np.ndarray],
+    *,
+    u_max: float,
+    g: float,
+    max_tilt: float | None,
+    min_vertical: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Bounds (lo, hi) on the plan's final velocity (m/s) so that the vehicle can brake
+    to rest inside ``volume`` after the last checkpoint.
+
+    Per axis and direction, ``|v| <= sqrt(2 s a d)`` with ``d`` the distance from the last
+    checkpoint to the box side ahead, ``a`` the point mass's braking acceleration that way
+    (horizontal: ``min(sqrt(u_max² - g²), g tan(max_tilt))``; braking a descent:
+    ``u_max - g``; braking a climb: ``g - min_vertical``) and ``s`` =
+    :data:`END_BRAKING_SHARE` (the tracking vehicle, carrying an unknown payload, brakes
+    less hard than its plan).
+    """
+    c = np.asarray(last, dtype=float)
+    lo, hi = volume
+    a_h = math.sqrt(max(u_max * u_max - g * g, 0.0))
+    if max_tilt is not None:
+        a_h = min(a_h, g * math.tan(max_tilt))
+    a_pos = np.array([a_h, a_h, g - min_vertical])  # braking a motion toward +axis
+    a_neg = np.array([a_h, a_h, u_max - g])  # braking a motion toward -axis
+    share = END_BRAKING_SHARE
+    v_hi = np.sqrt(2.0 * share * a_pos * np.maximum(hi - c, 0.0))
+    v_lo = -np.sqrt(2.0 * share * a_neg * np.maximum(c - lo, 0.0))
+    return v_lo, v_hi
+
+
+def loss_guard(course: Course) -> list[Any]:
+    """The stop conditions that end a run whose vehicle is lost (outcome ``"diverged"``).
+
+    - the tilt beyond :data:`LOSS_TILT_DEG` (:class:`~rotorlab.sim.TiltLimit`);
+    - the vehicle below the flight volume's floor (``z < volume_min[2]``): it hit the
+      floor (:class:`~rotorlab.sim.StateBounds`);
+    - a NaN or inf in the state or the command (always on in
+      :func:`~rotorlab.sim.simulate`).
+
+    The run's report (:func:`course_report`) then gives the numbers up to the loss and the
+    loss itself (``loss``: kind, time, checkpoint).
+    """
+    from rotorlab.sim import StateBounds, TiltLimit
+
+    floor = float(np.asarray(course.volume_min)[2])
+    return [TiltLimit(LOSS_TILT_DEG, ("phi", "theta")), StateBounds(lower={"z": floor})]
 
 
 # ---------------------------------------------------------------------------- one run
@@ -644,7 +745,9 @@ def run_course(
     check_payload(model, payload)
     course = config.course
     # the time-optimal reference: full thrust, the true (loaded) mass
-    ref_path = plan_for(config, model, margin=1.0, mass=pp.m + payload, radius=course.radii)
+    ref_path = plan_for(
+        config, model, margin=1.0, mass=pp.m + payload, radius=course.radii, brake_in_volume=False
+    )
     sim_model, designed, ref, sensors, plan = _closed_loop(config, d, controller, est, reference)
     law = designed if law is None else law
     x0 = model.hover_state(course.start)
@@ -663,7 +766,7 @@ def run_course(
         reference=ref,
         rng=rng,
         integrator=RK4(dt=d.dt),
-        stop=[CourseFinished(course, settle)],
+        stop=[CourseFinished(course, settle), *loss_guard(course)],
     )
     holds = None
     if reference == "planned":
@@ -700,19 +803,21 @@ def _replan(
     """The planned reference's plan (same settings) from position p, velocity v (a
     re-plan), ending at rest."""
     pp = model.params
-    return plan_smoothed(
-        p,
-        checkpoints,
-        np.minimum(radii, config.plan_radius),
-        window=settings.smoothing_s,
-        u_max=settings.thrust_margin * 4.0 * pp.max_rotor_thrust / pp.m,
-        g=pp.g,
-        intervals=config.intervals,
-        max_tilt=math.radians(settings.max_tilt_deg),
-        min_vertical=settings.min_thrust_g * pp.g,
-        stop_at_end=True,
-        start_velocity=v,
-    )
+    options: dict[str, Any] = {
+        "window": settings.smoothing_s,
+        "u_max": settings.thrust_margin * 4.0 * pp.max_rotor_thrust / pp.m,
+        "g": pp.g,
+        "intervals": config.intervals,
+        "max_tilt": math.radians(settings.max_tilt_deg),
+        "min_vertical": settings.min_thrust_g * pp.g,
+        "stop_at_end": True,
+        "start_velocity": v,
+    }
+    radii = np.minimum(radii, config.plan_radius)
+    try:  # inside the flight volume (from a state heading out of it this may not exist)
+        return plan_smoothed(p, checkpoints, radii, volume=plan_volume(config.course), **options)
+    except DomainError:
+        return plan_smoothed(p, checkpoints, radii, **options)
 
 
 def _closed_loop(
@@ -747,10 +852,11 @@ def _closed_loop(
         d.Nx,
         d.Nu,
         plan,
-        # a re-plan (after a miss) uses lqi's settings: the vehicle could not follow its
-        # plan, so the new one keeps the margin of the payload-tolerant plan
+        # a re-plan (after a miss, or to brake after the last checkpoint) uses the
+        # recovery settings: the vehicle could not follow its plan, and the new one starts
+        # from a fast, tilted state, often near a wall or the floor
         replan=(
-            partial(_replan, config, model, config.plan_settings["lqi"])
+            partial(_replan, config, model, config.plan_settings["recovery"])
             if reference == "planned"
             else None
         ),
@@ -796,7 +902,10 @@ def campaign_scenario(
         sensors=sensors,
         actuators=[RotorSaturation(d.model)],
         reference=ref,
-        stop=[CourseFinished(config.course, settle, status="completed")],
+        stop=[
+            CourseFinished(config.course, settle, status="completed"),
+            *loss_guard(config.course),
+        ],
     )
 
 
@@ -838,7 +947,11 @@ def course_report(
     total = float(times[-1]) if n == K else None
     t = np.asarray(res.t)
     finish = total if total is not None else float(t[-1])
-    upto = t <= finish + 1e-9
+    # the numbers up to the finish, or up to the loss: a diverged run's last samples may
+    # hold NaN (a non-finite state or command ends it), which no number below should carry
+    upto = (
+        (t <= finish + 1e-9) & np.isfinite(res.x).all(axis=1) & np.isfinite(res.u_cmd).all(axis=1)
+    )
     x = np.asarray(res.x)[upto]
     tilt = np.degrees(np.arccos(np.clip(np.cos(x[:, 6]) * np.cos(x[:, 7]), -1.0, 1.0)))
     fmax = model.params.max_rotor_thrust
@@ -878,6 +991,31 @@ def course_report(
         "rms_estimate_error_m": rms_est,
         "plan_holds": int(run.plan_holds or 0),
         "outcome": f"{res.outcome.status}: {res.outcome.reason}",
+        "loss": loss_of_control(res.outcome, n, K),
+    }
+
+
+def loss_of_control(outcome: Any, reached: int, total: int) -> dict[str, Any] | None:
+    """How the vehicle was lost (:func:`loss_guard`), or None for a run that was not.
+
+    ``kind`` is ``"tilt"``, ``"floor"`` or ``"non-finite"``; ``t_s`` the time of the loss;
+    ``checkpoints_reached`` and ``flying_to`` (1-based) where on the course it happened.
+    """
+    if outcome.status != "diverged":
+        return None
+    reason = str(outcome.reason)
+    if reason.startswith("lost control: the tilt"):
+        kind = "tilt"
+    elif reason.startswith("state 'z'") and "lower bound" in reason:
+        kind = "floor"
+    else:
+        kind = "non-finite"
+    return {
+        "kind": kind,
+        "t_s": float(outcome.t),
+        "checkpoints_reached": int(reached),
+        "flying_to": int(min(reached + 1, total)),
+        "reason": reason,
     }
 
 

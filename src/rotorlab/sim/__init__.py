@@ -59,7 +59,7 @@ from rotorlab.sim.sensors import (
     eagle_sonar,
     sensors_004,
 )
-from rotorlab.sim.stop import NonFinite, Predicate, StateBounds, StopCondition
+from rotorlab.sim.stop import NonFinite, Predicate, StateBounds, StopCondition, TiltLimit
 from rotorlab.sim.wind import (
     SEA_STATES_003,
     DrydenWind,
@@ -116,6 +116,7 @@ __all__ = [
     "StepReference",
     "StopCondition",
     "StopConditionLike",
+    "TiltLimit",
     "WindForce",
     "ZeroReference",
     "bind",

@@ -66,6 +66,23 @@ def bounds_check(p, t, X, U, HIT):  # type: ignore[no-untyped-def]
 
 
 @_jit
+def tilt_check(p, t, X, U, HIT):  # type: ignore[no-untyped-def]
+    """:class:`~rotorlab.sim.TiltLimit`: ``cos(tilt) < cos(limit)`` (``p = (idx, cos_limit)``:
+    two Euler angles or four quaternion entries, scalar first)."""
+    idx, c_lim = p
+    for i in range(X.shape[0]):
+        if idx.shape[0] == 2:
+            c = np.cos(X[i, idx[0]]) * np.cos(X[i, idx[1]])
+        else:
+            q0 = X[i, idx[0]]
+            q1 = X[i, idx[1]]
+            q2 = X[i, idx[2]]
+            q3 = X[i, idx[3]]
+            c = (q0 * q0 - q1 * q1 - q2 * q2 + q3 * q3) / (q0 * q0 + q1 * q1 + q2 * q2 + q3 * q3)
+        HIT[i] = c < c_lim
+
+
+@_jit
 def constant_sample(p, S, t, X, V):  # type: ignore[no-untyped-def]
     """A constant disturbance: ``p = (values (N, c),)``, one row per run."""
     vals = p[0]

@@ -27,7 +27,7 @@ import numpy as np
 from rotorlab.errors import InvalidNamesError, InvalidOptionError
 from rotorlab.sim.result import STATUSES
 
-__all__ = ["NonFinite", "Predicate", "StateBounds", "StopCondition"]
+__all__ = ["NonFinite", "Predicate", "StateBounds", "StopCondition", "TiltLimit"]
 
 
 def _at(a: np.ndarray, i: int | None) -> np.ndarray:
@@ -154,6 +154,115 @@ class StateBounds(StopCondition):
             if val > hi:
                 return f"state {name!r} = {val:.6g} exceeded its upper bound {hi:g} at t = {t:g} s"
         return f"state bounds violated at t = {t:g} s"
+
+
+_EULER = ("phi", "theta")
+_QUATERNION = ("q0", "q1", "q2", "q3")
+
+
+@dataclass(frozen=True, eq=False)
+class TiltLimit(StopCondition):
+    """Stop when the vehicle's tilt exceeds ``max_tilt_deg``: the vehicle is lost.
+
+    The tilt is the angle between the body z axis (the thrust direction) and the world's
+    vertical (z up), from 0 (level) to 180° (upside down). Its cosine is the (3, 3) entry
+    of the body-to-world rotation:
+
+    - Euler angles (``angles = ("phi", "theta")``, roll and pitch of ``R = Rz(psi)
+      Ry(theta) Rx(phi)``, rad): ``cos tilt = cos(phi) cos(theta)``;
+    - a quaternion (``angles = ("q0", "q1", "q2", "q3")``, scalar first, body to world):
+      ``cos tilt = (q0² - q1² - q2² + q3²) / |q|²``.
+
+    Parameters
+    ----------
+    max_tilt_deg : float
+        Limit in degrees, in (0, 180). Beyond 90° the thrust pulls the vehicle down; a
+        multirotor whose thrust-to-weight ratio is ``T/W`` cannot hold its altitude beyond
+        ``arccos(W / T)`` (60° for 004's quadrotor, T/W = 2; 53° with its 0.1 kg payload).
+    angles : tuple of str
+        The state names of the attitude (two Euler angles or four quaternion entries).
+    status : {"diverged", "stopped"}
+        Outcome status (default ``"diverged"``).
+
+    A NaN attitude does not trigger it (:class:`NonFinite` does).
+    """
+
+    max_tilt_deg: float = 80.0
+    angles: tuple[str, ...] = _EULER
+    status: str = "diverged"
+    _idx: tuple[int, ...] = field(default=(), repr=False)
+
+    def __post_init__(self) -> None:
+        v = self.max_tilt_deg
+        if isinstance(v, bool) or not isinstance(v, (int, float, np.floating, np.integer)):
+            raise InvalidOptionError(f"TiltLimit max_tilt_deg must be a number, got {v!r}.")
+        if not 0.0 < float(v) < 180.0:
+            raise InvalidOptionError(
+                f"TiltLimit max_tilt_deg must lie in (0, 180) degrees, got {float(v):g}."
+            )
+        object.__setattr__(self, "max_tilt_deg", float(v))
+        angles = tuple(self.angles)
+        if len(angles) not in (2, 4) or not all(isinstance(a, str) for a in angles):
+            raise InvalidOptionError(
+                "TiltLimit angles must name two Euler angles (roll, pitch) or four quaternion "
+                f"entries (scalar first), got {self.angles!r}."
+            )
+        object.__setattr__(self, "angles", angles)
+        if self.status not in ("diverged", "stopped"):
+            raise InvalidOptionError(
+                f"TiltLimit status must be 'diverged' or 'stopped', got {self.status!r}."
+            )
+
+    def bind(self, model: Any) -> TiltLimit:
+        states = tuple(model.states)
+        unknown = [a for a in self.angles if a not in states]
+        if unknown:
+            raise InvalidNamesError(
+                f"TiltLimit angles {unknown} are not states of {type(model).__name__}; its "
+                f"states are {list(states)} (give angles=(roll, pitch) or the quaternion's "
+                "four names)."
+            )
+        b = TiltLimit(self.max_tilt_deg, self.angles, self.status)
+        object.__setattr__(b, "_idx", tuple(states.index(a) for a in self.angles))
+        return b
+
+    def cos_tilt(self, x: np.ndarray) -> np.ndarray:
+        """``cos(tilt)`` of the state(s) ``x`` (..., n) of the bound model."""
+        if not self._idx:
+            raise TypeError("TiltLimit.cos_tilt() needs a bound condition: call bind(model).")
+        a = [x[..., i] for i in self._idx]
+        if len(a) == 2:
+            return np.cos(a[0]) * np.cos(a[1])
+        q0, q1, q2, q3 = a
+        with np.errstate(invalid="ignore", divide="ignore"):  # a zero quaternion: NaN
+            return (q0 * q0 - q1 * q1 - q2 * q2 + q3 * q3) / (q0 * q0 + q1 * q1 + q2 * q2 + q3 * q3)
+
+    def tilt_deg(self, x: np.ndarray) -> np.ndarray:
+        """The tilt in degrees of the state(s) ``x`` (..., n) of the bound model."""
+        return np.degrees(np.arccos(np.clip(self.cos_tilt(x), -1.0, 1.0)))
+
+    def compiled_kernel(self, ctx: Any) -> Any:
+        """The compiled check (:func:`rotorlab.sim.part_kernels.tilt_check`)."""
+        from rotorlab.sim.kernels import Kernel
+
+        idx = np.array(self._idx, dtype=np.int64)
+        idx.setflags(write=False)
+        return Kernel(
+            functions={"check": "rotorlab.sim.part_kernels:tilt_check"},
+            data=(idx, math.cos(math.radians(self.max_tilt_deg))),
+            state=np.zeros((ctx.n_runs, 0)),
+            label="TiltLimit",
+        )
+
+    def check(self, t: float, x: np.ndarray, u: np.ndarray) -> np.ndarray:
+        return np.asarray(self.cos_tilt(x) < math.cos(math.radians(self.max_tilt_deg)))
+
+    def reason(self, t: float, x: np.ndarray, u: np.ndarray, i: int | None) -> str:
+        tilt = float(self.tilt_deg(_at(x, i)))
+        return (
+            f"lost control: the tilt reached {tilt:.1f} deg, beyond the {self.max_tilt_deg:g} "
+            f"deg limit, at t = {t:g} s"
+        )
 
 
 @dataclass(frozen=True, eq=False)
