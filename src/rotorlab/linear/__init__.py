@@ -1,4 +1,4 @@
-"""Linear systems: StateSpace, discretization, analysis, augmentations, interop."""
+"""Linear systems: StateSpace, discretization, analysis, norms, augmentations, interop."""
 
 from rotorlab.linear.analysis import (
     ModalReport,
@@ -23,17 +23,22 @@ from rotorlab.linear.augment import (
 )
 from rotorlab.linear.discretize import METHODS, discretize
 from rotorlab.linear.interop import from_control, to_control
+from rotorlab.linear.norms import HinfNorm, frequency_response, h2_norm, hinf_norm
 from rotorlab.linear.statespace import StateSpace
 
 __all__ = [
     "METHODS",
+    "HinfNorm",
     "ModalReport",
     "StateSpace",
     "controllability",
     "ctrb",
     "discretize",
     "eigenvalue_condition",
+    "frequency_response",
     "from_control",
+    "h2_norm",
+    "hinf_norm",
     "is_controllable",
     "is_detectable",
     "is_observable",
