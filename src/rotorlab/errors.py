@@ -12,6 +12,7 @@ __all__ = [
     "CapabilityError",
     "DimensionError",
     "DomainError",
+    "InfeasibleGammaError",
     "InvalidNamesError",
     "InvalidOptionError",
     "InvalidTimeStepError",
@@ -54,6 +55,11 @@ class InvalidOptionError(RotorlabError, ValueError):
 
 class DomainError(RotorlabError, ValueError):
     """A routine applied to the wrong kind of system (e.g. discretizing a discrete one)."""
+
+
+class InfeasibleGammaError(RotorlabError, ValueError):
+    """An H-infinity level gamma below what any controller of the requested kind achieves;
+    the message gives the smallest achievable gamma found by the gamma-iteration."""
 
 
 class InvalidWeightError(RotorlabError, ValueError):

@@ -1,9 +1,16 @@
-"""Design: pure functions returning frozen designs (LQR, LQI, placement, tracking, Kalman, PD).
+"""Design: pure functions returning frozen designs (LQR, LQI, placement, tracking, Kalman, PD,
+H-infinity).
 
 Sign convention: u = u_eq - K (x - x_eq), so A - B K is the closed loop; observers
 x̂⁺ = A x̂ + B u + L (y - C x̂ - D u), so A - L C is the error dynamics.
 """
 
+from rotorlab.design.hinf import (
+    HinfOutputFeedback,
+    HinfStateFeedback,
+    hinf_output_feedback,
+    hinf_state_feedback,
+)
 from rotorlab.design.kalman import KalmanDesign, kalman
 from rotorlab.design.lqr import (
     FiniteHorizonLQR,
@@ -34,6 +41,8 @@ from rotorlab.design.tracking import (
 __all__: list[str] = [
     "CondensedQP",
     "FiniteHorizonLQR",
+    "HinfOutputFeedback",
+    "HinfStateFeedback",
     "KalmanDesign",
     "LQIDesign",
     "LQRDesign",
@@ -45,6 +54,8 @@ __all__: list[str] = [
     "acker",
     "faster_poles",
     "feedforward_gain",
+    "hinf_output_feedback",
+    "hinf_state_feedback",
     "kalman",
     "lqi",
     "lqr",
