@@ -106,9 +106,9 @@ __all__ = [
 
 _RANK_RTOL = 1e-10  # singular values of D12 / D21 below this times the largest: rank deficient
 _AXIS_RTOL = 1e-9  # an invariant zero with |Re| <= this * max(1, ||A||) is on the axis
-_PSD_RTOL = 1e-8  # X, Y count as >= 0 when their smallest eigenvalue >= -this * ||X||
+_PSD_RTOL = 1e-8  # X, Y count as >= 0 when their smallest eigenvalue >= -this * scale
 _GAMMA_STEPS = 80  # doublings / halvings from gamma = 1 when bracketing: 2^±80
-_NORM_SLACK = 1e-9  # closed-loop norm accepted up to gamma (1 + this): hinf_norm's rtol
+_NORM_RTOL = 1e-12  # hinf_norm tolerance in the verification
 
 
 # --------------------------------------------------------------------------- results
@@ -369,7 +369,10 @@ def _game_riccati(
     except RiccatiError:
         return "it has no stabilizing solution"
     lam = np.linalg.eigvalsh(X)
-    if lam.size and lam[0] < -_PSD_RTOL * max(float(np.max(np.abs(lam))), 1e-300):
+    # X >= 0 up to round-off of the larger of ||X|| and the scale ||Q|| / ||A|| of a
+    # solution (X may be exactly 0: D12 square and A - B2 D12^-1 C1 stable)
+    floor = float(np.linalg.norm(Q, 2)) / max(float(np.linalg.norm(A, 2)), 1.0)
+    if lam.size and lam[0] < -_PSD_RTOL * max(float(np.max(np.abs(lam))), floor, 1e-300):
         return f"its stabilizing solution is not >= 0 (smallest eigenvalue {lam[0]:.3g})"
     return X
 
@@ -528,6 +531,9 @@ def hinf_state_feedback(
         ``K = R1^-1 (B2^T X + D12^T C1)`` (module docstring), gamma, the closed loop and its
         norm (``<= gamma``). With D11 = 0 the optimal gamma of state feedback equals that of
         full information (u may use w too), so nothing is lost by measuring only x.
+        When the optimum is reached only as the gain grows without bound (a singular
+        optimum, e.g. an unstable scalar plant, see the tests), the gain within ``rtol`` of
+        it is huge: pass a larger ``gamma`` (say 1.1 times the optimum) for a usable design.
 
     Raises
     ------
@@ -592,8 +598,8 @@ def _verify(cl: StateSpace, g: float) -> tuple[float, bool]:
     lam = np.linalg.eigvals(cl.A)
     if not np.all(is_stable_eigenvalue(lam, None, scale=float(np.linalg.norm(cl.A, 2)))):
         return float("inf"), False
-    norm = hinf_norm(cl, rtol=1e-10).value
-    return norm, bool(norm <= g * (1.0 + _NORM_SLACK))
+    norm = hinf_norm(cl, rtol=_NORM_RTOL).value
+    return norm, bool(norm <= g)
 
 
 def hinf_output_feedback(
