@@ -14,6 +14,7 @@ from rotorlab.design import (
     HinfStateFeedback,
     hinf_output_feedback,
     hinf_state_feedback,
+    mixed_sensitivity_plant,
 )
 from rotorlab.errors import (
     ArgumentTypeError,
@@ -339,3 +340,78 @@ def test_results_are_frozen():
     with pytest.raises(ValueError):
         r.K[0, 0] = 1.0
     assert hinf_norm(r.closed_loop).value == pytest.approx(r.closed_loop_norm)
+
+
+# ----------------------------------------------------------------------------- mixed sensitivity
+def _ms_setup():
+    # lightly damped second-order plant, low-pass W1 (performance up to ~1 rad/s),
+    # static W2 (control effort), high-pass-like W3 = 50 / (s + 100) (roll-off)
+    G = StateSpace(
+        [[0.0, 1.0], [-2.0, -0.5]], [[0.0], [1.0]], [[1.0, 0.0]], inputs=["u"], outputs=["y"]
+    )
+    W1 = StateSpace([[-1e-3]], [[1.0]], [[0.5]])
+    W3 = StateSpace([[-100.0]], [[1.0]], [[50.0]])
+    return G, W1, W3
+
+
+def _ct_ss(S: StateSpace):
+    return ct.ss(S.A, S.B, S.C, S.D)
+
+
+def test_mixed_sensitivity_plant_matches_augw():
+    G, W1, W3 = _ms_setup()
+    W2 = StateSpace([[-10.0]], [[1.0]], [[2.0]], [[0.1]])
+    for kw, ref in [
+        ({"W1": W1, "W2": W2, "W3": W3}, (W1, W2, W3)),
+        ({"W1": W1, "W2": 0.1}, (W1, ct.tf(0.1, 1), None)),
+        ({"W3": W3}, (None, None, W3)),
+    ]:
+        P = mixed_sensitivity_plant(G, **kw)
+        args = [
+            None if w is None else (w if not isinstance(w, StateSpace) else _ct_ss(w)) for w in ref
+        ]
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # python-control's augw uses its deprecated connect()
+            Pc = ct.augw(_ct_ss(G), *args)
+        assert P.ninputs == Pc.ninputs and P.noutputs == Pc.noutputs
+        for w in [0.0, 0.3, 1.4, 10.0, 1e3]:
+            ours = P.C @ np.linalg.solve(1j * w * np.eye(P.nstates) - P.A, P.B) + P.D
+            theirs = ct.evalfr(Pc, 1j * w)
+            assert np.allclose(ours, theirs, rtol=1e-12, atol=1e-12)  # same algebra
+    P = mixed_sensitivity_plant(G, W1=W1, W2=0.1, W3=W3)
+    assert P.inputs == ("y_ref", "u")
+    assert P.outputs == ("z1_y0", "z2_0", "z3_y0", "e_y")
+    assert P.states == ("x0", "x1", "W1_x0", "W3_x0")
+
+
+def test_mixed_sensitivity_design_against_hinfsyn():
+    G, W1, W3 = _ms_setup()
+    P = mixed_sensitivity_plant(G, W1=W1, W2=0.1, W3=W3)
+    r = hinf_output_feedback(P, ny=1, nu=1)
+    gam = ct.hinfsyn(_ct_ss(P), 1, 1)[2]
+    assert r.gamma == pytest.approx(gam, rel=5e-4)
+    # the loop u = K (r - y): |W1 S|, |W2 K S|, |W3 T| all below gamma at every frequency
+    K = r.controller
+    for w in np.logspace(-3, 3, 200):
+        s = 1j * w
+        g = (G.C @ np.linalg.solve(s * np.eye(2) - G.A, G.B))[0, 0]
+        k = (K.C @ np.linalg.solve(s * np.eye(K.nstates) - K.A, K.B))[0, 0]
+        S = 1.0 / (1.0 + g * k)
+        w1 = (W1.C @ np.linalg.solve(s * np.eye(1) - W1.A, W1.B))[0, 0]
+        w3 = (W3.C @ np.linalg.solve(s * np.eye(1) - W3.A, W3.B))[0, 0]
+        stack = np.array([w1 * S, 0.1 * k * S, w3 * g * k * S])
+        assert np.linalg.norm(stack) <= r.gamma * (1 + 1e-9)
+
+
+def test_mixed_sensitivity_refusals():
+    G, W1, _ = _ms_setup()
+    with pytest.raises(ParameterError, match="at least one"):
+        mixed_sensitivity_plant(G)
+    with pytest.raises(DimensionError, match="W2 must have 1 inputs"):
+        mixed_sensitivity_plant(G, W2=StateSpace([[-1.0]], [[1.0, 1.0]], [[1.0]]))
+    with pytest.raises(DomainError, match="same time domain"):
+        mixed_sensitivity_plant(G, W1=W1.replace(A=[[0.5]], dt=0.1))
+    # a proper W1 (nonzero D) gives D11 != 0, which hinf_output_feedback refuses
+    P = mixed_sensitivity_plant(G, W1=W1.replace(D=[[0.2]]), W2=0.1)
+    with pytest.raises(DimensionError, match="D11"):
+        hinf_output_feedback(P, ny=1, nu=1)

@@ -10,6 +10,7 @@ from rotorlab.design.hinf import (
     HinfStateFeedback,
     hinf_output_feedback,
     hinf_state_feedback,
+    mixed_sensitivity_plant,
 )
 from rotorlab.design.kalman import KalmanDesign, kalman
 from rotorlab.design.lqr import (
@@ -60,6 +61,7 @@ __all__: list[str] = [
     "lqi",
     "lqr",
     "lqr_finite",
+    "mixed_sensitivity_plant",
     "mpc",
     "observer_gain",
     "pd_from_frequency",

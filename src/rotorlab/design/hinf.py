@@ -102,6 +102,7 @@ __all__ = [
     "HinfStateFeedback",
     "hinf_output_feedback",
     "hinf_state_feedback",
+    "mixed_sensitivity_plant",
 ]
 
 _RANK_RTOL = 1e-10  # singular values of D12 / D21 below this times the largest: rank deficient
@@ -721,4 +722,128 @@ def hinf_output_feedback(
         closed_loop_norm=float(norm),
         poles=np.linalg.eigvals(cl.A),
         closed_loop=cl,
+    )
+
+
+# --------------------------------------------------------------------------- mixed sensitivity
+@dataclass(frozen=True)
+class _Weight:
+    A: np.ndarray
+    B: np.ndarray
+    C: np.ndarray
+    D: np.ndarray
+    states: tuple[str, ...]
+    outputs: tuple[str, ...]
+
+
+def _weight(name: str, W: object, size: int, G: StateSpace) -> _Weight | None:
+    """A weight's matrices with ``size`` inputs (a number w becomes the static ``w I``)."""
+    if W is None:
+        return None
+    if isinstance(W, StateSpace):
+        if W.ninputs != size:
+            raise DimensionError(
+                f"{name} must have {size} inputs (one per signal it weighs), got {W.ninputs}."
+            )
+        if W.dt != G.dt:
+            raise DomainError(
+                f"{name} has dt = {W.dt} but the plant has dt = {G.dt}; weights and plant "
+                "must be in the same time domain."
+            )
+        return _Weight(W.A, W.B, W.C, W.D, W.states, W.outputs)
+    w = as_number(name, W, "None, a number (a static weight times I) or a StateSpace")
+    return _Weight(
+        np.zeros((0, 0)),
+        np.zeros((0, size)),
+        np.zeros((size, 0)),
+        w * np.eye(size),
+        (),
+        tuple(str(k) for k in range(size)),
+    )
+
+
+def mixed_sensitivity_plant(
+    G: StateSpace,
+    *,
+    W1: StateSpace | float | None = None,
+    W2: StateSpace | float | None = None,
+    W3: StateSpace | float | None = None,
+) -> StateSpace:
+    """The generalized plant of the mixed-sensitivity problem (python-control's ``augw``).
+
+    With the reference (exogenous input) w, the control u, and ``e = w - G u``::
+
+        z1 = W1 e          (weights the sensitivity S = (I + G K)^-1)
+        z2 = W2 u          (weights K S)
+        z3 = W3 G u        (weights the complementary sensitivity T = G K S)
+        v  = e
+
+    i.e. ``[z1; z2; z3; v] = [[W1, -W1 G], [0, W2], [0, W3 G], [I, -G]] [w; u]``. A weight
+    left None is omitted (at least one is required); a number means that number times
+    the identity. Closing ``u = K(s) v`` with :func:`hinf_output_feedback` (``ny`` = the
+    outputs of G, ``nu`` = its inputs) gives the usual negative-feedback loop
+    ``u = K (r - y)``, with ``||[W1 S; W2 K S; W3 T]||_inf < gamma``.
+
+    For :func:`hinf_output_feedback` the weights must make ``D11 = 0`` (W1 strictly
+    proper) and ``D12`` of full column rank (W2 with a nonsingular D, typically), and no
+    weight may have poles on the imaginary axis (an integrating W1 = 1/s violates the
+    regularity conditions: use 1/(s + eps)).
+
+    Returns
+    -------
+    StateSpace
+        States ``[x_G, W1_*, W2_*, W3_*]``; inputs ``[<y>_ref ..., <u> ...]`` (w, then u);
+        outputs ``[z1_*, z2_*, z3_*, e_<y> ...]``.
+    """
+    G = check_system("mixed_sensitivity_plant", G)
+    ny, nu = G.noutputs, G.ninputs
+    w1, w2, w3 = _weight("W1", W1, ny, G), _weight("W2", W2, nu, G), _weight("W3", W3, ny, G)
+    if w1 is None and w2 is None and w3 is None:
+        raise ParameterError("mixed_sensitivity_plant needs at least one of W1, W2, W3.")
+    Ag, Bg, Cg, Dg = G.A, G.B, G.C, G.D
+    # each weight is fed  [w; u] -> its input through (Cin x_G + Win [w; u])
+    feeds: list[tuple[str, _Weight, np.ndarray, np.ndarray]] = []
+    if w1 is not None:  # e = w - Cg x - Dg u
+        feeds.append(("1", w1, -Cg, np.hstack([np.eye(ny), -Dg])))
+    if w2 is not None:  # u
+        feeds.append(
+            ("2", w2, np.zeros((nu, G.nstates)), np.hstack([np.zeros((nu, ny)), np.eye(nu)]))
+        )
+    if w3 is not None:  # y = Cg x + Dg u
+        feeds.append(("3", w3, Cg, np.hstack([np.zeros((ny, ny)), Dg])))
+    nx = G.nstates + sum(W.A.shape[0] for _, W, _, _ in feeds)
+    nz = sum(W.C.shape[0] for _, W, _, _ in feeds)
+    A = np.zeros((nx, nx))
+    B = np.zeros((nx, ny + nu))
+    C = np.zeros((nz + ny, nx))
+    D = np.zeros((nz + ny, ny + nu))
+    n0 = G.nstates
+    A[:n0, :n0] = Ag
+    B[:n0, ny:] = Bg
+    states = list(G.states)
+    outputs: list[str] = []
+    i, r = n0, 0
+    for tag, W, Cin, Win in feeds:
+        k, q = W.A.shape[0], W.C.shape[0]
+        A[i : i + k, :n0] = W.B @ Cin
+        A[i : i + k, i : i + k] = W.A
+        B[i : i + k] = W.B @ Win
+        C[r : r + q, :n0] = W.D @ Cin
+        C[r : r + q, i : i + k] = W.C
+        D[r : r + q] = W.D @ Win
+        states += [f"W{tag}_{s}" for s in W.states]
+        outputs += [f"z{tag}_{o}" for o in W.outputs]
+        i, r = i + k, r + q
+    C[nz:, :n0] = -Cg
+    D[nz:] = np.hstack([np.eye(ny), -Dg])
+    outputs += [f"e_{y}" for y in G.outputs]
+    return StateSpace(
+        A,
+        B,
+        C,
+        D,
+        G.dt,
+        states=states,
+        inputs=[f"{y}_ref" for y in G.outputs] + list(G.inputs),
+        outputs=outputs,
     )
