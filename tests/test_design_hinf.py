@@ -8,6 +8,8 @@ import control as ct
 import cvxpy as cp
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from rotorlab.design import (
     HinfOutputFeedback,
@@ -415,3 +417,28 @@ def test_mixed_sensitivity_refusals():
     P = mixed_sensitivity_plant(G, W1=W1.replace(D=[[0.2]]), W2=0.1)
     with pytest.raises(DimensionError, match="D11"):
         hinf_output_feedback(P, ny=1, nu=1)
+
+
+# ----------------------------------------------------------------------------- properties
+@settings(derandomize=True, max_examples=15, deadline=None)
+@given(seed=st.integers(0, 2**31), n=st.integers(1, 4), nu=st.integers(1, 2), ny=st.integers(1, 2))
+def test_properties_on_random_plants(seed, n, nu, ny):
+    rng = np.random.default_rng(seed)
+    P = _general_plant(rng, n, ny + 1, nu, nu + 1, ny)
+    of = hinf_output_feedback(P, ny=ny, nu=nu, rtol=1e-3)
+    # internally stable, the norm of the actual loop below the level, the level bracketed
+    assert np.all(of.poles.real < 0)
+    assert of.closed_loop_norm <= of.gamma
+    assert hinf_norm(of.closed_loop).value == pytest.approx(of.closed_loop_norm, rel=1e-9)
+    assert 0.0 < of.gamma_lower < of.gamma <= of.gamma_lower * (1 + 1e-3) ** 3
+    with pytest.raises(InfeasibleGammaError):
+        hinf_output_feedback(P, ny=ny, nu=nu, gamma=of.gamma_lower)
+    # X, Y >= 0 and the coupling condition at the design level
+    assert np.min(np.linalg.eigvalsh(of.X)) >= -1e-8 * max(1.0, np.max(np.abs(of.X)))
+    assert np.min(np.linalg.eigvalsh(of.Y)) >= -1e-8 * max(1.0, np.max(np.abs(of.Y)))
+    assert np.max(np.abs(np.linalg.eigvals(of.X @ of.Y))) < of.gamma**2
+    # measuring the whole state cannot do worse than measuring y
+    z = list(P.outputs[: P.noutputs - ny])
+    sf = hinf_state_feedback(P.select(outputs=z), nu=nu, rtol=1e-3)
+    assert sf.gamma <= of.gamma * (1 + 2e-3)
+    assert sf.closed_loop_norm <= sf.gamma and np.all(sf.poles.real < 0)
