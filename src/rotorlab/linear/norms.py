@@ -94,11 +94,23 @@ def frequency_response(sys: StateSpace, w: float) -> np.ndarray:
     return sys.C @ X + sys.D
 
 
-def _sigma_max(sys: StateSpace, w: float) -> float:
-    G = frequency_response(sys, w)
-    if G.size == 0:
-        return 0.0
-    return float(np.linalg.norm(G, 2))
+def _sigma_max(sys: StateSpace, ws: np.ndarray) -> np.ndarray:
+    """sigma_max of G at each frequency of ``ws`` (rad/s; inf allowed if continuous), batched."""
+    ws = np.asarray(ws, dtype=float)
+    out = np.empty(ws.shape)
+    inf = np.isinf(ws)
+    if np.any(inf):
+        out[inf] = float(np.linalg.norm(sys.D, 2)) if sys.D.size else 0.0
+    fin = ~inf
+    if np.any(fin):
+        w = ws[fin]
+        s = 1j * w if sys.dt is None else np.exp(1j * w * sys.dt)
+        n = sys.nstates
+        M = s[:, None, None] * np.eye(n) - sys.A  # (k, n, n)
+        rhs = np.broadcast_to(sys.B.astype(complex), (w.size, *sys.B.shape))
+        G = sys.C @ np.linalg.solve(M, rhs) + sys.D
+        out[fin] = np.linalg.svd(G, compute_uv=False)[:, 0]
+    return out
 
 
 def _require_stable(func: str, sys: StateSpace) -> None:
@@ -189,11 +201,10 @@ def hinf_norm(sys: StateSpace, *, rtol: float = 1e-10) -> HinfNorm:
     if sys.nstates == 0:
         return HinfNorm(float(np.linalg.norm(sys.D, 2)), 0.0)
     _require_stable("hinf_norm", sys)
-    best, w_best = -1.0, 0.0
-    for w in _test_frequencies(sys):
-        s = _sigma_max(sys, w)
-        if s > best:
-            best, w_best = s, w
+    ws = np.asarray(_test_frequencies(sys))
+    sig = _sigma_max(sys, ws)
+    i = int(np.argmax(sig))
+    best, w_best = float(sig[i]), float(ws[i])
     if best == 0.0:
         # Zero at every test frequency: zero transfer matrix iff every Markov parameter is.
         A, B, C = sys.A, sys.B, sys.C
@@ -204,29 +215,24 @@ def hinf_norm(sys: StateSpace, *, rtol: float = 1e-10) -> HinfNorm:
             X = A @ X
         else:
             return HinfNorm(0.0, 0.0)
-        ws = np.logspace(-6, 6, 13) * max(1.0, float(np.linalg.norm(A, 2)))
-        if sys.dt is not None:
+        if sys.dt is None:
+            ws = np.logspace(-6, 6, 13) * max(1.0, float(np.linalg.norm(A, 2)))
+        else:
             ws = np.linspace(0.0, np.pi / sys.dt, 13)
-        for w in ws:
-            s = _sigma_max(sys, float(w))
-            if s > best:
-                best, w_best = s, float(w)
+        sig = _sigma_max(sys, ws)
+        i = int(np.argmax(sig))
+        best, w_best = float(sig[i]), float(ws[i])
     for _ in range(_MAX_ITERATIONS):
         g = (1.0 + 2.0 * rtol) * best
         w = _axis_frequencies(sys, g)
         if w.size == 0:
             break
-        if w.size == 1:
-            cand = w
-        else:
-            cand = 0.5 * (w[1:] + w[:-1])
-        raised = False
-        for wc in cand:
-            s = _sigma_max(sys, float(wc))
-            if s > best:
-                best, w_best, raised = s, float(wc), True
-        if not raised:
+        cand = w if w.size == 1 else 0.5 * (w[1:] + w[:-1])
+        sig = _sigma_max(sys, cand)
+        i = int(np.argmax(sig))
+        if not sig[i] > best:
             break
+        best, w_best = float(sig[i]), float(cand[i])
     return HinfNorm(float(best), float(w_best))
 
 
