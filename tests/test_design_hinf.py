@@ -167,6 +167,69 @@ def test_state_feedback_closed_loop_matches_python_control():
     assert r.states == P.states and r.inputs == P.inputs[1:]
 
 
+# ----------------------------------------------------------------------- discrete state feedback
+def _dsf_lmi_gamma(P: StateSpace, nu: int) -> float | None:
+    """Optimal discrete state-feedback gamma from the discrete bounded-real LMI."""
+    n, nw = P.nstates, P.ninputs - nu
+    A, B1, B2, C1, D12 = P.A, P.B[:, :nw], P.B[:, nw:], P.C, P.D[:, nw:]
+    p = C1.shape[0]
+    Q = cp.Variable((n, n), symmetric=True)
+    Y = cp.Variable((nu, n))
+    g = cp.Variable()
+    AQ, CQ = A @ Q + B2 @ Y, C1 @ Q + D12 @ Y
+    M = cp.bmat(
+        [
+            [Q, AQ, B1, np.zeros((n, p))],
+            [AQ.T, Q, np.zeros((n, nw)), CQ.T],
+            [B1.T, np.zeros((nw, n)), g * np.eye(nw), np.zeros((nw, p))],
+            [np.zeros((p, n)), CQ, np.zeros((p, nw)), g * np.eye(p)],
+        ]
+    )
+    prob = cp.Problem(cp.Minimize(g), [Q >> 1e-9 * np.eye(n), 0.5 * (M + M.T) >> 0])
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        prob.solve(solver="CLARABEL")
+    return float(g.value) if prob.status == "optimal" else None
+
+
+def test_discrete_state_feedback_against_cvxpy_lmi():
+    rng = np.random.default_rng(5)
+    checked = 0
+    for _ in range(6):
+        n, nw, nu, nz = (int(v) for v in rng.integers(1, 4, size=4))
+        A = 0.6 * rng.standard_normal((n, n))
+        B = rng.standard_normal((n, nw + nu))
+        C1 = rng.standard_normal((nz + nu, n))
+        D12 = rng.standard_normal((nz + nu, nu))
+        P = StateSpace(A, B, C1, np.hstack([np.zeros((nz + nu, nw)), D12]), dt=0.1)
+        r = hinf_state_feedback(P, nu=nu, rtol=1e-7)
+        assert r.closed_loop.dt == 0.1
+        assert np.all(np.abs(r.poles) < 1.0)
+        assert r.closed_loop_norm <= r.gamma
+        ref = _dsf_lmi_gamma(P, nu)
+        if ref is None:
+            continue
+        checked += 1
+        assert r.gamma == pytest.approx(ref, rel=1e-4)  # measured agreement ~2e-6
+    assert checked >= 5
+
+
+def test_discrete_scalar_state_feedback_against_a_gain_scan():
+    # x+ = a x + b1 w + b2 u, z = [c x; d u], u = -k x: T(z) = [c; -d k] b1 / (z - a + b2 k),
+    # whose peak is at z = +1 or -1: |b1| sqrt(c^2 + d^2 k^2) / (1 - |a - b2 k|). The
+    # optimal gamma is the minimum of that over the stabilizing k (a dense scan here).
+    a, b1, b2, c, d = 1.2, 0.5, 1.0, 1.0, 0.3
+    P = StateSpace([[a]], [[b1, b2]], [[c], [0.0]], [[0.0, 0.0], [0.0, d]], dt=0.05)
+    r = hinf_state_feedback(P, nu=1, rtol=1e-8)
+    k = np.linspace((a - 1) / b2, (a + 1) / b2, 400_001)[1:-1]
+    f = abs(b1) * np.sqrt(c * c + d * d * k * k) / (1 - np.abs(a - b2 * k))
+    assert r.gamma == pytest.approx(f.min(), rel=1e-6)  # scan step 5e-6 in k: error ~1e-9
+    assert r.K[0, 0] == pytest.approx(k[np.argmin(f)], rel=1e-2)  # flat minimum
+    with pytest.raises(InfeasibleGammaError):
+        hinf_state_feedback(P, nu=1, gamma=0.99 * f.min())
+    assert hinf_state_feedback(P, nu=1, gamma=1.01 * f.min()).closed_loop_norm < 1.01 * f.min()
+
+
 # ----------------------------------------------------------------------------- output feedback
 def test_output_feedback_against_hinfsyn_normalized():
     # the DGKF normalized case: z = [C1 x; u], y = C2 x + v, w = [d; v]

@@ -43,8 +43,9 @@ Supported generalizations: D12 of full column rank with any ``D12^T D12`` (scale
 ``B1 D21^T != 0``; any D22 (the controller is designed for D22 = 0 and then fed
 ``y - D22 u``; it is strictly proper, so the loop is always well posed). Not supported:
 ``D11 != 0`` (refused with DimensionError; absorb it by loop shifting or take a weight
-that rolls off), and discrete-time plants (refused with DomainError; use a bilinear
-transform of the plant and the controller).
+that rolls off), and discrete-time plants in output feedback (refused with DomainError;
+design on the continuous plant and discretize the controller). State feedback also
+accepts discrete plants (``x[k+1] = A x + B1 w + B2 u``): see :func:`hinf_state_feedback`.
 
 Assumptions checked before solving (each raises its own error saying the fix):
 (A, B2) stabilizable and (C2, A) detectable (NotStabilizableError / NotDetectableError);
@@ -131,9 +132,9 @@ class HinfStateFeedback:
     closed_loop_norm : float
         ``||T_zw||_inf`` of the actual closed loop, by :func:`rotorlab.linear.hinf_norm`.
     poles : (n,) complex ndarray
-        ``eig(A - B2 K)`` (rad/s).
+        ``eig(A - B2 K)`` (rad/s; z-plane if discrete).
     closed_loop : StateSpace
-        ``T_zw``: ``x' = (A - B2 K) x + B1 w``, ``z = (C1 - D12 K) x``.
+        ``T_zw``: ``x' = (A - B2 K) x + B1 w``, ``z = (C1 - D12 K) x`` (same dt as the plant).
     states, inputs : tuple of str
         Names of the columns (plant states) and rows (control inputs) of K.
     """
@@ -209,6 +210,7 @@ class _Blocks:
     D12: np.ndarray
     D21: np.ndarray
     D22: np.ndarray
+    dt: float | None
 
 
 def _count(name: str, value: object, total: int, what: str) -> int:
@@ -225,9 +227,11 @@ def _count(name: str, value: object, total: int, what: str) -> int:
     return v
 
 
-def _partition(func: str, plant: object, nu: object, ny: object | None) -> _Blocks:
+def _partition(
+    func: str, plant: object, nu: object, ny: object | None, *, discrete_ok: bool = False
+) -> _Blocks:
     plant = check_system(func, plant)
-    if plant.dt is not None:
+    if plant.dt is not None and not discrete_ok:
         raise DomainError(
             f"{func} is for continuous-time plants (dt=None); this one has dt = {plant.dt} s. "
             "Design on the continuous plant and discretize the controller, or map the plant "
@@ -250,6 +254,7 @@ def _partition(func: str, plant: object, nu: object, ny: object | None) -> _Bloc
         D12=D[:nz, nw:],
         D21=D[nz:, :nw],
         D22=D[nz:, nw:],
+        dt=plant.dt,
     )
 
 
@@ -270,8 +275,11 @@ def _full_column_rank(name: str, M: np.ndarray, what: str, fix: str) -> None:
         )
 
 
-def _axis_zeros(A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray) -> np.ndarray:
-    """Invariant zeros of (A, B, C, D) on the imaginary axis; D of full column rank.
+def _axis_zeros(
+    A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray, dt: float | None = None
+) -> np.ndarray:
+    """Invariant zeros of (A, B, C, D) on the imaginary axis (discrete: on the unit
+    circle); D of full column rank.
 
     ``[[A - s I, B], [C, D]] [x; u] = 0`` gives ``u = -D^+ C x``, ``Dperp^T C x = 0`` and
     ``(A - B D^+ C - s I) x = 0``: the zeros are the modes of ``A - B D^+ C`` unobservable
@@ -284,6 +292,8 @@ def _axis_zeros(A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray) -> n
         zeros = np.linalg.eigvals(Ar)
     else:
         zeros = np.asarray(observability(StateSpace(Ar, np.zeros((A.shape[0], 0)), Cr)).modes)
+    if dt is not None:
+        return zeros[np.abs(np.abs(zeros) - 1.0) <= _AXIS_RTOL]
     thr = _AXIS_RTOL * max(1.0, float(np.linalg.norm(A, 2)))
     return zeros[np.abs(zeros.real) <= thr]
 
@@ -302,20 +312,21 @@ def _check_control_side(func: str, b: _Blocks, states: tuple[str, ...]) -> None:
         "every control input must be penalized in z directly (add a weight on u, e.g. a "
         "row block rho * I in z), else the optimal gains are infinite (a singular problem).",
     )
-    modes = unstable_uncontrollable_modes(b.A, b.B2, None)
+    modes = unstable_uncontrollable_modes(b.A, b.B2, b.dt)
     if modes.size:
         raise NotStabilizableError(
             f"(A, B2) is not stabilizable: the eigenvalue(s) {format_modes(modes)} of A are "
-            f"{stability_region(None)} and no control input moves them, so no controller "
+            f"{stability_region(b.dt)} and no control input moves them, so no controller "
             "stabilizes the plant. Add an actuator that reaches them (a column of B2)."
         )
-    zeros = _axis_zeros(b.A, b.B2, b.C1, b.D12)
+    zeros = _axis_zeros(b.A, b.B2, b.C1, b.D12, b.dt)
     if zeros.size:
+        where, axis = ("s", "imaginary axis") if b.dt is None else ("z", "unit circle")
         raise DomainError(
             f"the regularity condition rank [[A - jwI, B2], [C1, D12]] = n + nu fails at "
-            f"s = {format_modes(zeros)}: the path u -> z has invariant zeros on the imaginary "
-            "axis (e.g. an integrator in the plant not seen by z, or a weight with a zero at "
-            "s = 0), so the control Riccati equation has no stabilizing solution for any "
+            f"{where} = {format_modes(zeros)}: the path u -> z has invariant zeros on the "
+            f"{axis} (e.g. an integrator in the plant not seen by z, or a weight with a zero "
+            "at s = 0), so the control Riccati equation has no stabilizing solution for any "
             "gamma. Move the zero off the axis (shift a weight's pole/zero to -epsilon) or "
             f"penalize the states involved ({list(states)}) in z."
         )
@@ -354,7 +365,13 @@ def _inv_sqrt(R: np.ndarray) -> np.ndarray:
 
 
 def _game_riccati(
-    A: np.ndarray, B1: np.ndarray, B2: np.ndarray, C1: np.ndarray, D12: np.ndarray, gamma: float
+    A: np.ndarray,
+    B1: np.ndarray,
+    B2: np.ndarray,
+    C1: np.ndarray,
+    D12: np.ndarray,
+    gamma: float,
+    dt: float | None = None,
 ) -> np.ndarray | str:
     """X of the control Riccati equation for ``D12^T D12 = I`` at gamma, or why not."""
     n, nw = B1.shape
@@ -366,7 +383,7 @@ def _game_riccati(
     S = np.hstack([np.zeros((n, nw)), C1.T @ D12])
     Q = C1.T @ C1
     try:
-        X = riccati(A, B, Q, R, S, None, "H-infinity")[0]
+        X = riccati(A, B, Q, R, S, dt, "H-infinity")[0]
     except RiccatiError:
         return "it has no stabilizing solution"
     lam = np.linalg.eigvalsh(X)
@@ -375,6 +392,13 @@ def _game_riccati(
     floor = float(np.linalg.norm(Q, 2)) / max(float(np.linalg.norm(A, 2)), 1.0)
     if lam.size and lam[0] < -_PSD_RTOL * max(float(np.max(np.abs(lam))), floor, 1e-300):
         return f"its stabilizing solution is not >= 0 (smallest eigenvalue {lam[0]:.3g})"
+    if dt is not None:  # the disturbance's one-step problem must be concave: g^2 I > B1^T X B1
+        V = gamma**2 * np.eye(nw) - B1.T @ X @ B1
+        lv = np.linalg.eigvalsh(0.5 * (V + V.T))
+        if lv[0] <= 1e-12 * gamma**2:
+            return (
+                f"gamma^2 I - B1^T X B1 is not positive definite (smallest eigenvalue {lv[0]:.3g})"
+            )
     return X
 
 
@@ -403,6 +427,7 @@ def _scale(b: _Blocks, output_feedback: bool) -> _Scaled:
         D12=b.D12 @ Su,
         D21=Sy @ b.D21 if output_feedback else b.D21,
         D22=np.zeros_like(b.D22),
+        dt=b.dt,
     )
     return _Scaled(sb, Su, Sy)
 
@@ -517,8 +542,9 @@ def hinf_state_feedback(
     Parameters
     ----------
     plant : StateSpace
-        Continuous generalized plant ``x' = A x + B1 w + B2 u``, ``z = C1 x + D12 u``
-        (every output is a performance output; the state is measured). Inputs ``[w, u]``.
+        Generalized plant ``x' = A x + B1 w + B2 u`` (discrete: ``x[k+1] = ...``),
+        ``z = C1 x + D12 u`` (every output is a performance output; the state is
+        measured). Inputs ``[w, u]``.
     nu : int, keyword-only
         Number of control inputs u: the last ``nu`` inputs (python-control's ``ncon``).
     gamma : float, optional
@@ -529,9 +555,16 @@ def hinf_state_feedback(
     Returns
     -------
     HinfStateFeedback
-        ``K = R1^-1 (B2^T X + D12^T C1)`` (module docstring), gamma, the closed loop and its
-        norm (``<= gamma``). With D11 = 0 the optimal gamma of state feedback equals that of
-        full information (u may use w too), so nothing is lost by measuring only x.
+        Continuous: ``K = R1^-1 (B2^T X + D12^T C1)`` (module docstring). Discrete: X is the
+        stabilizing solution (>= 0) of the game DARE ``X = A^T X A + C1^T C1 - (A^T X B + S)
+        (R + B^T X B)^-1 (B^T X A + S^T)`` with ``B = [B1, B2]``, ``R = diag(-gamma^2 I, R1)``,
+        ``S = [0, C1^T D12]``, with ``gamma^2 I - B1^T X B1 > 0``; the control moves before
+        the disturbance, so ``K = (R1 + B2^T Xt B2)^-1 (B2^T Xt A + D12^T C1)`` with
+        ``Xt = X + X B1 (gamma^2 I - B1^T X B1)^-1 B1^T X``. Also gamma, the closed loop and
+        its norm (``<= gamma``, by :func:`rotorlab.linear.hinf_norm`). In continuous time
+        (D11 = 0) the optimal gamma of state feedback equals that of full information (u
+        may use w too); in discrete time full information can do better, because w[k]
+        acts on z through x[k+1] only after u[k] is chosen here.
         When the optimum is reached only as the gain grows without bound (a singular
         optimum, e.g. an unstable scalar plant, see the tests), the gain within ``rtol`` of
         it is huge: pass a larger ``gamma`` (say 1.1 times the optimum) for a usable design.
@@ -543,13 +576,14 @@ def hinf_state_feedback(
     DimensionError
         Wrong ``nu``, or D11 != 0.
     DomainError
-        Discrete plant; D12 not of full column rank; the u -> z regularity condition fails.
+        D12 not of full column rank; the u -> z regularity condition fails (invariant zeros
+        on the imaginary axis, or on the unit circle if discrete).
     NotStabilizableError
         (A, B2) not stabilizable.
     RiccatiError
         Numerical failure (the message says what to rescale).
     """
-    b = _partition("hinf_state_feedback", plant, nu, None)
+    b = _partition("hinf_state_feedback", plant, nu, None, discrete_ok=True)
     g0, r = _check_gamma_options(gamma, rtol)
     _check_control_side("hinf_state_feedback", b, plant.states)
     s = _scale(b, output_feedback=False)
@@ -558,33 +592,42 @@ def hinf_state_feedback(
     nw = b.B1.shape[1]
 
     def feasible(g: float) -> np.ndarray | str:
-        X = _game_riccati(sb.A, sb.B1, sb.B2, sb.C1, sb.D12, g)
-        return X if not isinstance(X, str) else f"control Riccati equation: {X}"
+        X = _game_riccati(sb.A, sb.B1, sb.B2, sb.C1, sb.D12, g, b.dt)
+        return (X, g) if not isinstance(X, str) else f"control Riccati equation: {X}"
 
-    def gain(X: np.ndarray) -> np.ndarray:
-        return s.Su @ (sb.B2.T @ X + sb.D12.T @ sb.C1)  # u = Su u_s, u_s = -(...) x
+    def gain(Xg: tuple[np.ndarray, float]) -> np.ndarray:
+        X, g = Xg
+        if b.dt is None:
+            return s.Su @ (sb.B2.T @ X + sb.D12.T @ sb.C1)  # u = Su u_s, u_s = -(...) x
+        # u moves first, w answers: X~ = X + X B1 (g^2 I - B1^T X B1)^-1 B1^T X
+        Xt = X + X @ sb.B1 @ np.linalg.solve(g * g * np.eye(nw) - sb.B1.T @ X @ sb.B1, sb.B1.T @ X)
+        Ks = np.linalg.solve(
+            np.eye(sb.B2.shape[1]) + sb.B2.T @ Xt @ sb.B2, sb.B2.T @ Xt @ sb.A + sb.D12.T @ sb.C1
+        )
+        return s.Su @ Ks
 
-    def closed(X: np.ndarray) -> StateSpace:
-        K = gain(X)
+    def closed(Xg: tuple[np.ndarray, float]) -> StateSpace:
+        K = gain(Xg)
         return StateSpace(
             b.A - b.B2 @ K,
             b.B1,
             b.C1 - b.D12 @ K,
             np.zeros((b.C1.shape[0], nw)),
+            b.dt,
             states=plant.states,
             inputs=plant.inputs[:nw],
             outputs=plant.outputs,
         )
 
-    def verify(g: float, X: np.ndarray) -> tuple[float, bool]:
-        return _verify(closed(X), g)
+    def verify(g: float, Xg: tuple[np.ndarray, float]) -> tuple[float, bool]:
+        return _verify(closed(Xg), g)
 
-    g, lo, X, norm = _design(feasible, verify, g0, r, "state feedback")
-    K = gain(X)
-    cl = closed(X)
+    g, lo, Xg, norm = _design(feasible, verify, g0, r, "state feedback")
+    K = gain(Xg)
+    cl = closed(Xg)
     return HinfStateFeedback(
         K=K,
-        X=X,
+        X=Xg[0],
         gamma=float(g),
         gamma_lower=float(lo),
         closed_loop_norm=float(norm),
@@ -597,7 +640,7 @@ def hinf_state_feedback(
 
 def _verify(cl: StateSpace, g: float) -> tuple[float, bool]:
     lam = np.linalg.eigvals(cl.A)
-    if not np.all(is_stable_eigenvalue(lam, None, scale=float(np.linalg.norm(cl.A, 2)))):
+    if not np.all(is_stable_eigenvalue(lam, cl.dt, scale=float(np.linalg.norm(cl.A, 2)))):
         return float("inf"), False
     norm = hinf_norm(cl, rtol=_NORM_RTOL).value
     return norm, bool(norm <= g)
