@@ -339,6 +339,13 @@ def test_regularity_condition_refused_like_sb10ad():
         ct.hinfsyn(_to_ct(P), 1, 1)  # SB10AD refuses it for the same reason
 
 
+def test_discrete_regularity_on_the_unit_circle_refused():
+    # x+ = 2 x + w + u, z = x + u: A - B2 D12^-1 C1 = 1, an invariant zero at z = 1
+    P = StateSpace([[2.0]], [[1.0, 1.0]], [[1.0]], [[0.0, 1.0]], dt=0.1)
+    with pytest.raises(DomainError, match=r"z = \[1\].*unit circle"):
+        hinf_state_feedback(P, nu=1)
+
+
 def test_filter_regularity_refused():
     # x' = u, z = [x; u], y = x + w: w does not reach the integrator (B1 = 0), so
     # [[A - s, B1], [C2, D21]] = [[-s, 0], [1, 1]] is singular at s = 0

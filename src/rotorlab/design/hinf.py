@@ -563,8 +563,8 @@ def hinf_state_feedback(
         ``Xt = X + X B1 (gamma^2 I - B1^T X B1)^-1 B1^T X``. Also gamma, the closed loop and
         its norm (``<= gamma``, by :func:`rotorlab.linear.hinf_norm`). In continuous time
         (D11 = 0) the optimal gamma of state feedback equals that of full information (u
-        may use w too); in discrete time full information can do better, because w[k]
-        acts on z through x[k+1] only after u[k] is chosen here.
+        may use w too); in discrete time full information can do better, as there u[k] may
+        react to w[k] within the same step.
         When the optimum is reached only as the gain grows without bound (a singular
         optimum, e.g. an unstable scalar plant, see the tests), the gain within ``rtol`` of
         it is huge: pass a larger ``gamma`` (say 1.1 times the optimum) for a usable design.
