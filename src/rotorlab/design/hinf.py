@@ -521,11 +521,13 @@ def _design(
         norm, ok = verify(g, d_hi)
         if ok:
             return g, lo, d_hi, norm
-        g *= 1.0 + rtol
-        d = feasible(g)
-        while isinstance(d, str):
+        for _ in range(1000):  # at most a factor (1 + rtol)^1000 more
             g *= 1.0 + rtol
             d = feasible(g)
+            if not isinstance(d, str):
+                break
+        else:
+            break
         d_hi = d
     raise RiccatiError(
         f"the {what} near the optimal gamma ~ {hi:.6g} could not be verified (closed-loop "
@@ -591,7 +593,7 @@ def hinf_state_feedback(
     n = b.A.shape[0]
     nw = b.B1.shape[1]
 
-    def feasible(g: float) -> np.ndarray | str:
+    def feasible(g: float) -> tuple[np.ndarray, float] | str:
         X = _game_riccati(sb.A, sb.B1, sb.B2, sb.C1, sb.D12, g, b.dt)
         return (X, g) if not isinstance(X, str) else f"control Riccati equation: {X}"
 
