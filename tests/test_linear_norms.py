@@ -99,7 +99,10 @@ def test_not_below_a_dense_frequency_sweep(seed, dt, d):
         ws = np.concatenate([[0.0], np.logspace(-3, 3, 3000)])
     else:
         ws = np.linspace(0.0, np.pi / dt, 3000)
-    sweep = max(np.linalg.norm(frequency_response(sys, float(w)), 2) for w in ws)
+    z = 1j * ws if dt is None else np.exp(1j * ws * dt)
+    n = sys.nstates
+    G = sys.C @ np.linalg.solve(z[:, None, None] * np.eye(n) - sys.A, sys.B.astype(complex))
+    sweep = float(np.max(np.linalg.svd(G + sys.D, compute_uv=False)))
     # the sweep samples the peak: it cannot exceed the norm (beyond the 2 rtol bracket)
     assert sweep <= g * (1 + 2e-9) + 1e-12
     # and a 3000-point sweep on a fine grid lands within 2 % of a smooth peak of these
