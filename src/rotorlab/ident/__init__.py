@@ -1,0 +1,57 @@
+"""System identification: experiments, preprocessing, grey-box prediction-error fits.
+
+The pipeline of reference 002 (chapter 2) on any rig: excitation signals
+(:mod:`~rotorlab.ident.signals`), experiments run in simulation with the project's
+sensors, producing logs (:mod:`~rotorlab.ident.experiments`, :mod:`~rotorlab.ident.logs`),
+preprocessing (:mod:`~rotorlab.ident.preprocess`: 002's high-pass filter, detrending,
+resampling, calibration), grey-box models (:mod:`~rotorlab.ident.greybox`) fitted by
+simulation-error least squares over several experiments (:mod:`~rotorlab.ident.pem`) and
+validated by MATLAB ``compare``'s NRMSE fit (:mod:`~rotorlab.ident.validation`).
+"""
+
+from rotorlab.ident.experiments import (
+    Experiment,
+    InputPlayback,
+    cosine_experiment,
+    drop_test,
+    encoders_002,
+    input_experiment,
+    run_experiment,
+)
+from rotorlab.ident.logs import ExperimentLog, LogFormatError, read_log, write_log
+from rotorlab.ident.preprocess import (
+    TAU_002,
+    DiscreteFilter,
+    calibrate_002,
+    detrend,
+    highpass,
+    highpass_002,
+    resample,
+)
+from rotorlab.ident.signals import chirp, cosine, prbs, steps, time_grid
+
+__all__ = [
+    "TAU_002",
+    "DiscreteFilter",
+    "Experiment",
+    "ExperimentLog",
+    "InputPlayback",
+    "LogFormatError",
+    "calibrate_002",
+    "chirp",
+    "cosine",
+    "cosine_experiment",
+    "detrend",
+    "drop_test",
+    "encoders_002",
+    "highpass",
+    "highpass_002",
+    "input_experiment",
+    "prbs",
+    "read_log",
+    "resample",
+    "run_experiment",
+    "steps",
+    "time_grid",
+    "write_log",
+]
