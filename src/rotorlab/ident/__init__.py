@@ -18,7 +18,15 @@ from rotorlab.ident.experiments import (
     input_experiment,
     run_experiment,
 )
+from rotorlab.ident.greybox import (
+    TIES_002,
+    LinearGreyBox,
+    RigGreyBox,
+    drop_test_model_002,
+    first_arm_model_002,
+)
 from rotorlab.ident.logs import ExperimentLog, LogFormatError, read_log, write_log
+from rotorlab.ident.pem import Estimate, estimate
 from rotorlab.ident.preprocess import (
     TAU_002,
     DiscreteFilter,
@@ -29,28 +37,42 @@ from rotorlab.ident.preprocess import (
     resample,
 )
 from rotorlab.ident.signals import chirp, cosine, prbs, steps, time_grid
+from rotorlab.ident.simulation import simulate_outputs
+from rotorlab.ident.validation import Comparison, autocorrelation, compare, nrmse_fit
 
 __all__ = [
     "TAU_002",
+    "TIES_002",
+    "Comparison",
     "DiscreteFilter",
+    "Estimate",
     "Experiment",
     "ExperimentLog",
     "InputPlayback",
+    "LinearGreyBox",
     "LogFormatError",
+    "RigGreyBox",
+    "autocorrelation",
     "calibrate_002",
     "chirp",
+    "compare",
     "cosine",
     "cosine_experiment",
     "detrend",
     "drop_test",
+    "drop_test_model_002",
     "encoders_002",
+    "estimate",
+    "first_arm_model_002",
     "highpass",
     "highpass_002",
     "input_experiment",
+    "nrmse_fit",
     "prbs",
     "read_log",
     "resample",
     "run_experiment",
+    "simulate_outputs",
     "steps",
     "time_grid",
     "write_log",
