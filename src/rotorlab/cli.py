@@ -8,6 +8,9 @@
     rotorlab montecarlo quad-course --runs N [--workers K | --scheduler ADDRESS]
                              [--db FILE] [--resume] [--payload KG_MAX] [--seed N]
     rotorlab codegen quad-course --out DIR [--float]
+    rotorlab identify RIG LOG.csv [LOG2.csv ...] --free L1,m1,c1 [--validate V.csv ...]
+                             --out DIR [--initial PARAMS.toml] [--x0 zero|measured]
+                             [--no-highpass] [--no-plots] [--json]
 
 User errors (unknown scenario, bad option, invalid course file, a payload that is negative
 or not finite, a --dt-law outside 1e-5..1 s, a seed outside 0..2**63 - 1, --runs outside
@@ -494,6 +497,66 @@ def codegen(
         return
     files = (gen.header, gen.source, gen.makefile, gen.test)
     typer.echo(f"wrote {', '.join(str(f) for f in files)} (make -C {out} test)")
+
+
+@app.command("identify", cls=_FlagHelpCommand)
+def identify(
+    rig: Annotated[str, typer.Argument(help="rig: pendulum, helicopter, eagle or quadrotor")],
+    logs: Annotated[list[Path], typer.Argument(help="training logs (CSV: t [s], inputs, outputs)")],
+    free: Annotated[
+        str, typer.Option(help="comma-separated parameters to identify, e.g. L1,m1,c1")
+    ],
+    out: Annotated[Path, typer.Option(help="write identified.toml, report (text, JSON), figures")],
+    validate: Annotated[
+        list[Path] | None, typer.Option(help="validation log (repeat for several)")
+    ] = None,
+    initial: Annotated[
+        Path | None, typer.Option(help="parameter TOML to start from (default: the rig's)")
+    ] = None,
+    x0: Annotated[
+        str, typer.Option(help="initial state: zero (from rest) or measured (drop test)")
+    ] = "zero",
+    no_highpass: Annotated[
+        bool, typer.Option("--no-highpass", help="do not apply 002's high-pass filter")
+    ] = False,
+    no_plots: Annotated[bool, typer.Option("--no-plots", help="do not draw figures")] = False,
+    json_out: Annotated[
+        bool, typer.Option("--json", help="print the machine-readable report on stdout")
+    ] = False,
+) -> None:
+    """Identify a rig's parameters from logged experiments (simulation-error PEM, 002)."""
+    from rotorlab.ident.identify import identify as run_identify
+    from rotorlab.ident.identify import read_rig_logs, write_identification
+    from rotorlab.ident.rigs import load_params
+    from rotorlab.ident.rigs import rig as rig_spec
+
+    names = [n.strip() for n in free.split(",") if n.strip()]
+    try:
+        spec = rig_spec(rig)
+        if not names:
+            _fail("--free needs at least one parameter name, e.g. --free L1,m1,c1.")
+        if x0 not in ("zero", "measured"):
+            _fail(f"--x0 must be zero or measured, got {x0!r}.")
+        _check_out_dir(out)
+        start = None
+        if initial is not None:
+            start = load_params(initial, type(spec.factory(None).params))
+        train = read_rig_logs(rig, logs)
+        val = read_rig_logs(rig, validate or [])
+        result = run_identify(
+            rig, train, names, validate=val, initial=start, highpass=not no_highpass, x0=x0
+        )
+        files = write_identification(result, out, plots=not no_plots, logs=[str(p) for p in logs])
+    except RotorlabError as exc:
+        _fail(str(exc))
+        return
+    if json_out:
+        from rotorlab.report import jsonable
+
+        typer.echo(json.dumps(jsonable({**result.report(), "files": files}), indent=2))
+    else:
+        typer.echo(result.text(), nl=False)
+        typer.echo(f"wrote {', '.join(sorted(files.values()))}")
 
 
 def main() -> None:

@@ -232,7 +232,7 @@ def estimate(
                 yh = prefilter(yh)
             parts.append(((y - yh) * w).ravel())
         r = np.concatenate(parts)
-        return np.where(np.isfinite(r), r, big)
+        return np.clip(np.where(np.isfinite(r), r, big), -big, big)
 
     z0 = greybox.initial / scale
     res = optimize.least_squares(

@@ -94,7 +94,8 @@ class DiscreteFilter:
         return log.replace(y=y, meta={**log.meta, "filtered": f"{list(names)} by {self!r}"})
 
     def __repr__(self) -> str:
-        b, a = list(np.round(self.b, 6)), list(np.round(self.a, 6))
+        b = [round(float(v), 6) for v in self.b]
+        a = [round(float(v), 6) for v in self.a]
         return f"DiscreteFilter(b={b}, a={a}, dt={self.dt})"
 
 
