@@ -30,6 +30,7 @@ from typing import Any
 
 import numpy as np
 
+from rotorlab.errors import CapabilityError
 from rotorlab.ident import (
     TIES_002,
     RigGreyBox,
@@ -46,7 +47,13 @@ from rotorlab.ident import (
 from rotorlab.ident.experiments import measure_log
 from rotorlab.ident.identify import Identification, write_identification
 from rotorlab.models import WheelPendulum, WheelPendulumParams
-from rotorlab.scenarios.registry import ScenarioOption, check_options, check_run, register
+from rotorlab.scenarios.registry import (
+    ScenarioOption,
+    check_options,
+    check_run,
+    check_seed,
+    register,
+)
 from rotorlab.sim import RK4
 
 __all__ = ["PendulumIdentScenario", "run_pipeline_002", "true_pendulum"]
@@ -249,6 +256,23 @@ class PendulumIdentScenario:
 
     def text(self, report: Mapping[str, Any]) -> str:
         return _text(report)
+
+    def campaign(self, **options: Any) -> Any:
+        """No campaign: the seeded coverage study is bench/ident.py."""
+        check_options(self, options)
+        raise CapabilityError(
+            "pendulum-ident has no Monte Carlo campaign; the seeded interval-coverage study "
+            "of the identification is bench/ident.py."
+        )
+
+    def flight_law(self, *, seed: int = 0, **options: Any) -> Any:
+        """No flight law: identification runs offline, on logs."""
+        check_options(self, options)
+        check_seed(seed)
+        raise CapabilityError(
+            "pendulum-ident identifies a model offline and has no flight law to generate C "
+            "for; fly the identified parameters with pendulum-lqr or pendulum-mpc."
+        )
 
 
 register(PendulumIdentScenario())
