@@ -6,7 +6,9 @@ sensors, producing logs (:mod:`~rotorlab.ident.experiments`, :mod:`~rotorlab.ide
 preprocessing (:mod:`~rotorlab.ident.preprocess`: 002's high-pass filter, detrending,
 resampling, calibration), grey-box models (:mod:`~rotorlab.ident.greybox`) fitted by
 simulation-error least squares over several experiments (:mod:`~rotorlab.ident.pem`) and
-validated by MATLAB ``compare``'s NRMSE fit (:mod:`~rotorlab.ident.validation`).
+validated by MATLAB ``compare``'s NRMSE fit (:mod:`~rotorlab.ident.validation`); noise
+covariances from rest logs and autocovariance least squares (:mod:`~rotorlab.ident.noise`);
+the ``rotorlab identify`` workflow (:mod:`~rotorlab.ident.identify`, :mod:`~rotorlab.ident.rigs`).
 """
 
 from rotorlab.ident.experiments import (
@@ -16,6 +18,7 @@ from rotorlab.ident.experiments import (
     drop_test,
     encoders_002,
     input_experiment,
+    measure_log,
     run_experiment,
 )
 from rotorlab.ident.greybox import (
@@ -26,6 +29,13 @@ from rotorlab.ident.greybox import (
     first_arm_model_002,
 )
 from rotorlab.ident.logs import ExperimentLog, LogFormatError, read_log, write_log
+from rotorlab.ident.noise import (
+    NoiseCovariances,
+    autocovariance_least_squares,
+    innovations,
+    kalman_from_log,
+    measurement_covariance,
+)
 from rotorlab.ident.pem import Estimate, estimate
 from rotorlab.ident.preprocess import (
     TAU_002,
@@ -51,8 +61,10 @@ __all__ = [
     "InputPlayback",
     "LinearGreyBox",
     "LogFormatError",
+    "NoiseCovariances",
     "RigGreyBox",
     "autocorrelation",
+    "autocovariance_least_squares",
     "calibrate_002",
     "chirp",
     "compare",
@@ -66,7 +78,11 @@ __all__ = [
     "first_arm_model_002",
     "highpass",
     "highpass_002",
+    "innovations",
     "input_experiment",
+    "kalman_from_log",
+    "measure_log",
+    "measurement_covariance",
     "nrmse_fit",
     "prbs",
     "read_log",
