@@ -134,3 +134,11 @@ def test_run_pendulum_ident_reproduces_002s_steps(tmp_path) -> None:
     # 002's shape: high fits at low frequency, falling with frequency
     assert val["cos6"]["alpha"] > 90 and val["cos72"]["alpha"] < val["cos6"]["alpha"]
     assert (tmp_path / "identified.toml").is_file() and (tmp_path / "fit_validation.png").is_file()
+    # the black-box path (N4SID from PRBS experiments) validates close to the grey box
+    # (within 12 points of fit: it has 4 states and the right structure, minus the
+    # nonlinearity), ARX(2, 2, 1) lower
+    bb = rep["blackbox_validation_fit_percent"]
+    assert set(bb) == set(val)
+    for name in ("cos18", "cos30"):
+        for out in ("alpha", "beta"):
+            assert bb[name]["n4sid"][out] > val[name][out] - 12, (name, out)

@@ -5,12 +5,14 @@ The pipeline of reference 002 (chapter 2) on any rig: excitation signals
 sensors, producing logs (:mod:`~rotorlab.ident.experiments`, :mod:`~rotorlab.ident.logs`),
 preprocessing (:mod:`~rotorlab.ident.preprocess`: 002's high-pass filter, detrending,
 resampling, calibration), grey-box models (:mod:`~rotorlab.ident.greybox`) fitted by
-simulation-error least squares over several experiments (:mod:`~rotorlab.ident.pem`) and
-validated by MATLAB ``compare``'s NRMSE fit (:mod:`~rotorlab.ident.validation`); noise
-covariances from rest logs and autocovariance least squares (:mod:`~rotorlab.ident.noise`);
-the ``rotorlab identify`` workflow (:mod:`~rotorlab.ident.identify`, :mod:`~rotorlab.ident.rigs`).
+simulation-error least squares over several experiments (:mod:`~rotorlab.ident.pem`),
+validated by MATLAB ``compare``'s NRMSE fit (:mod:`~rotorlab.ident.validation`); linear
+black-box ARX and N4SID (:mod:`~rotorlab.ident.blackbox`); noise covariances from rest
+logs and autocovariance least squares (:mod:`~rotorlab.ident.noise`); the
+``rotorlab identify`` workflow (:mod:`~rotorlab.ident.identify`, :mod:`~rotorlab.ident.rigs`).
 """
 
+from rotorlab.ident.blackbox import ArxModel, N4sidResult, arx, n4sid, simulate_discrete
 from rotorlab.ident.experiments import (
     Experiment,
     InputPlayback,
@@ -53,6 +55,7 @@ from rotorlab.ident.validation import Comparison, autocorrelation, compare, nrms
 __all__ = [
     "TAU_002",
     "TIES_002",
+    "ArxModel",
     "Comparison",
     "DiscreteFilter",
     "Estimate",
@@ -61,8 +64,10 @@ __all__ = [
     "InputPlayback",
     "LinearGreyBox",
     "LogFormatError",
+    "N4sidResult",
     "NoiseCovariances",
     "RigGreyBox",
+    "arx",
     "autocorrelation",
     "autocovariance_least_squares",
     "calibrate_002",
@@ -83,11 +88,13 @@ __all__ = [
     "kalman_from_log",
     "measure_log",
     "measurement_covariance",
+    "n4sid",
     "nrmse_fit",
     "prbs",
     "read_log",
     "resample",
     "run_experiment",
+    "simulate_discrete",
     "simulate_outputs",
     "steps",
     "time_grid",

@@ -13,7 +13,10 @@ noise, drift); the logs then go through 002's three steps:
    0.2936 kg, 0.2377 N m s);
 3. all six (sect. 2.6): the nonlinear rig with L1, L2, m1, m2, c1, c2 free (d fixed,
    J1 tied), started from steps 1-2 and m2 = 0.02 kg, on the cosines at 4, 7, 12, 16, 45,
-   70 rad/s, validated on 6, 18, 30, 72 rad/s by NRMSE fit.
+   70 rad/s, validated on 6, 18, 30, 72 rad/s by NRMSE fit;
+4. black-box comparison: N4SID (order 4) and ARX(2, 2, 1) from two PRBS experiments
+   (002's cosines are too narrow-band for them, see :func:`_blackbox`), their
+   validation fits beside the grey box's.
 
 Each step's estimate is reported beside the truth and 002's printed value. The steps
 1-2 models are 002's reduced ones, so their estimates are biased on the coupled rig (as
@@ -42,10 +45,14 @@ from rotorlab.ident import (
     estimate,
     first_arm_model_002,
     highpass_002,
+    input_experiment,
+    prbs,
     run_experiment,
 )
+from rotorlab.ident.blackbox import arx, n4sid, simulate_discrete
 from rotorlab.ident.experiments import measure_log
 from rotorlab.ident.identify import Identification, write_identification
+from rotorlab.ident.validation import nrmse_fit
 from rotorlab.models import WheelPendulum, WheelPendulumParams
 from rotorlab.scenarios.registry import (
     ScenarioOption,
@@ -108,6 +115,7 @@ class PipelineResult:
     first_arm: Any
     final: Identification
     period: float
+    blackbox: Mapping[str, Any]
 
     def report(self) -> dict[str, Any]:
         t = self.truth
@@ -140,6 +148,7 @@ class PipelineResult:
             "step3_six_parameters": six,
             "training_fit_percent": [c.to_dict() for c in self.final.training],
             "validation_fit_percent": [c.to_dict() for c in self.final.validation],
+            "blackbox_validation_fit_percent": dict(self.blackbox),
         }
 
 
@@ -188,7 +197,40 @@ def run_pipeline_002(
         units=dict(WheelPendulum.units),
         tied=tuple(TIES_002),
     )
-    return PipelineResult(truth, drop, arm, final, period)
+    say("black-box comparison")
+    return PipelineResult(truth, drop, arm, final, period, _blackbox(plant, valid, hp, rng))
+
+
+def _blackbox(
+    plant: WheelPendulum, valid: list[Any], hp: Any, rng: np.random.Generator
+) -> dict[str, Any]:
+    """N4SID (order 4, the grey box's) and ARX(2, 2, 1) from two PRBS experiments.
+
+    002's single-frequency cosines excite two directions each, too few for the subspace
+    method's projections (its models from them are unstable), so the black-box path gets
+    its own broadband experiments: two 10 s PRBS (±0.05 N m, 9-bit register, 30 ms bits;
+    the second reversed and negated). Inputs and outputs are high-pass filtered alike (the
+    linear relation is kept); validation is the fit % on the filtered validation logs.
+    """
+    logs = []
+    for k in range(2):
+        u = prbs(round(T_EXPERIMENT / DT) + 1, amplitude=0.05, order=9, hold=3)
+        u = -u[::-1] if k else u
+        exp = input_experiment(plant, u, dt=DT, name=f"prbs{k}")
+        exact = run_experiment(plant, exp, integrator=RK4(DT / SUBSTEPS))
+        logs.append(measure_log(exact, encoders_002(), rng))
+    filt = [log.replace(u=hp(log.u), y=hp(log.y)) for log in logs]
+    vfilt = [log.replace(u=hp(log.u), y=hp(log.y)) for log in valid]
+    sub = n4sid(filt, 4, block_rows=10).system
+    model = arx(filt, 2, 2, 1)
+    out: dict[str, Any] = {}
+    for log in vfilt:
+        fits = {"n4sid": simulate_discrete(sub, log), "arx": model.simulate(log)}
+        out[log.name] = {
+            k: dict(zip(log.outputs, map(float, nrmse_fit(log.y, v)), strict=True))
+            for k, v in fits.items()
+        }
+    return out
 
 
 def _text(report: Mapping[str, Any]) -> str:
@@ -216,9 +258,17 @@ def _text(report: Mapping[str, Any]) -> str:
         for c in report[label]:
             fits = ", ".join(f"{k} {v:.1f} %" for k, v in c["fit_percent"].items())
             lines.append(f"fit ({label.split('_')[0]}) {c['name']}: {fits}")
-    if "files" in report:
-        lines.append("")
+    grey = {c["name"]: c["fit_percent"] for c in report["validation_fit_percent"]}
+    for name, bb in report.get("blackbox_validation_fit_percent", {}).items():
+        parts = [f"grey box {_pair(grey.get(name, {}))}"] + [
+            f"{k} {_pair(v)}" for k, v in bb.items()
+        ]
+        lines.append(f"validation {name} (alpha/beta %): " + "; ".join(parts))
     return "\n".join(lines) + "\n"
+
+
+def _pair(f: Mapping[str, float]) -> str:
+    return "/".join(f"{v:.1f}" if isinstance(v, (int, float)) else str(v) for v in f.values())
 
 
 @dataclass(eq=False)
