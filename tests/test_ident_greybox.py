@@ -216,3 +216,60 @@ def test_newey_west_meat_against_a_direct_sum() -> None:
                 if ell <= lag:
                     ref += (1 - ell / (lag + 1)) * np.outer(g[a], g[b])
     np.testing.assert_allclose(S, ref, rtol=1e-12)
+
+
+def _first_order(p):
+    return StateSpace([[-p["a"]]], [[p["b"]]], [[1.0]], [[0.0]], inputs=("u",), outputs=("y",))
+
+
+def test_kalman_predictor_grey_box_matches_python_control() -> None:
+    """002 eq. 2.2's predictor: the gain from python-control's dlqe, the predictions from
+    a hand-written loop."""
+    import control
+
+    dt, Qw, Rv = 0.01, np.array([[0.04]]), np.array([[1e-4]])
+    gb = LinearGreyBox(_first_order, {"a": 2.0, "b": 3.0}, noise=(Qw, Rv))
+    rng = np.random.default_rng(4)
+    t = np.arange(500) * dt
+    u = np.sign(np.sin(3 * t))
+    y = rng.normal(size=500) * 0.01
+    log = ExperimentLog(t, u, y, ("u",), ("y",))
+    phi, gam = np.exp(-2.0 * dt), 3.0 * (1 - np.exp(-2.0 * dt)) / 2.0
+    L_ctrl, _, _ = control.dlqe(phi, 1.0, 1.0, Qw, Rv)  # python-control's predictor gain
+    L = float(np.asarray(L_ctrl).ravel()[0])
+    x, ref = 0.0, []
+    for k in range(500):
+        ref.append(x)
+        x = phi * x + gam * u[k] + L * (y[k] - x)
+    np.testing.assert_allclose(gb.simulate(gb.initial, log, np.zeros(1))[:, 0], ref, atol=1e-12)
+
+
+def test_prediction_error_beats_output_error_with_process_noise() -> None:
+    """With a strong process disturbance, the predictor's residuals are white and its
+    estimate tight; the simulation error's residuals carry the disturbance."""
+    dt, a, b = 0.01, 2.0, 3.0
+    Qw, Rv = np.array([[0.02]]), np.array([[1e-6]])
+    phi, gam = np.exp(-a * dt), b * (1 - np.exp(-a * dt)) / a
+    rng = np.random.default_rng(8)
+    K = 4000
+    t = np.arange(K) * dt
+    u = np.sign(np.sin(2.0 * t))
+    x, y = 0.0, np.empty(K)
+    for k in range(K):
+        y[k] = x + rng.normal() * 1e-3
+        x = phi * x + gam * u[k] + rng.normal() * np.sqrt(Qw[0, 0])
+    log = ExperimentLog(t, u, y, ("u",), ("y",))
+    pem = estimate(LinearGreyBox(_first_order, {"a": 1.0, "b": 1.0}, noise=(Qw, Rv)), [log])
+    oe = estimate(LinearGreyBox(_first_order, {"a": 1.0, "b": 1.0}), [log])
+    assert np.all(np.abs(pem.theta - [a, b]) < 3 * pem.std_errors)
+    assert np.all(pem.std_errors < oe.std_errors)
+    r_pem = autocorrelation(_pred_residual(pem, log), 5)
+    assert np.all(np.abs(r_pem[1:]) < 4 / np.sqrt(K))  # white innovations
+
+
+def _pred_residual(est, log):
+    gb = LinearGreyBox(
+        _first_order, dict(zip(est.names, est.theta, strict=True)),
+        noise=(np.array([[0.02]]), np.array([[1e-6]])),
+    )  # fmt: skip
+    return log.y[:, 0] - gb.simulate(gb.initial, log, np.zeros(1))[:, 0]

@@ -230,6 +230,13 @@ class LinearGreyBox:
     bounds : mapping, optional
         ``name -> (lower, upper)``; default all parameters > 0 (physical lengths, masses,
         damping), lower bound just above zero.
+    noise : (Qw, Rv) or (Qw, Rv, G), optional
+        Noise covariances of the discrete model (:func:`rotorlab.design.kalman`'s, at the
+        log's period). Given, :meth:`simulate` returns the **one-step-ahead predictions**
+        of the steady-state Kalman predictor of the model at ``theta`` (002 eq. 2.2,
+        ``x̂[k+1] = Phi x̂ + Gamma u + L (y - C x̂ - D u)``, ``y_hat = C x̂ + D u``, gain
+        ``L(theta)`` recomputed for every ``theta``): the prediction-error method proper;
+        without it, the simulation (output error, ``L = 0``).
     """
 
     def __init__(
@@ -239,8 +246,12 @@ class LinearGreyBox:
         *,
         units: Mapping[str, str] | None = None,
         bounds: Mapping[str, tuple[float, float]] | None = None,
+        noise: Sequence[Any] | None = None,
     ) -> None:
         self.build = build
+        if noise is not None and len(noise) not in (2, 3):
+            raise ParameterError("noise must be (Qw, Rv) or (Qw, Rv, G).")
+        self.noise = None if noise is None else tuple(noise)
         self.names = tuple(initial)
         if not self.names:
             raise InvalidNamesError("LinearGreyBox needs at least one parameter.")
@@ -282,7 +293,8 @@ class LinearGreyBox:
         return measured_state(self.states, self.outputs, log)
 
     def simulate(self, theta: Sequence[float], log: ExperimentLog, x0: np.ndarray) -> np.ndarray:
-        """ZOH simulation ``x_{k+1} = Phi x_k + Gamma u_k``, ``y_k = C x_k + D u_k``."""
+        """ZOH simulation ``x_{k+1} = Phi x_k + Gamma u_k``, ``y_k = C x_k + D u_k`` (or the
+        Kalman one-step predictions when the grey box has ``noise``)."""
         sys = self.system(theta)
         n, m = sys.A.shape[0], sys.B.shape[1]
         M = np.zeros((n + m, n + m))
@@ -294,9 +306,22 @@ class LinearGreyBox:
         K = log.t.size
         x = np.empty((K, n))
         x[0] = x0
-        for k in range(K - 1):
-            x[k + 1] = phi @ x[k] + gam @ u[k]
-        return x @ sys.C.T + u @ sys.D.T
+        if self.noise is None:
+            for k in range(K - 1):
+                x[k + 1] = phi @ x[k] + gam @ u[k]
+            return x @ sys.C.T + u @ sys.D.T
+        from rotorlab.design import kalman
+
+        dsys = StateSpace(phi, gam, sys.C, sys.D, dt=log.dt)
+        G = self.noise[2] if len(self.noise) == 3 else None
+        L = kalman(dsys, self.noise[0], self.noise[1], G=G).L
+        y = np.column_stack([log.output(o) for o in self.outputs])
+        yhat = np.empty((K, sys.C.shape[0]))
+        for k in range(K):
+            yhat[k] = sys.C @ x[k] + sys.D @ u[k]
+            if k < K - 1:
+                x[k + 1] = phi @ x[k] + gam @ u[k] + L @ (y[k] - yhat[k])
+        return yhat
 
 
 def drop_test_model_002(
