@@ -434,6 +434,7 @@ _JUNK_TEXT = {
     "--scheduler": ["notanaddress", "", "tcp://", "tcp://127.0.0.1:0", "tcp://127.0.0.1:99999"],
     "choice": ["", "bogus", "LQR", "nan", "1", "lqr ", "-1", "up"],
     "--course": ["", "/nonexistent/course.toml", "@dir", "@junkfile", "@emptyfile", "a\x00b"],
+    "--params": ["", "/nonexistent/params.toml", "@dir", "@junkfile", "@emptyfile", "a\x00b"],
 }
 #: How click / typer usage errors start (rotorlab.cli.main prints them after "error: ").
 _PARSER_ERRORS = ("Invalid value", "No such option", "Missing ", "Got unexpected", "Option ")

@@ -142,3 +142,63 @@ def test_run_pendulum_ident_reproduces_002s_steps(tmp_path) -> None:
     for name in ("cos18", "cos30"):
         for out in ("alpha", "beta"):
             assert bb[name]["n4sid"][out] > val[name][out] - 12, (name, out)
+
+
+@pytest.mark.slow
+def test_pendulum_mpc_flies_identified_parameters(tmp_path) -> None:
+    """Logs of the default pendulum (002-like encoders) -> identify all six from 002's
+    initial guesses -> pendulum-mpc designed with them, flown on the default plant: its
+    ITAE stays within 5 % of the design on the true parameters (measured: +0.5 % alpha,
+    -0.2 % beta for seed 0 with 10 s logs)."""
+    from rotorlab.ident import encoders_002, measure_log
+
+    plant = WheelPendulum()
+    rng = np.random.default_rng(0)
+    paths = []
+    for w in (4.0, 7.0, 12.0, 16.0, 45.0, 70.0):
+        exp = cosine_experiment(plant, w, amplitude=0.1, t_final=5.0)
+        exact = run_experiment(plant, exp, integrator=RK4(exp.dt / 4))
+        paths.append(
+            str(write_log(measure_log(exact, encoders_002(), rng), tmp_path / f"c{w:g}.csv"))
+        )
+    init = tmp_path / "init.toml"
+    init.write_text(WheelPendulumParams.initial_estimates().to_toml())
+    out = tmp_path / "id"
+    r = runner.invoke(
+        app,
+        ["identify", "pendulum", *paths, "--free", "L1,L2,m1,m2,c1,c2", "--initial", str(init),
+         "--out", str(out), "--no-plots"],
+    )  # fmt: skip
+    assert r.exit_code == 0, r.output
+    toml = str(out / "identified.toml")
+    base = json.loads(runner.invoke(app, ["run", "pendulum-mpc", "--json", "--no-plots"]).output)
+    res = runner.invoke(app, ["run", "pendulum-mpc", "--params", toml, "--json", "--no-plots"])
+    assert res.exit_code == 0, res.output
+    ident = json.loads(res.output)
+    assert ident["design_params"] == toml
+    for key in ("itae_alpha", "itae_beta"):
+        assert ident[key] == pytest.approx(base[key], rel=0.05), key
+    assert ident["design"]["K"] != base["design"]["K"]  # the design did change
+    # the flight law (codegen's) is the identified design too; campaigns refuse params
+    from rotorlab.scenarios import get_scenario
+
+    fl = get_scenario("pendulum-lqr").flight_law(params=toml)
+    default = get_scenario("pendulum-lqr").flight_law()
+    assert not np.allclose(fl.law.controller.K, default.law.controller.K)
+    _one_line_error(
+        runner.invoke(app, ["montecarlo", "pendulum-mpc", "--params", toml, "--runs", "2"]),
+        "campaigns spread the default parameters",
+    )
+
+
+def test_params_option_errors(tmp_path) -> None:
+    _one_line_error(
+        runner.invoke(app, ["run", "pendulum-lqr", "--params", str(tmp_path / "none.toml")]),
+        "no parameter file",
+    )
+    bad = tmp_path / "bad.toml"
+    bad.write_text("L7 = 1.0\n")
+    _one_line_error(runner.invoke(app, ["run", "pendulum-mpc", "--params", str(bad)]), "unknown")
+    _one_line_error(
+        runner.invoke(app, ["run", "heli-pd", "--params", str(bad)]), "has no option(s) --params"
+    )

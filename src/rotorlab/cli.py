@@ -5,6 +5,7 @@
                              [--estimator auto|none|kalman] [--reference steps|planned]
                              [--course FILE] [--no-plots] [--json]
     rotorlab run heli-lqi [--dt-law S]
+    rotorlab run pendulum-mpc [--params IDENTIFIED.toml]
     rotorlab montecarlo quad-course --runs N [--workers K | --scheduler ADDRESS]
                              [--db FILE] [--resume] [--payload KG_MAX] [--seed N]
     rotorlab codegen quad-course --out DIR [--float]
@@ -90,6 +91,10 @@ _ESTIMATOR_HELP = (
 )
 _EQUILIBRIUM_HELP = "pendulum-lqr, -mpc, -compare: down-down, up-down, down-up or up-up"
 _TASK_HELP = "pendulum-lqr, -mpc, -compare: regulate or track"
+_PARAMS_HELP = (
+    "pendulum-lqr, -mpc, -compare: parameter TOML (rotorlab identify's identified.toml) "
+    "the laws are designed with (run, codegen; not montecarlo)"
+)
 _DT_LAW_HELP = (
     "heli-*, eagle-attitude: law period in s (default: the data's run.dt_law, 0.002 s for "
     "heli-*, 0.005 s for eagle-attitude)"
@@ -226,6 +231,7 @@ def run(
     equilibrium: Annotated[str | None, typer.Option(help=_EQUILIBRIUM_HELP)] = None,
     task: Annotated[str | None, typer.Option(help=_TASK_HELP)] = None,
     dt_law: Annotated[float | None, typer.Option("--dt-law", help=_DT_LAW_HELP)] = None,
+    params: Annotated[Path | None, typer.Option(help=_PARAMS_HELP)] = None,
     no_plots: Annotated[bool, typer.Option("--no-plots", help="do not draw figures")] = False,
     json_out: Annotated[
         bool, typer.Option("--json", help="print the machine-readable report on stdout")
@@ -235,6 +241,7 @@ def run(
     from rotorlab.scenarios import get_scenario, report_text
 
     given = _given(payload, controller, estimator, reference, course, equilibrium, task, dt_law)
+    given["params"] = None if params is None else str(params)
     try:
         sc = get_scenario(scenario)
         options = _scenario_options(sc, given)
@@ -331,6 +338,7 @@ def montecarlo(
     equilibrium: Annotated[str | None, typer.Option(help=_EQUILIBRIUM_HELP)] = None,
     task: Annotated[str | None, typer.Option(help=_TASK_HELP)] = None,
     dt_law: Annotated[float | None, typer.Option("--dt-law", help=_DT_LAW_HELP)] = None,
+    params: Annotated[Path | None, typer.Option(help=_PARAMS_HELP)] = None,
 ) -> None:
     """Run a Monte Carlo campaign of a scenario (what varies: each scenario's TOML)."""
     from rotorlab.campaign import Campaign
@@ -338,6 +346,7 @@ def montecarlo(
     from rotorlab.scenarios import campaign_plan, get_scenario
 
     given = _given(payload, controller, estimator, reference, course, equilibrium, task, dt_law)
+    given["params"] = None if params is None else str(params)
     created = False
     try:
         sc = get_scenario(scenario)
@@ -473,6 +482,7 @@ def codegen(
     equilibrium: Annotated[str | None, typer.Option(help=_EQUILIBRIUM_HELP)] = None,
     task: Annotated[str | None, typer.Option(help=_TASK_HELP)] = None,
     dt_law: Annotated[float | None, typer.Option("--dt-law", help=_DT_LAW_HELP)] = None,
+    params: Annotated[Path | None, typer.Option(help=_PARAMS_HELP)] = None,
 ) -> None:
     """Generate the ANSI C89 code of a scenario's flight law, with its recorded test vectors."""
     from rotorlab.codegen import generate_c
@@ -480,6 +490,7 @@ def codegen(
     from rotorlab.scenarios import flight_law, get_scenario
 
     given = _given(payload, controller, estimator, reference, course, equilibrium, task, dt_law)
+    given["params"] = None if params is None else str(params)
     try:
         sc = get_scenario(scenario)
         options = _scenario_options(sc, given)

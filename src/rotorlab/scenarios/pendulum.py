@@ -51,7 +51,7 @@ from rotorlab.laws import MPC, Observer, OutputFeedback, StateFeedback, SteadySt
 from rotorlab.linear.statespace import StateSpace
 from rotorlab.metrics import iae, ise, itae
 from rotorlab.modeling import linearize
-from rotorlab.models import WheelPendulum
+from rotorlab.models import WheelPendulum, WheelPendulumParams
 from rotorlab.scenarios.registry import (
     CampaignPlan,
     FlightLaw,
@@ -152,8 +152,16 @@ class PendulumSetup:
     u_max: float
 
 
-def pendulum_setup(equilibrium: str, cfg: Mapping[str, Any] | None = None) -> PendulumSetup:
-    """The nonlinear pendulum and its ZOH linearization at ``equilibrium`` (002 sect. 2.7)."""
+def pendulum_setup(
+    equilibrium: str,
+    cfg: Mapping[str, Any] | None = None,
+    design_params: WheelPendulumParams | None = None,
+) -> PendulumSetup:
+    """The nonlinear pendulum and its ZOH linearization at ``equilibrium`` (002 sect. 2.7).
+
+    ``design_params`` (e.g. identified ones, ``--params``): the linearization the laws are
+    designed on uses them; the simulated plant keeps the default parameters.
+    """
     _choice("equilibrium", equilibrium, EQUILIBRIA)
     c = load_config() if cfg is None else cfg
     h = float(c["run"]["h"])
@@ -164,7 +172,10 @@ def pendulum_setup(equilibrium: str, cfg: Mapping[str, Any] | None = None) -> Pe
     op = model.equilibrium(equilibrium)
     x_eq = np.asarray(op.x, dtype=float).copy()
     x_eq.setflags(write=False)
-    sys = linearize(model, op).discretize(h)
+    design = model
+    if design_params is not None:
+        design = WheelPendulum(dataclasses.replace(design_params, u_max=u_max))
+    sys = linearize(design, design.equilibrium(equilibrium)).discretize(h)
     return PendulumSetup(model, equilibrium, x_eq, sys, h, u_max)
 
 
@@ -459,6 +470,7 @@ def run_pendulum(
     R: ArrayLike | None = None,
     t_final: float | None = None,
     latency: bool = True,
+    design_params: WheelPendulumParams | None = None,
 ) -> PendulumRun:
     """Simulate one case on the nonlinear pendulum (module docstring).
 
@@ -476,9 +488,11 @@ def run_pendulum(
         Simulated time (default the data's ``run.t_final``).
     latency : bool
         Measure the per-step latency by replay (adds ``step_latency_us``).
+    design_params : WheelPendulumParams, optional
+        Parameters the law is designed with (identified ones); the plant keeps the defaults.
     """
     c = load_config() if cfg is None else cfg
-    setup = pendulum_setup(equilibrium, c)
+    setup = pendulum_setup(equilibrium, c, design_params)
     law, design = build_law(setup, controller, task, estimator=estimator, cfg=c, Q=Q, R=R)
     loop = closed_loop(setup, task, estimator, c, t_final=t_final)
     result = simulate(law=law, rng=np.random.default_rng(seed), **loop)
@@ -606,6 +620,7 @@ def compare(
     estimator: str = "luenberger",
     seed: int = 0,
     cfg: Mapping[str, Any] | None = None,
+    design_params: WheelPendulumParams | None = None,
 ) -> dict[str, PendulumRun]:
     """Saturated LQR and MPC on the same pushes, noise and reference.
 
@@ -617,14 +632,14 @@ def compare(
     minimum at the LQR command), so the two coincide unless later moves are bound too.
     """
     c = load_config() if cfg is None else cfg
+    kw: dict[str, Any] = {"estimator": estimator, "seed": seed, "cfg": c}
+    kw["design_params"] = design_params
     runs = {
-        "lqr": run_pendulum("lqr", equilibrium, task, estimator=estimator, seed=seed, cfg=c),
-        "mpc": run_pendulum("mpc", equilibrium, task, estimator=estimator, seed=seed, cfg=c),
+        "lqr": run_pendulum("lqr", equilibrium, task, **kw),
+        "mpc": run_pendulum("mpc", equilibrium, task, **kw),
     }
     Qm, Rm, _ = weights(c, "mpc", equilibrium, task)
-    runs["lqr-same-q"] = run_pendulum(
-        "lqr", equilibrium, task, estimator=estimator, seed=seed, cfg=c, Q=Qm, R=Rm
-    )
+    runs["lqr-same-q"] = run_pendulum("lqr", equilibrium, task, **kw, Q=Qm, R=Rm)
     return runs
 
 
@@ -699,11 +714,47 @@ def _write(
 TRAJECTORY_UNITS = {"r.r0": "rad"}
 
 
+def design_params_file(value: object) -> str:
+    """``--params``: a TOML file of WheelPendulumParams (``rotorlab identify``'s output or
+    a plain parameter file), checked by loading it; returns its path as a string."""
+    from rotorlab.ident.rigs import load_params
+
+    if not isinstance(value, (str, Path)) or not str(value) or "\x00" in str(value):
+        raise InvalidOptionError(
+            f"params must be the path of a parameter TOML file, got {value!r}."
+        )
+    if not Path(value).is_file():
+        raise InvalidOptionError(f"params: there is no parameter file {str(value)!r}.")
+    text = Path(value).read_text(errors="replace")
+    if not any("=" in ln and not ln.lstrip().startswith("#") for ln in text.splitlines()):
+        raise InvalidOptionError(
+            f"params: {str(value)!r} sets no parameter (give lines like 'L1 = 0.127')."
+        )
+    load_params(value, WheelPendulumParams)
+    return str(value)
+
+
 _COMMON_OPTIONS = (
     ScenarioOption("equilibrium", "down-up", "002 case: first arm, then second arm", EQUILIBRIA),
     ScenarioOption("task", "regulate", "regulation, or sine tracking of alpha", TASKS),
     ScenarioOption("estimator", "luenberger", "state estimate from alpha, beta", ESTIMATORS),
+    ScenarioOption(
+        "params",
+        None,
+        "parameter TOML (e.g. rotorlab identify's) the laws are designed with; plant: defaults",
+        check=design_params_file,
+    ),
 )
+
+
+def _run_only_params(opts: Mapping[str, Any]) -> None:
+    if opts.get("params") is not None:
+        from rotorlab.errors import CapabilityError
+
+        raise CapabilityError(
+            "params (identified parameters for the design) applies to `rotorlab run` and "
+            "`rotorlab codegen`; campaigns spread the default parameters."
+        )
 
 
 @dataclass(eq=False)
@@ -731,12 +782,19 @@ class PendulumScenario:
         opts = check_options(self, options)
         seed, out, plots, progress = check_run(seed=seed, out=out, plots=plots, progress=progress)
         eq, task, est = opts["equilibrium"], opts["task"], opts["estimator"]
+        dp = None
+        if opts.get("params") is not None:
+            from rotorlab.ident.rigs import load_params
+
+            dp = load_params(opts["params"], WheelPendulumParams)
         if progress is not None:
             progress(f"{self.name}: {eq}, {task}, {est} on the nonlinear pendulum")
         cfg = load_config()
         runs: dict[str, PendulumRun]
         if self.controller == "compare":
-            runs = compare(equilibrium=eq, task=task, estimator=est, seed=seed, cfg=cfg)
+            runs = compare(
+                equilibrium=eq, task=task, estimator=est, seed=seed, cfg=cfg, design_params=dp
+            )
             rows = {k: v.report() for k, v in runs.items()}
             summary = {
                 k: {f: rows[k].get(f) for f in (*COMPARE_FIELDS, "step_latency_us")} for k in rows
@@ -752,10 +810,14 @@ class PendulumScenario:
             }
             details = rows
         else:
-            run = run_pendulum(self.controller, eq, task, estimator=est, seed=seed, cfg=cfg)
+            run = run_pendulum(
+                self.controller, eq, task, estimator=est, seed=seed, cfg=cfg, design_params=dp
+            )
             runs = {self.controller: run}
             report = {"scenario": self.name, "seed": seed, **run.report()}
             details = None
+        if dp is not None:
+            report["design_params"] = str(opts["params"])
         from rotorlab.report import jsonable
 
         report = jsonable(report)
@@ -768,6 +830,7 @@ class PendulumScenario:
         """Monte Carlo of the case (:func:`campaign_plan_for`); pendulum-compare's is the
         MPC's (the saturated LQR's is ``montecarlo pendulum-lqr``)."""
         opts = check_options(self, options)
+        _run_only_params(opts)
         ctl = "mpc" if self.controller == "compare" else self.controller
         eq, task, est = opts["equilibrium"], opts["task"], opts["estimator"]
         return campaign_plan_for(self.name, ctl, eq, task, est)
@@ -780,7 +843,12 @@ class PendulumScenario:
         seed = check_seed(seed)
         ctl = "mpc" if self.controller == "compare" else self.controller
         eq, task, est = opts["equilibrium"], opts["task"], opts["estimator"]
-        run = run_pendulum(ctl, eq, task, estimator=est, seed=seed, latency=False)
+        dp = None
+        if opts.get("params") is not None:
+            from rotorlab.ident.rigs import load_params
+
+            dp = load_params(opts["params"], WheelPendulumParams)
+        run = run_pendulum(ctl, eq, task, estimator=est, seed=seed, latency=False, design_params=dp)
         res = run.result
         return FlightLaw(
             law=run.law,
