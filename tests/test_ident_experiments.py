@@ -166,6 +166,8 @@ def test_log_reader_errors_say_what_and_where(tmp_path) -> None:
         )
     with pytest.raises(NonFiniteError, match="data row 1"):
         read_log(_write(tmp_path, "t [s],u,alpha,beta\n0,0,0,0\n0.01,0,,0\n0.02,0,0,0\n"), **io)
+    with pytest.raises(NonFiniteError, match=r"data row 1 \(line 4\)"):  # blank lines skipped
+        read_log(_write(tmp_path, "t [s],u,alpha,beta\n0,0,0,0\n\n0.01,0,,0\n"), **io)
     with pytest.raises(LogFormatError, match=r"not strictly increasing at data row 2 \(line 4\)"):
         read_log(_write(tmp_path, "t,u,alpha,beta\n0,0,0,0\n0.02,0,0,0\n0.01,0,0,0\n"), **io)
     with pytest.raises(LogFormatError, match="line 3: 'abc' is not a number"):

@@ -85,8 +85,15 @@ class ExperimentLog:
             raise DimensionError(
                 f"log {self.name!r}: t must be 1-D with >= 2 samples, got {t.shape}."
             )
-        u = np.array(self.u, dtype=float).reshape(t.size, -1)
-        y = np.array(self.y, dtype=float).reshape(t.size, -1)
+        u = np.array(self.u, dtype=float)
+        y = np.array(self.y, dtype=float)
+        for label, a in (("u", u), ("y", y)):
+            if a.ndim not in (1, 2) or a.shape[0] != t.size:
+                raise DimensionError(
+                    f"log {self.name!r}: {label} must have one row per sample ({t.size}), got "
+                    f"shape {a.shape}."
+                )
+        u, y = u.reshape(t.size, -1), y.reshape(t.size, -1)
         inputs, outputs = tuple(self.inputs), tuple(self.outputs)
         if u.shape[1] != len(inputs) or y.shape[1] != len(outputs):
             raise DimensionError(
@@ -136,11 +143,14 @@ def _index(names: tuple[str, ...], name: str, kind: str, log: str) -> int:
     return names.index(name)
 
 
-def _check_rows(name: str, t: np.ndarray, data: np.ndarray, first_line: int | None = None) -> None:
-    """Finite values and strictly increasing time; errors name the row (data row 0 = first)."""
+def _check_rows(
+    name: str, t: np.ndarray, data: np.ndarray, lines: Sequence[int] | None = None
+) -> None:
+    """Finite values and strictly increasing time; errors name the row (data row 0 = first)
+    and, for a file, its line number."""
 
     def where(i: int) -> str:
-        return f"data row {i}" + (f" (line {first_line + i})" if first_line is not None else "")
+        return f"data row {i}" + (f" (line {lines[i]})" if lines is not None else "")
 
     bad = ~np.isfinite(t) | ~np.all(np.isfinite(data), axis=1)
     if bad.any():
@@ -251,9 +261,11 @@ def read_log(
     body = lines[i + 1 :]
     first = header_line + 1
     rows = []
+    line_numbers = []
     for j, line in enumerate(body):
         if not line.strip():
             continue
+        line_numbers.append(first + j)
         fields = line.split(",")
         if len(fields) != len(cols):
             raise LogFormatError(
@@ -270,7 +282,7 @@ def read_log(
     sel = [idx[n] for n in wanted]
     name = meta.pop("name", p.stem)
     meta.pop("rotorlab experiment log", None)
-    _check_rows(name, data[:, 0], data[:, sel], first_line=first)
+    _check_rows(name, data[:, 0], data[:, sel], lines=line_numbers)
     m = len(inputs)
     return ExperimentLog(
         t=data[:, 0],
