@@ -92,3 +92,34 @@ def test_als_full_matrices_and_errors() -> None:
     cont = linearize(model, model.equilibrium("down-down"))
     with pytest.raises(DomainError):
         autocovariance_least_squares(cont, L0, log.y)
+
+
+def test_eagle_sensor_covariances_from_a_hover_log() -> None:
+    """000's EAGLE at hover: every sensor's noise variance recovered from a one-minute log.
+
+    Hover (hover_state, hover_input) is an exact equilibrium, so the true outputs are
+    constant and each sensor of eagle_sensors() measures them sample by sample.
+    """
+    from rotorlab.models import EagleQuadcopter
+    from rotorlab.sim import eagle_sensors
+
+    model = EagleQuadcopter()
+    x, u = model.hover_state((0.0, 0.0, 1.0)), model.hover_input()
+    assert np.max(np.abs(model.f(x, u))) < 1e-9
+    K, dt = 12000, 0.005  # one minute at the 200 Hz law rate
+    y = np.tile(model.h(x, u), (K, 1))
+    t = np.arange(K) * dt
+    log = ExperimentLog(t, np.tile(u, (K, 1)), y, tuple(model.inputs), tuple(model.outputs))
+    rng = np.random.default_rng(0)
+    for sensor in eagle_sensors():
+        sensed = measure_log(log, sensor, rng)
+        q = 0.0 if sensor.quantization is None else float(np.max(sensor.quantization))
+        want = np.asarray(sensor.variance) + q**2 / 12  # quantization's q^2/12
+        method = "robust" if sensor.name == "sonar" else "difference"  # 2 % outliers
+        R = measurement_covariance(sensed, sensor.outputs, method=method)
+        # sampling error of 12000 differences ~ 2 %; the camera's 5 % dropouts (held
+        # samples) bias the difference estimate low by ~5 %: 10 % covers all
+        np.testing.assert_allclose(np.diag(R), want, rtol=0.10, err_msg=sensor.name)
+    sonar = measure_log(log, eagle_sensors()[1], rng)
+    bad = measurement_covariance(sonar, ("z",))  # outliers of 0 or 5 m wreck the plain one
+    assert bad[0, 0] > 100 * 1e-4

@@ -59,7 +59,13 @@ def measurement_covariance(
       constant (or slowly drifting) reading this is ``Rv`` whatever the drift: a random
       walk of rate q adds only ``q dt / 2``;
     - ``"detrend"``: the sample covariance after removing a least-squares line per
-      output (lower variance for white noise, but a drifting sensor's wander leaks in).
+      output (lower variance for white noise, but a drifting sensor's wander leaks in);
+    - ``"robust"``: diagonal; per output, the differences farther than 5 robust standard
+      deviations (1.4826 times their median absolute deviation) from their median are
+      dropped, and half the variance of the rest is ``Rv``: for sensors with outliers
+      (000's sonar reading 0 or 5 m), which wreck the other two. (The MAD alone is
+      biased by a quantizer coarser than about a tenth of the noise; the trimmed
+      variance is not.)
     """
     names = log.outputs if outputs is None else tuple(outputs)
     y = np.column_stack([log.output(n) for n in names])
@@ -72,10 +78,20 @@ def measurement_covariance(
         d = np.diff(y, axis=0)
         d = d - d.mean(axis=0)
         return np.atleast_2d(d.T @ d / (d.shape[0] - 1) / 2.0)
+    if method == "robust":
+        d = np.diff(y, axis=0)
+        var = np.empty(d.shape[1])
+        for j in range(d.shape[1]):
+            dj = d[:, j]
+            med = np.median(dj)
+            scale = 1.4826 * np.median(np.abs(dj - med))
+            kept = dj[np.abs(dj - med) <= 5.0 * scale] if scale > 0 else dj
+            var[j] = np.var(kept, ddof=1) / 2.0
+        return np.diag(var)
     if method == "detrend":
         r = _sig.detrend(y, axis=0, type="linear")
         return np.atleast_2d(r.T @ r / (r.shape[0] - 2))
-    raise ParameterError(f"method must be 'difference' or 'detrend', got {method!r}.")
+    raise ParameterError(f"method must be 'difference', 'detrend' or 'robust', got {method!r}.")
 
 
 def innovations(
