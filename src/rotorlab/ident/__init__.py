@@ -1,0 +1,102 @@
+"""System identification: experiments, preprocessing, grey-box prediction-error fits.
+
+The pipeline of reference 002 (chapter 2) on any rig: excitation signals
+(:mod:`~rotorlab.ident.signals`), experiments run in simulation with the project's
+sensors, producing logs (:mod:`~rotorlab.ident.experiments`, :mod:`~rotorlab.ident.logs`),
+preprocessing (:mod:`~rotorlab.ident.preprocess`: 002's high-pass filter, detrending,
+resampling, calibration), grey-box models (:mod:`~rotorlab.ident.greybox`) fitted by
+simulation-error least squares over several experiments (:mod:`~rotorlab.ident.pem`),
+validated by MATLAB ``compare``'s NRMSE fit (:mod:`~rotorlab.ident.validation`); linear
+black-box ARX and N4SID (:mod:`~rotorlab.ident.blackbox`); noise covariances from rest
+logs and autocovariance least squares (:mod:`~rotorlab.ident.noise`); the
+``rotorlab identify`` workflow (:mod:`~rotorlab.ident.identify`, :mod:`~rotorlab.ident.rigs`).
+"""
+
+from rotorlab.ident.blackbox import ArxModel, N4sidResult, arx, n4sid, simulate_discrete
+from rotorlab.ident.experiments import (
+    Experiment,
+    InputPlayback,
+    cosine_experiment,
+    drop_test,
+    encoders_002,
+    input_experiment,
+    measure_log,
+    run_experiment,
+)
+from rotorlab.ident.greybox import (
+    TIES_002,
+    LinearGreyBox,
+    RigGreyBox,
+    drop_test_model_002,
+    first_arm_model_002,
+)
+from rotorlab.ident.logs import ExperimentLog, LogFormatError, read_log, write_log
+from rotorlab.ident.noise import (
+    NoiseCovariances,
+    autocovariance_least_squares,
+    innovations,
+    kalman_from_log,
+    measurement_covariance,
+)
+from rotorlab.ident.pem import Estimate, estimate
+from rotorlab.ident.preprocess import (
+    TAU_002,
+    DiscreteFilter,
+    calibrate_002,
+    detrend,
+    highpass,
+    highpass_002,
+    resample,
+)
+from rotorlab.ident.signals import chirp, cosine, prbs, steps, time_grid
+from rotorlab.ident.simulation import simulate_outputs
+from rotorlab.ident.validation import Comparison, autocorrelation, compare, nrmse_fit
+
+__all__ = [
+    "TAU_002",
+    "TIES_002",
+    "ArxModel",
+    "Comparison",
+    "DiscreteFilter",
+    "Estimate",
+    "Experiment",
+    "ExperimentLog",
+    "InputPlayback",
+    "LinearGreyBox",
+    "LogFormatError",
+    "N4sidResult",
+    "NoiseCovariances",
+    "RigGreyBox",
+    "arx",
+    "autocorrelation",
+    "autocovariance_least_squares",
+    "calibrate_002",
+    "chirp",
+    "compare",
+    "cosine",
+    "cosine_experiment",
+    "detrend",
+    "drop_test",
+    "drop_test_model_002",
+    "encoders_002",
+    "estimate",
+    "first_arm_model_002",
+    "highpass",
+    "highpass_002",
+    "innovations",
+    "input_experiment",
+    "kalman_from_log",
+    "measure_log",
+    "measurement_covariance",
+    "n4sid",
+    "nrmse_fit",
+    "prbs",
+    "read_log",
+    "resample",
+    "run_experiment",
+    "simulate_discrete",
+    "simulate_outputs",
+    "steps",
+    "time_grid",
+    "write_log",
+]
