@@ -14,6 +14,7 @@ from rotorlab.laws.output_feedback import OutputFeedback, OutputFeedbackState
 from rotorlab.laws.pid import PID, PIDState
 from rotorlab.laws.qp_solvers import DAQPSolver, OSQPSolver, QPResult
 from rotorlab.laws.scheduled import ScheduledStateFeedback
+from rotorlab.laws.sspc import ESSPC, ESSPCState
 from rotorlab.laws.state_feedback import (
     ANTI_WINDUP,
     IntegralState,
@@ -27,12 +28,14 @@ from rotorlab.laws.ukf import UnscentedKalmanFilter
 
 __all__ = [
     "ANTI_WINDUP",
+    "ESSPC",
     "MPC",
     "PID",
     "Allocated",
     "Controller",
     "DAQPSolver",
     "DifferentiatorState",
+    "ESSPCState",
     "EncoderDifferentiator",
     "Estimator",
     "EstimatorState",

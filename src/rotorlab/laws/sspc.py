@@ -1,0 +1,493 @@
+"""E-SSPC: reference 003's error-model state-space predictive position controller (sect. 3.2).
+
+The outer loop of 003's cascade. It drives the translational error of the quadrotor
+with respect to a *virtual reference vehicle* to zero and hands the inner attitude loop
+a thrust and roll / pitch references.
+
+Virtual reference vehicle (003 eq. 17)
+    The reference vehicle flies ``(p_r, v_r, a_r)`` without disturbance, so its inputs are
+    ``U1r = m (a_zr + g)``, ``u_xr = a_xr m / U1r``, ``u_yr = a_yr m / U1r``.
+
+Error model with integral states (003 eq. 19-20), Euler-discretized with step ``dt``
+    Per axis ``i`` in (x, y, z) the error state is ``(e_i, ė_i, ∫e_i)`` with
+    ``e_i = p_i - p_ir``, ``ė_i = v_i - v_ir``; Euler gives ``A_i = [[1, dt, 0], [0, 1, 0],
+    [dt, 0, 1]]`` (003's Ā_z). Two subsystems:
+
+    - altitude, input ``ũ_z = U1 - U1r`` (N): ``B̄_z = (0, dt cosθ cosφ / m, 0)`` (003 eq.
+      21), with the measured roll and pitch as time-varying parameters;
+    - horizontal, inputs ``ũ_x = u_x - u_xr``, ``ũ_y = u_y - u_yr`` (dimensionless
+      directions of the thrust), states ``(e_x, ė_x, ∫e_x, e_y, ė_y, ∫e_y)``,
+      ``B̄_xy`` with ``dt U1(k) / m`` in rows 2 and 5 (003 eq. 22), where ``U1(k)`` is
+      the thrust the altitude law has just computed (003: "U1 is utilized as a
+      time-varying parameter").
+
+Prediction and the unconstrained law (003 eq. 23-30)
+    Over the prediction horizon ``N2`` with ``Nu <= N2`` free moves (the moves after
+    ``Nu`` are held at the last free one, move blocking), ``X̂ = Φ x_k + Γ Ũ`` with
+    ``X̂ = (x̂_{k+1}, ..., x̂_{k+N2})``. The cost ``Σ_{j<N2} x̂_jᵀ Q x̂_j + x̂_{N2}ᵀ P x̂_{N2}
+    + Σ_i ũ_iᵀ R ũ_i`` (terminal weight ``P``, 003's ``Ω``) is minimal at
+    ``Ũ* = -(Γᵀ Q̄ Γ + R̄)⁻¹ Γᵀ Q̄ Φ x_k`` and the law applies its first move,
+    ``ũ_k = -K(k) x_k``. 003 writes the targets ``x̂_r``, ``û_r`` of eq. 25-26 as
+    increments of the reference; they are zero here because the error is taken with
+    respect to the reference vehicle, which follows its own reference exactly (the
+    error model's origin is the target). Since ``B̄`` scales with one scalar per
+    subsystem (``b = dt cosθ cosφ / m`` or ``dt U1 / m``), ``Γ = b Γ₀`` and the gain is
+    recomputed at every sample from the precomputed ``Γ₀ᵀ Q̄ Γ₀``, ``Γ₀ᵀ Q̄ Φ``.
+
+Virtual directions to attitude references (003 eq. 31-32)
+    ``ū_x = cφ_r sθ_r cψ + sφ_r sψ``, ``ū_y = cφ_r sθ_r sψ - sφ_r cψ`` are inverted with
+    the measured yaw ``ψ``: ``sφ_r = ū_x sψ - ū_y cψ``, ``cφ_r sθ_r = ū_x cψ + ū_y sψ``.
+    The directions are clipped so that the tilt stays below ``max_tilt`` (a saturation
+    of the reference, not a constraint of the optimisation).
+
+Sign conventions: world z up, gravity ``(0, 0, -g)``; ZYX Euler angles; ``U1`` the total
+thrust along body z (N). Errors are measured minus reference, so ``ũ = -K x`` (the
+rotorlab sign: ``u = u_eq - K (x - x_eq)``, here with ``u_eq`` the reference vehicle's
+input).
+
+Signals
+-------
+Measurement ``y`` (12): Quadrotor6DOF's full state ``(x, y, z, vx, vy, vz, phi, theta,
+psi, p, q, r)`` (or its estimate). Reference ``r`` (10): ``(x_r, y_r, z_r, vx_r, vy_r,
+vz_r, ax_r, ay_r, az_r, psi_r)`` in m, m/s, m/s², rad. Command (4): ``(thrust [N],
+phi_r, theta_r, psi_r [rad])``. State: the three position-error integrals (m s).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import NamedTuple
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from rotorlab.errors import DimensionError, InvalidOptionError, InvalidWeightError, ParameterError
+from rotorlab.laws.base import finite_number, matrix, positive_seconds, ro
+
+__all__ = [
+    "ESSPC",
+    "ESSPC_REFERENCES",
+    "ESSPCState",
+    "Prediction",
+    "axis_error_model",
+    "prediction_matrices",
+    "predictive_gain",
+    "tilt_references",
+]
+
+#: Reference channels of :class:`ESSPC` (m, m/s, m/s², rad).
+ESSPC_REFERENCES = ("x_r", "y_r", "z_r", "vx_r", "vy_r", "vz_r", "ax_r", "ay_r", "az_r", "psi_r")
+_MEASURED = ("x", "y", "z", "vx", "vy", "vz", "phi", "theta", "psi", "p", "q", "r")
+
+
+class Prediction(NamedTuple):
+    """Prediction over ``N2`` steps: ``X̂ = Phi x_k + Gamma Ũ`` (stacked, shapes below).
+
+    ``Phi`` (N2 n, n), ``Gamma`` (N2 n, Nu m); ``X̂ = (x̂_{k+1}, ..., x̂_{k+N2})`` and
+    ``Ũ = (ũ_k, ..., ũ_{k+Nu-1})``, the moves after ``Nu`` held at ``ũ_{k+Nu-1}``.
+    """
+
+    Phi: np.ndarray
+    Gamma: np.ndarray
+
+
+def axis_error_model(dt: float) -> np.ndarray:
+    """003's Euler-discretized error model of one axis, state ``(e, ė, ∫e)``: ``Ā_z``.
+
+    ``[[1, dt, 0], [0, 1, 0], [dt, 0, 1]]`` (eq. 21): ``e⁺ = e + dt ė``, ``ė⁺ = ė + dt
+    (accel. error)``, ``(∫e)⁺ = ∫e + dt e``.
+    """
+    h = positive_seconds("dt", dt)
+    return np.array([[1.0, h, 0.0], [0.0, 1.0, 0.0], [h, 0.0, 1.0]])
+
+
+def prediction_matrices(A: ArrayLike, B: ArrayLike, N2: int, Nu: int) -> Prediction:
+    """``Phi``, ``Gamma`` of ``x_{j+1} = A x_j + B ũ_j`` over ``N2`` steps, ``Nu`` moves.
+
+    Row block ``j`` (0-based, state ``x̂_{k+j+1}``) of ``Phi`` is ``A^{j+1}``; block
+    ``(j, i)`` of ``Gamma`` is ``A^{j-i} B`` for ``i < Nu - 1``, and the last column block
+    collects every later move held at ``ũ_{k+Nu-1}``: ``Σ_{l=Nu-1}^{j} A^{j-l} B``.
+    """
+    a = matrix("A", A, (None, None))
+    n = a.shape[0]
+    if a.shape != (n, n):
+        raise DimensionError(f"A must be square, got shape {a.shape}.")
+    b = matrix("B", B, (n, None))
+    m = b.shape[1]
+    N2, Nu = _horizons(N2, Nu)
+    powers = [np.eye(n)]
+    for _ in range(N2):
+        powers.append(a @ powers[-1])
+    Phi = np.vstack(powers[1:])
+    Gamma = np.zeros((N2 * n, Nu * m))
+    for j in range(N2):
+        for i in range(min(j + 1, Nu)):
+            if i < Nu - 1:
+                blk = powers[j - i] @ b
+            else:
+                blk = sum((powers[j - l] @ b for l in range(Nu - 1, j + 1)), np.zeros((n, m)))
+            Gamma[j * n : (j + 1) * n, i * m : (i + 1) * m] = blk
+    return Prediction(ro(Phi), ro(Gamma))
+
+
+def predictive_gain(
+    A: ArrayLike,
+    B: ArrayLike,
+    Q: ArrayLike,
+    R: ArrayLike,
+    P: ArrayLike,
+    N2: int,
+    Nu: int,
+) -> np.ndarray:
+    """The unconstrained E-SSPC gain ``K`` (m, n): the first move is ``ũ_k = -K x_k``.
+
+    Minimises ``Σ_{j=1}^{N2-1} x̂_jᵀ Q x̂_j + x̂_{N2}ᵀ P x̂_{N2} + Σ_{i=0}^{Nu-1} ũ_iᵀ R ũ_i``
+    over the predictions of :func:`prediction_matrices` (003 eq. 27 with zero targets).
+    """
+    a = matrix("A", A, (None, None))
+    n = a.shape[0]
+    b = matrix("B", B, (n, None))
+    m = b.shape[1]
+    N2, Nu = _horizons(N2, Nu)
+    q, r, p = _weights(Q, R, P, n, m)
+    pred = prediction_matrices(a, b, N2, Nu)
+    Qbar, Rbar = _stacked(q, r, p, N2, Nu)
+    G = pred.Gamma
+    H = G.T @ Qbar @ G + Rbar
+    F = G.T @ Qbar @ pred.Phi
+    return ro(np.linalg.solve(H, F)[:m])
+
+
+def tilt_references(
+    ux: ArrayLike, uy: ArrayLike, psi: ArrayLike, max_tilt: float = math.pi / 2
+) -> tuple[np.ndarray, np.ndarray]:
+    """Roll and pitch references ``(phi_r, theta_r)`` (rad) from 003's virtual directions.
+
+    Inverts 003 eq. 31 at the measured yaw ``psi``: ``sin φ_r = ū_x sψ - ū_y cψ``,
+    ``cos φ_r sin θ_r = ū_x cψ + ū_y sψ``. The direction ``(ū_x, ū_y)`` is the horizontal
+    part of the unit thrust axis; its length is clipped to ``sin(max_tilt)`` (tilt of
+    the body z axis at most ``max_tilt``, radians, ``0 < max_tilt < π/2``), keeping its
+    direction.
+    """
+    ux = np.asarray(ux, dtype=float)
+    uy = np.asarray(uy, dtype=float)
+    psi = np.asarray(psi, dtype=float)
+    smax = math.sin(max_tilt)
+    norm = np.hypot(ux, uy)
+    scale = np.where(norm > smax, smax / np.maximum(norm, 1e-300), 1.0)
+    ux, uy = ux * scale, uy * scale
+    sps, cps = np.sin(psi), np.cos(psi)
+    sphi = ux * sps - uy * cps
+    phi = np.arcsin(np.clip(sphi, -1.0, 1.0))
+    theta = np.arcsin(np.clip((ux * cps + uy * sps) / np.cos(phi), -1.0, 1.0))
+    return phi, theta
+
+
+class ESSPCState(NamedTuple):
+    """State of :class:`ESSPC`: the position-error integrals ``(∫e_x, ∫e_y, ∫e_z)`` (m s)."""
+
+    integral: np.ndarray
+
+
+@dataclass(frozen=True, eq=False)
+class ESSPC:
+    """003's E-SSPC position law (module docstring): state -> thrust and attitude references.
+
+    Parameters
+    ----------
+    mass : float
+        Vehicle mass the law assumes, kg (003 table 1: 1.74).
+    dt : float
+        Sampling time Δt of the error model and of the law, s (003 leaves it open: "small
+        enough to retain all the translational errors but also large enough for
+        steady-state rotation").
+    g : float
+        Gravity, m/s² (9.81).
+    N2z, Nuz, N2xy, Nuxy : int
+        Prediction and control horizons (003 sect. 4.2: 3, 3, 5, 5).
+    Qz : (3, 3) array_like
+        Weight of ``(e_z, ė_z, ∫e_z)`` (003: diag(1, 0.8, 10)).
+    Rz : float
+        Weight of ``ũ_z`` (N⁻²) (003: 0.05).
+    Qxy : (6, 6) array_like
+        Weight of ``(e_x, ė_x, ∫e_x, e_y, ė_y, ∫e_y)`` (003: diag(25, 25, 30, 25, 25, 30)).
+    Rxy : (2, 2) array_like
+        Weight of ``(ũ_x, ũ_y)`` (003: diag(30, 30)).
+    Pz, Pxy : array_like, optional
+        Terminal weights (003's ``Ω``: "P ≥ 0", values not given). Default: see
+        ``terminal``.
+    terminal : {"dare", "stage"}
+        Default terminal weight when ``Pz`` / ``Pxy`` are not given: ``"dare"`` (default)
+        the stabilizing solution of the discrete Riccati equation of the error model at
+        hover (``cosθ cosφ = 1``, ``U1 = m g``; the cost-to-go of the infinite-horizon
+        LQR, so the unconstrained E-SSPC equals that LQR at hover); ``"stage"``: the
+        stage weight ``Q`` itself.
+    thrust_min, thrust_max : float
+        Clip of the thrust command, N (default 0 and +inf).
+    max_tilt : float
+        Largest tilt of the roll / pitch references, rad (default 0.5).
+    """
+
+    mass: float
+    dt: float
+    g: float = 9.81
+    N2z: int = 3
+    Nuz: int = 3
+    N2xy: int = 5
+    Nuxy: int = 5
+    Qz: ArrayLike = (1.0, 0.8, 10.0)
+    Rz: float = 0.05
+    Qxy: ArrayLike = (25.0, 25.0, 30.0, 25.0, 25.0, 30.0)
+    Rxy: ArrayLike = (30.0, 30.0)
+    Pz: ArrayLike | None = None
+    Pxy: ArrayLike | None = None
+    terminal: str = "dare"
+    thrust_min: float = 0.0
+    thrust_max: float = math.inf
+    max_tilt: float = 0.5
+    _z: _ScaledParts = field(init=False, repr=False)
+    _xy: _ScaledParts = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        set_ = object.__setattr__
+        mass = finite_number("mass", self.mass)
+        g = finite_number("g", self.g)
+        if mass <= 0.0 or g <= 0.0:
+            raise ParameterError(f"mass and g must be > 0, got mass={mass}, g={g}.")
+        dt = positive_seconds("dt", self.dt)
+        N2z, Nuz = _horizons(self.N2z, self.Nuz)
+        N2xy, Nuxy = _horizons(self.N2xy, self.Nuxy)
+        Qz = _diag_or_matrix("Qz", self.Qz, 3)
+        Rz = _diag_or_matrix("Rz", self.Rz, 1)
+        Qxy = _diag_or_matrix("Qxy", self.Qxy, 6)
+        Rxy = _diag_or_matrix("Rxy", self.Rxy, 2)
+        if self.terminal not in ("dare", "stage"):
+            raise InvalidOptionError(
+                f"terminal must be 'dare' (Riccati cost-to-go at hover) or 'stage' (P = Q), "
+                f"got {self.terminal!r}."
+            )
+        a1 = axis_error_model(dt)
+        bz0 = np.array([[0.0], [1.0], [0.0]])  # B̄_z / (dt cosθ cosφ / m)
+        axy = np.kron(np.eye(2), a1)
+        bxy0 = np.kron(np.eye(2), bz0)  # B̄_xy / (dt U1 / m)
+        Pz = _terminal("Pz", self.Pz, self.terminal, a1, bz0 * dt / mass, Qz, Rz)
+        Pxy = _terminal("Pxy", self.Pxy, self.terminal, axy, bxy0 * dt * g, Qxy, Rxy)
+        _weights(Qz, Rz, Pz, 3, 1)
+        _weights(Qxy, Rxy, Pxy, 6, 2)
+        lo = finite_number("thrust_min", self.thrust_min)
+        hi = float(self.thrust_max)
+        if math.isnan(hi) or hi <= lo:
+            raise ParameterError(
+                f"thrust_max must be above thrust_min, got {self.thrust_max} <= {lo}."
+            )
+        tilt = finite_number("max_tilt", self.max_tilt)
+        if not 0.0 < tilt < math.pi / 2:
+            raise ParameterError(f"max_tilt must be in (0, pi/2) rad, got {tilt}.")
+        for name, v in (
+            ("mass", mass),
+            ("g", g),
+            ("dt", dt),
+            ("N2z", N2z),
+            ("Nuz", Nuz),
+            ("N2xy", N2xy),
+            ("Nuxy", Nuxy),
+            ("Qz", Qz),
+            ("Rz", float(Rz[0, 0])),
+            ("Qxy", Qxy),
+            ("Rxy", Rxy),
+            ("Pz", Pz),
+            ("Pxy", Pxy),
+            ("thrust_min", lo),
+            ("thrust_max", hi),
+            ("max_tilt", tilt),
+        ):
+            set_(self, name, v)
+        set_(self, "_z", _scaled_parts(a1, bz0, Qz, Rz, Pz, N2z, Nuz))
+        set_(self, "_xy", _scaled_parts(axy, bxy0, Qxy, Rxy, Pxy, N2xy, Nuxy))
+
+    # ------------------------------------------------------------------ protocol
+    @property
+    def nin(self) -> int:
+        """12: Quadrotor6DOF's state (or its estimate)."""
+        return 12
+
+    @property
+    def nref(self) -> int:
+        """10: position, velocity, acceleration references and the yaw reference."""
+        return 10
+
+    @property
+    def nout(self) -> int:
+        """4: thrust (N) and the roll, pitch, yaw references (rad)."""
+        return 4
+
+    @property
+    def inputs(self) -> tuple[str, ...]:
+        """Names of the measurements."""
+        return _MEASURED
+
+    @property
+    def references(self) -> tuple[str, ...]:
+        """Names of the reference channels."""
+        return ESSPC_REFERENCES
+
+    @property
+    def outputs(self) -> tuple[str, ...]:
+        """Names of the commands."""
+        return ("thrust", "phi_r", "theta_r", "psi_r")
+
+    def init(self) -> ESSPCState:
+        """Zero integrals."""
+        return ESSPCState(np.zeros(3))
+
+    # ------------------------------------------------------------------ gains
+    def gain_z(self, tilt_factor: ArrayLike) -> np.ndarray:
+        """Altitude gain (..., 1, 3) at ``cosθ cosφ = tilt_factor``: ``ũ_z = -K_z x_z``."""
+        return _gain(self._z, self.dt * np.asarray(tilt_factor, dtype=float) / self.mass)
+
+    def gain_xy(self, thrust: ArrayLike) -> np.ndarray:
+        """Horizontal gain (..., 2, 6) at thrust ``U1`` (N): ``(ũ_x, ũ_y) = -K_xy x_xy``."""
+        return _gain(self._xy, self.dt * np.asarray(thrust, dtype=float) / self.mass)
+
+    def feedforward(self, r: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The reference vehicle's inputs ``(U1r [N], u_xr, u_yr)`` (003 eq. 17)."""
+        rr = np.asarray(r, dtype=float)
+        U1r = self.mass * (rr[..., 8] + self.g)
+        return U1r, rr[..., 6] * self.mass / U1r, rr[..., 7] * self.mass / U1r
+
+    # ------------------------------------------------------------------ step
+    def step(
+        self, state: ESSPCState, y: np.ndarray, r: np.ndarray
+    ) -> tuple[np.ndarray, ESSPCState]:
+        """Thrust and attitude references for state ``y`` (..., 12), reference ``r`` (..., 10)."""
+        y = np.asarray(y, dtype=float)
+        r = np.asarray(r, dtype=float)
+        e = y[..., 0:3] - r[..., 0:3]
+        ed = y[..., 3:6] - r[..., 3:6]
+        ig = state.integral
+        U1r, uxr, uyr = self.feedforward(r)
+        # altitude subsystem: ũ_z = -K_z (e_z, ė_z, ∫e_z)
+        xz = np.stack([e[..., 2], ed[..., 2], ig[..., 2]], axis=-1)
+        kz = self.gain_z(np.cos(y[..., 7]) * np.cos(y[..., 6]))
+        U1 = U1r - np.einsum("...j,...j->...", kz[..., 0, :], xz)
+        U1 = np.clip(U1, self.thrust_min, self.thrust_max)
+        # horizontal subsystem with the thrust just computed as its parameter
+        xxy = np.stack(
+            [e[..., 0], ed[..., 0], ig[..., 0], e[..., 1], ed[..., 1], ig[..., 1]], axis=-1
+        )
+        kxy = self.gain_xy(U1)
+        uxy = -np.einsum("...ij,...j->...i", kxy, xxy)
+        phi_r, theta_r = tilt_references(
+            uxr + uxy[..., 0], uyr + uxy[..., 1], y[..., 8], self.max_tilt
+        )
+        u = np.stack([U1, phi_r, theta_r, r[..., 9]], axis=-1)
+        return u, ESSPCState(ig + self.dt * e)
+
+
+# ---------------------------------------------------------------------- helpers
+def _terminal(
+    name: str,
+    value: ArrayLike | None,
+    terminal: str,
+    A: np.ndarray,
+    B: np.ndarray,
+    Q: np.ndarray,
+    R: np.ndarray,
+) -> np.ndarray:
+    """The terminal weight: given, the stage weight, or the Riccati cost-to-go of (A, B)."""
+    if value is not None:
+        return _diag_or_matrix(name, value, Q.shape[0])
+    if terminal == "stage":
+        return Q
+    from rotorlab.design import lqr
+    from rotorlab.linear.statespace import StateSpace
+
+    return ro(lqr(StateSpace(A, B, dt=1.0), Q, R).P)
+
+
+def _horizons(N2: object, Nu: object) -> tuple[int, int]:
+    for name, v in (("N2", N2), ("Nu", Nu)):
+        if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or int(v) < 1:
+            raise ParameterError(f"horizon {name} must be an integer >= 1, got {v!r}.")
+    if int(Nu) > int(N2):
+        raise ParameterError(
+            f"the control horizon Nu={Nu} cannot exceed the prediction horizon N2={N2}."
+        )
+    return int(N2), int(Nu)
+
+
+def _diag_or_matrix(name: str, value: ArrayLike, n: int) -> np.ndarray:
+    """A weight given as its diagonal (n numbers, or a scalar when n == 1) or as a matrix."""
+    a = np.asarray(value, dtype=float)
+    if a.ndim == 0 and n == 1:
+        a = a.reshape(1, 1)
+    elif a.ndim == 1 and a.shape[0] == n:
+        a = np.diag(a)
+    if a.shape != (n, n):
+        raise DimensionError(
+            f"{name} must be {n} diagonal entries or a {n}x{n} matrix, got shape {a.shape}."
+        )
+    return ro(a)
+
+
+def _weights(
+    Q: ArrayLike, R: ArrayLike, P: ArrayLike, n: int, m: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    q = _diag_or_matrix("Q", Q, n)
+    r = _diag_or_matrix("R", R, m)
+    p = _diag_or_matrix("P", P, n)
+    for name, w, definite in (("Q", q, False), ("R", r, True), ("P", p, False)):
+        if not np.all(np.isfinite(w)) or np.max(np.abs(w - w.T)) > 1e-12 * max(
+            1.0, float(np.max(np.abs(w)))
+        ):
+            raise InvalidWeightError(f"{name} must be finite and symmetric.")
+        lam = np.linalg.eigvalsh(w)
+        if (definite and lam.min() <= 0.0) or lam.min() < 0.0:
+            need = "positive definite" if definite else "positive semidefinite"
+            raise InvalidWeightError(f"{name} must be {need}, smallest eigenvalue {lam.min():.3g}.")
+    return q, r, p
+
+
+def _stacked(
+    q: np.ndarray, r: np.ndarray, p: np.ndarray, N2: int, Nu: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """Block-diagonal ``Q̄ = diag(Q, ..., Q, P)`` (N2 blocks) and ``R̄ = diag(R, ..., R)``."""
+    n = q.shape[0]
+    Qbar = np.zeros((N2 * n, N2 * n))
+    for j in range(N2):
+        Qbar[j * n : (j + 1) * n, j * n : (j + 1) * n] = p if j == N2 - 1 else q
+    return Qbar, np.kron(np.eye(Nu), r)
+
+
+class _ScaledParts(NamedTuple):
+    """``Γ₀ᵀ Q̄ Γ₀``, ``Γ₀ᵀ Q̄ Φ``, ``R̄`` and the input size m, for ``B = b B₀``."""
+
+    GQG: np.ndarray
+    GQP: np.ndarray
+    Rbar: np.ndarray
+    m: int
+
+
+def _scaled_parts(
+    A: np.ndarray,
+    B0: np.ndarray,
+    Q: np.ndarray,
+    R: np.ndarray,
+    P: np.ndarray,
+    N2: int,
+    Nu: int,
+) -> _ScaledParts:
+    """The parts of the gain at any ``b``: ``Γ(b) = b Γ₀``, so the gain is a small solve."""
+    pred = prediction_matrices(A, B0, N2, Nu)
+    Qbar, Rbar = _stacked(Q, R, P, N2, Nu)
+    G = pred.Gamma
+    return _ScaledParts(ro(G.T @ Qbar @ G), ro(G.T @ Qbar @ pred.Phi), ro(Rbar), B0.shape[1])
+
+
+def _gain(parts: _ScaledParts, b: np.ndarray) -> np.ndarray:
+    """First-move gain ``[(b² Γ₀ᵀQ̄Γ₀ + R̄)⁻¹ b Γ₀ᵀQ̄Φ]_{:m}`` for every ``b`` of a batch."""
+    b = np.asarray(b, dtype=float)
+    H = (b * b)[..., None, None] * parts.GQG + parts.Rbar
+    K = np.linalg.solve(H, b[..., None, None] * parts.GQP)
+    return K[..., : parts.m, :]

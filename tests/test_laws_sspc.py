@@ -1,0 +1,233 @@
+"""E-SSPC of reference 003 (sect. 3.2): prediction, gain, reference vehicle, attitude map."""
+
+from __future__ import annotations
+
+import math
+
+import control
+import cvxpy as cp
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from rotorlab.errors import DimensionError, InvalidOptionError, InvalidWeightError, ParameterError
+from rotorlab.laws import ESSPC
+from rotorlab.laws.sspc import (
+    axis_error_model,
+    prediction_matrices,
+    predictive_gain,
+    tilt_references,
+)
+
+M, G = 1.74, 9.81  # 003 table 1
+
+
+def _random_system(rng: np.random.Generator, n: int, m: int) -> tuple[np.ndarray, np.ndarray]:
+    A = rng.normal(size=(n, n)) / math.sqrt(n)
+    B = rng.normal(size=(n, m))
+    return A, B
+
+
+def _rollout(A, B, x0, moves, N2):
+    """Brute force: simulate N2 steps, moves after the last one held."""
+    xs, x = [], x0
+    for j in range(N2):
+        u = moves[min(j, len(moves) - 1)]
+        x = A @ x + B @ u
+        xs.append(x)
+    return np.concatenate(xs)
+
+
+@settings(derandomize=True, max_examples=25, deadline=None)
+@given(
+    seed=st.integers(0, 10_000),
+    n=st.integers(1, 5),
+    m=st.integers(1, 3),
+    N2=st.integers(1, 7),
+    data=st.data(),
+)
+def test_prediction_matrices_equal_a_rollout(seed, n, m, N2, data):
+    Nu = data.draw(st.integers(1, N2))
+    rng = np.random.default_rng(seed)
+    A, B = _random_system(rng, n, m)
+    x0 = rng.normal(size=n)
+    moves = rng.normal(size=(Nu, m))
+    pred = prediction_matrices(A, B, N2, Nu)
+    got = pred.Phi @ x0 + pred.Gamma @ moves.ravel()
+    # 1e-10: a few products of O(1) matrices, round-off only
+    np.testing.assert_allclose(got, _rollout(A, B, x0, moves, N2), atol=1e-10)
+
+
+@settings(derandomize=True, max_examples=15, deadline=None)
+@given(seed=st.integers(0, 10_000), N2=st.integers(1, 6), data=st.data())
+def test_unconstrained_gain_equals_cvxpy_qp(seed, N2, data):
+    """The closed form (003 eq. 27) against cvxpy minimising the same cost."""
+    Nu = data.draw(st.integers(1, N2))
+    rng = np.random.default_rng(seed)
+    n, m = 3, 2
+    A, B = _random_system(rng, n, m)
+    Q = np.diag(rng.uniform(0.1, 5.0, n))
+    R = np.diag(rng.uniform(0.1, 5.0, m))
+    Lp = rng.normal(size=(n, n))
+    P = Lp @ Lp.T
+    x0 = rng.normal(size=n)
+    K = predictive_gain(A, B, Q, R, P, N2, Nu)
+    U = cp.Variable((Nu, m))
+    x, cost = x0, 0
+    for j in range(N2):
+        x = A @ x + B @ U[min(j, Nu - 1)]
+        cost += cp.quad_form(x, P if j == N2 - 1 else Q)
+    cost += sum(cp.quad_form(U[i], R) for i in range(Nu))
+    cp.Problem(cp.Minimize(cost)).solve(solver=cp.CLARABEL)
+    # 1e-6: the interior-point solver's default tolerance on a well-conditioned QP
+    np.testing.assert_allclose(-K @ x0, U.value[0], atol=1e-6 * (1 + np.abs(U.value[0]).max()))
+
+
+def test_axis_error_model_is_003_eq_21():
+    dt = 0.02
+    np.testing.assert_array_equal(
+        axis_error_model(dt), [[1.0, dt, 0.0], [0.0, 1.0, 0.0], [dt, 0.0, 1.0]]
+    )
+
+
+def test_003_settings_are_the_defaults():
+    law = ESSPC(mass=M, dt=0.02)
+    assert (law.N2z, law.Nuz, law.N2xy, law.Nuxy) == (3, 3, 5, 5)  # 003 sect. 4.2
+    np.testing.assert_array_equal(np.diag(law.Qz), [1.0, 0.8, 10.0])
+    assert law.Rz == 0.05
+    np.testing.assert_array_equal(np.diag(law.Qxy), [25, 25, 30, 25, 25, 30])
+    np.testing.assert_array_equal(np.diag(law.Rxy), [30, 30])
+
+
+@pytest.mark.parametrize("terminal", ["dare", "stage"])
+@pytest.mark.parametrize("tilt", [1.0, 0.9])
+def test_law_gains_equal_the_closed_form_of_each_subsystem(terminal, tilt):
+    """The per-sample gains (scaled Γ) equal predictive_gain on 003's Ā, B̄ (eq. 21-22)."""
+    dt = 0.02
+    law = ESSPC(mass=M, dt=dt, terminal=terminal)
+    A = axis_error_model(dt)
+    Bz = np.array([[0.0], [dt * tilt / M], [0.0]])
+    Kz = predictive_gain(A, Bz, law.Qz, law.Rz, law.Pz, 3, 3)
+    np.testing.assert_allclose(law.gain_z(tilt), Kz, rtol=1e-10)
+    U1 = 17.0
+    Axy = np.kron(np.eye(2), A)
+    Bxy = np.kron(np.eye(2), np.array([[0.0], [dt * U1 / M], [0.0]]))
+    Kxy = predictive_gain(Axy, Bxy, law.Qxy, law.Rxy, law.Pxy, 5, 5)
+    np.testing.assert_allclose(law.gain_xy(U1), Kxy, rtol=1e-9, atol=1e-12)
+
+
+def test_dare_terminal_makes_the_law_the_infinite_horizon_lqr_at_hover():
+    """With P the Riccati cost-to-go, the first move of any horizon is the LQR move
+    (principle of optimality); python-control's dlqr is the oracle."""
+    dt = 0.02
+    law = ESSPC(mass=M, dt=dt)
+    A = axis_error_model(dt)
+    Kz, _, _ = control.dlqr(A, np.array([[0.0], [dt / M], [0.0]]), law.Qz, law.Rz)
+    np.testing.assert_allclose(law.gain_z(1.0), Kz, rtol=1e-7)
+    Kx, _, _ = control.dlqr(
+        A, np.array([[0.0], [dt * G], [0.0]]), law.Qz * 0 + np.diag([25, 25, 30]), 30.0
+    )
+    np.testing.assert_allclose(law.gain_xy(M * G)[0, :3], Kx[0], rtol=1e-7)
+
+
+@pytest.mark.parametrize("terminal", ["dare", "stage"])
+def test_closed_error_model_is_stable_with_003_weights(terminal):
+    dt = 0.02
+    law = ESSPC(mass=M, dt=dt, terminal=terminal)
+    A = axis_error_model(dt)
+    Bz = np.array([[0.0], [dt / M], [0.0]])
+    assert np.max(np.abs(np.linalg.eigvals(A - Bz @ law.gain_z(1.0)))) < 1.0
+    Bx = np.array([[0.0], [dt * G], [0.0]])
+    assert np.max(np.abs(np.linalg.eigvals(A - Bx @ law.gain_xy(M * G)[:1, :3]))) < 1.0
+
+
+def test_reference_vehicle_inputs_are_003_eq_17():
+    law = ESSPC(mass=M, dt=0.02)
+    r = np.array([0, 0, 0, 0, 0, 0, 0.5, -0.2, 1.0, 0.0])
+    U1r, uxr, uyr = law.feedforward(r)
+    assert U1r == pytest.approx(M * (1.0 + G))
+    assert uxr == pytest.approx(0.5 * M / U1r)
+    assert uyr == pytest.approx(-0.2 * M / U1r)
+
+
+def test_on_the_reference_the_law_commands_hover():
+    law = ESSPC(mass=M, dt=0.02)
+    y = np.zeros(12)
+    y[0:3] = (0.5, 0.5, 0.2)
+    y[8] = 0.3
+    u, s = law.step(law.init(), y, np.r_[0.5, 0.5, 0.2, np.zeros(6), 0.7])
+    np.testing.assert_allclose(u, [M * G, 0.0, 0.0, 0.7], atol=1e-12)
+    np.testing.assert_array_equal(s.integral, 0.0)
+
+
+def test_integrals_are_euler_of_the_position_error():
+    law = ESSPC(mass=M, dt=0.02)
+    y = np.zeros(12)
+    y[0:3] = (0.3, 0.2, 0.0)
+    _, s = law.step(law.init(), y, np.r_[0.5, 0.5, 0.2, np.zeros(7)])
+    np.testing.assert_allclose(s.integral, 0.02 * np.array([-0.2, -0.3, -0.2]))
+
+
+def test_a_position_error_tilts_towards_the_reference():
+    """Below and behind the target: more thrust, pitch forward (+θ accelerates +x),
+    roll left (-φ accelerates +y, Quadrotor6DOF's R e3 = (cφ sθ, -sφ, cθ cφ) at ψ = 0)."""
+    law = ESSPC(mass=M, dt=0.02)
+    u, _ = law.step(law.init(), np.zeros(12), np.r_[0.1, 0.1, 0.1, np.zeros(7)])
+    assert u[0] > M * G and u[2] > 0.0 and u[1] < 0.0
+
+
+@settings(derandomize=True, max_examples=40, deadline=None)
+@given(
+    phi=st.floats(-1.2, 1.2),
+    theta=st.floats(-1.2, 1.2),
+    psi=st.floats(-math.pi, math.pi),
+)
+def test_tilt_references_invert_003_eq_31(phi, theta, psi):
+    ux = math.cos(phi) * math.sin(theta) * math.cos(psi) + math.sin(phi) * math.sin(psi)
+    uy = math.cos(phi) * math.sin(theta) * math.sin(psi) - math.sin(phi) * math.cos(psi)
+    p, t = tilt_references(ux, uy, psi, max_tilt=1.5)
+    # 1e-9: arcsin near the ends of its range loses digits
+    assert float(p) == pytest.approx(phi, abs=1e-9)
+    assert float(t) == pytest.approx(theta, abs=1e-9)
+
+
+def test_tilt_references_clip_the_tilt():
+    p, t = tilt_references(0.9, 0.0, 0.0, max_tilt=0.3)
+    tilt = math.acos(math.cos(float(p)) * math.cos(float(t)))
+    assert tilt == pytest.approx(0.3, abs=1e-12) and float(p) == pytest.approx(0.0)
+
+
+def test_batch_step_equals_single_steps():
+    law = ESSPC(mass=M, dt=0.02)
+    rng = np.random.default_rng(3)
+    y = rng.normal(scale=0.1, size=(4, 12))
+    r = rng.normal(scale=0.1, size=(4, 10))
+    s0 = law.init()
+    s = s0._replace(integral=rng.normal(scale=0.01, size=(4, 3)))
+    u, s1 = law.step(s, y, r)
+    for k in range(4):
+        uk, sk = law.step(s0._replace(integral=s.integral[k]), y[k], r[k])
+        np.testing.assert_allclose(u[k], uk, rtol=1e-12)
+        np.testing.assert_allclose(s1.integral[k], sk.integral, rtol=1e-12)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "error"),
+    [
+        ({"mass": -1.0}, ParameterError),
+        ({"dt": 0.0}, ParameterError),
+        ({"N2z": 2, "Nuz": 3}, ParameterError),
+        ({"N2xy": 0}, ParameterError),
+        ({"Qz": (1.0, 2.0)}, DimensionError),
+        ({"Rz": -1.0}, InvalidWeightError),
+        ({"Qxy": (-1, 1, 1, 1, 1, 1)}, InvalidWeightError),
+        ({"terminal": "lqr"}, InvalidOptionError),
+        ({"max_tilt": 2.0}, ParameterError),
+        ({"thrust_max": -1.0}, ParameterError),
+    ],
+)
+def test_bad_settings_raise_with_the_fix(kwargs, error):
+    args = {"mass": M, "dt": 0.02, **kwargs}
+    with pytest.raises(error):
+        ESSPC(**args)
