@@ -3,8 +3,15 @@
 from rotorlab.laws.allocation import Allocated, RotorPriorityAllocation
 from rotorlab.laws.attitude import QuaternionAttitudeFeedback, QuaternionKalman
 from rotorlab.laws.base import Controller, Estimator
+from rotorlab.laws.cascade import CascadeState, PositionAttitudeCascade
 from rotorlab.laws.differentiator import DifferentiatorState, EncoderDifferentiator
 from rotorlab.laws.ekf import ExtendedKalmanFilter
+from rotorlab.laws.hinf_attitude import (
+    HinfAttitudeDesign,
+    HinfAttitudeState,
+    NonlinearHinfAttitude,
+    hinf_attitude_design,
+)
 from rotorlab.laws.kalman import KalmanFilter, KalmanState, SteadyStateKalman
 from rotorlab.laws.median_filter import MedianFilter, MedianState
 from rotorlab.laws.mpc import MPC, MPCInfo, MPCState
@@ -32,6 +39,7 @@ __all__ = [
     "MPC",
     "PID",
     "Allocated",
+    "CascadeState",
     "Controller",
     "DAQPSolver",
     "DifferentiatorState",
@@ -41,6 +49,8 @@ __all__ = [
     "EstimatorState",
     "ExtendedKalmanFilter",
     "HandoverRule",
+    "HinfAttitudeDesign",
+    "HinfAttitudeState",
     "IntegralState",
     "IntegralStateFeedback",
     "KalmanFilter",
@@ -49,12 +59,14 @@ __all__ = [
     "MPCState",
     "MedianFilter",
     "MedianState",
+    "NonlinearHinfAttitude",
     "NonlinearPredictionKalman",
     "OSQPSolver",
     "Observer",
     "OutputFeedback",
     "OutputFeedbackState",
     "PIDState",
+    "PositionAttitudeCascade",
     "QPResult",
     "QuaternionAttitudeFeedback",
     "QuaternionKalman",
@@ -67,4 +79,5 @@ __all__ = [
     "TiltCorrection",
     "TrackingIntegral",
     "UnscentedKalmanFilter",
+    "hinf_attitude_design",
 ]

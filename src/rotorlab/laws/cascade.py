@@ -1,0 +1,124 @@
+"""Position / attitude cascade: an outer law sets thrust and attitude, an inner law the torques.
+
+003's structure (fig. 4): the outer position law (e.g. :class:`~rotorlab.laws.ESSPC`)
+maps the state and the position reference to ``(thrust, phi_r, theta_r, psi_r)``; the
+inner attitude law (e.g. :class:`~rotorlab.laws.NonlinearHinfAttitude`) maps the state
+and ``(phi_r, theta_r, psi_r)`` to the body torques. The cascade commands
+Quadrotor6DOF's ``(thrust, tau_x, tau_y, tau_z)``.
+
+Multi-rate: the cascade runs at the inner law's period; the outer law runs at the first
+sample and then every ``outer_every`` samples, its command held in between (003: the
+outer sampling time is "large enough for steady-state rotation"). Both laws see the same
+measurement ``y``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, NamedTuple
+
+import numpy as np
+
+from rotorlab.errors import DimensionError, ParameterError
+
+__all__ = ["CascadeState", "PositionAttitudeCascade"]
+
+
+class CascadeState(NamedTuple):
+    """State of :class:`PositionAttitudeCascade`.
+
+    ``outer``, ``inner``: the two laws' states; ``held``: the outer command (..., 4) in
+    force; ``count``: samples since the outer law last ran (0 means it runs now).
+    """
+
+    outer: Any
+    inner: Any
+    held: np.ndarray
+    count: int
+
+
+@dataclass(frozen=True, eq=False)
+class PositionAttitudeCascade:
+    """Outer position law -> (thrust, attitude references) -> inner attitude law -> torques.
+
+    Parameters
+    ----------
+    outer : Controller
+        ``nout = 4``: ``(thrust [N], phi_r, theta_r, psi_r [rad])``.
+    inner : Controller
+        ``nin`` equal to the outer's, ``nref = 3`` (the attitude references), ``nout = 3``
+        (body torques, N m).
+    outer_every : int
+        The outer law runs every ``outer_every`` samples of the cascade (>= 1). When both
+        laws have a period ``dt``, ``outer.dt`` must be ``outer_every * inner.dt``.
+    """
+
+    outer: Any
+    inner: Any
+    outer_every: int = 1
+
+    def __post_init__(self) -> None:
+        for name, law in (("outer", self.outer), ("inner", self.inner)):
+            for attr in ("init", "step", "nin", "nref", "nout"):
+                if not hasattr(law, attr):
+                    raise TypeError(f"{name} must follow the Controller protocol; no {attr!r}.")
+        if self.outer.nout != 4:
+            raise DimensionError(
+                f"outer must output (thrust, phi_r, theta_r, psi_r), got nout={self.outer.nout}."
+            )
+        if self.inner.nref != 3 or self.inner.nout != 3 or self.inner.nin != self.outer.nin:
+            raise DimensionError(
+                "inner must take the outer's measurement and (phi_r, theta_r, psi_r) and "
+                f"output 3 torques; got nin={self.inner.nin}, nref={self.inner.nref}, "
+                f"nout={self.inner.nout}."
+            )
+        k = self.outer_every
+        if isinstance(k, bool) or not isinstance(k, (int, np.integer)) or int(k) < 1:
+            raise ParameterError(f"outer_every must be an integer >= 1, got {k!r}.")
+        object.__setattr__(self, "outer_every", int(k))
+        do, di = getattr(self.outer, "dt", None), getattr(self.inner, "dt", None)
+        if do is not None and di is not None and not math.isclose(do, k * di, rel_tol=1e-9):
+            raise ParameterError(
+                f"outer.dt = {do} s must be outer_every * inner.dt = {k} * {di} s; make the "
+                f"outer period a whole multiple of the inner one."
+            )
+
+    @property
+    def dt(self) -> float | None:
+        """The cascade's period: the inner law's (None if it has none)."""
+        return getattr(self.inner, "dt", None)
+
+    @property
+    def nin(self) -> int:
+        """Size of the measurement (the outer law's)."""
+        return int(self.outer.nin)
+
+    @property
+    def nref(self) -> int:
+        """Size of the reference (the outer law's)."""
+        return int(self.outer.nref)
+
+    @property
+    def nout(self) -> int:
+        """4: thrust and three torques."""
+        return 4
+
+    def init(self) -> CascadeState:
+        """Both laws' initial states; the outer law runs at the first sample."""
+        return CascadeState(self.outer.init(), self.inner.init(), np.zeros(4), 0)
+
+    def step(
+        self, state: CascadeState, y: np.ndarray, r: np.ndarray
+    ) -> tuple[np.ndarray, CascadeState]:
+        """``(thrust, tau_x, tau_y, tau_z)`` for measurement ``y`` and reference ``r``."""
+        so, held = state.outer, state.held
+        if state.count == 0:
+            held, so = self.outer.step(so, y, r)
+        tau, si = self.inner.step(state.inner, y, held[..., 1:4])
+        u = np.concatenate([held[..., 0:1], tau], axis=-1)
+        return u, CascadeState(so, si, held, (state.count + 1) % self.outer_every)
+
+    def attitude_references(self, state: CascadeState) -> np.ndarray:
+        """The held outer command ``(thrust, phi_r, theta_r, psi_r)`` in ``state``."""
+        return state.held
