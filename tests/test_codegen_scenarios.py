@@ -21,7 +21,8 @@ from rotorlab.scenarios import flight_law, get_scenario, scenario_names
 
 pytestmark = pytest.mark.skipif(shutil.which("gcc") is None, reason="needs gcc")
 
-NO_C = {"pendulum-swingup"}  # refuses with its reason (tests/test_scenario_capabilities.py)
+# refuse with their reason (tests/test_scenario_capabilities.py, tests/test_scenario_robust.py)
+NO_C = {"pendulum-swingup", "robust-track", "robust-disturbance", "robust-seastates"}
 WITH_C = [n for n in scenario_names() if n not in NO_C]
 
 

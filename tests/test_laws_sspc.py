@@ -212,6 +212,16 @@ def test_batch_step_equals_single_steps():
         np.testing.assert_allclose(s1.integral[k], sk.integral, rtol=1e-12)
 
 
+def test_batch_measurement_with_one_reference_and_fresh_state():
+    """The simulator's batch: y (N, 12), r (10,), the state of init() (3,)."""
+    law = ESSPC(mass=M, dt=0.02)
+    y = np.random.default_rng(4).normal(scale=0.1, size=(3, 12))
+    r = np.r_[0.5, 0.5, 0.2, np.zeros(7)]
+    u, s = law.step(law.init(), y, r)
+    assert u.shape == (3, 4) and s.integral.shape == (3, 3)
+    np.testing.assert_allclose(u[1], law.step(law.init(), y[1], r)[0], rtol=1e-12)
+
+
 @pytest.mark.parametrize(
     ("kwargs", "error"),
     [

@@ -363,9 +363,12 @@ class ESSPC:
         """Thrust and attitude references for state ``y`` (..., 12), reference ``r`` (..., 10)."""
         y = np.asarray(y, dtype=float)
         r = np.asarray(r, dtype=float)
+        shape = np.broadcast_shapes(y.shape[:-1], r.shape[:-1], state.integral.shape[:-1])
+        y = np.broadcast_to(y, (*shape, 12))
+        r = np.broadcast_to(r, (*shape, 10))
         e = y[..., 0:3] - r[..., 0:3]
         ed = y[..., 3:6] - r[..., 3:6]
-        ig = state.integral
+        ig = np.broadcast_to(state.integral, e.shape)
         U1r, uxr, uyr = self.feedforward(r)
         # altitude subsystem: ũ_z = -K_z (e_z, ė_z, ∫e_z)
         xz = np.stack([e[..., 2], ed[..., 2], ig[..., 2]], axis=-1)

@@ -29,7 +29,7 @@ from numpy.typing import ArrayLike, NDArray
 from rotorlab.errors import DimensionError, DomainError, InvalidOptionError
 from rotorlab.metrics.errors import error_signal, signal_of
 
-__all__ = ["StepInfo", "step_info"]
+__all__ = ["StepInfo", "recovery_time", "step_info"]
 
 FloatArray = NDArray[np.float64]
 
@@ -172,3 +172,53 @@ def step_info(
     y_init = float(resp[0]) if initial is None else float(initial)
     y_final = float(resp[-1]) if target is None else float(target)
     return _one(t, resp, y_init, y_final, float(band))
+
+
+def recovery_time(
+    t: ArrayLike,
+    e: ArrayLike,
+    tol: float,
+    *,
+    t_start: float | None = None,
+    t_end: float | None = None,
+) -> float:
+    """Time from ``t_start`` after which ``|e| <= tol`` for good (until ``t_end``).
+
+    The settling time to an absolute band: use it for an error that should return to 0
+    (a disturbance rejected, an angle that leaves 0 and comes back), where
+    :func:`step_info`'s band relative to a step amplitude does not apply. The exit of
+    the band is linearly interpolated between samples. Returns 0 when the error is
+    inside the band from ``t_start`` on, NaN when it is still outside at the last sample
+    of the window.
+
+    Parameters
+    ----------
+    t : (K,) array_like
+        Sample times, s.
+    e : (K,) array_like
+        The error (signal minus its target).
+    tol : float
+        The band, in the error's unit (> 0).
+    t_start, t_end : float, optional
+        The window (default: the whole record); times are measured from ``t_start``.
+    """
+    tol = float(tol)
+    if not (np.isfinite(tol) and tol > 0.0):
+        raise InvalidOptionError(f"tol must be a positive band in the error's unit, got {tol}.")
+    tt, ee = error_signal(t, e, t_start=t_start)
+    if ee.ndim != 1:
+        raise DimensionError(f"recovery_time takes one error of shape (K,), got {ee.shape}.")
+    if t_end is not None:
+        keep = tt <= float(t_end)
+        tt, ee = tt[keep], ee[keep]
+    if tt.size == 0:
+        raise DomainError("no samples in the window [t_start, t_end].")
+    dev = np.abs(ee)
+    outside = np.flatnonzero(dev > tol)
+    if outside.size == 0:
+        return 0.0
+    i = int(outside[-1])
+    if i == dev.size - 1:
+        return float("nan")
+    d0, d1 = dev[i], dev[i + 1]
+    return float(tt[i] + (d0 - tol) / (d0 - d1) * (tt[i + 1] - tt[i]) - tt[0])

@@ -1,0 +1,669 @@
+"""Reference 003's robust quadrotor controller: ``robust-track``, ``robust-disturbance``,
+``robust-seastates`` (003 sect. 4.2-4.5).
+
+Wiring only; the parts are library ones:
+
+- plant: :class:`~rotorlab.models.Quadrotor6DOF` with 003's table 1
+  (``Quadrotor6DOF.preset("003")``); 003 has no actuator model, so only the model's box
+  of inputs (thrust 0..4 F_max, |tau_x|, |tau_y| <= l F_max, |tau_z| <= 2 kappa F_max with
+  thrust-to-weight 2, assumed) clips the commands, as the loop always does. Per-rotor
+  limits (:class:`~rotorlab.sim.RotorSaturation`) are left out on purpose: 003's law has
+  no anti-windup, and from 003's initial yaw error (0.5 rad, a yaw torque demand of
+  7.7 N m against 0.27 N m) the rotor-saturated loop diverges;
+- controller: :class:`~rotorlab.laws.ESSPC` (outer, 003 sect. 3.2) and
+  :class:`~rotorlab.laws.NonlinearHinfAttitude` (inner, sect. 3.3) in a
+  :class:`~rotorlab.laws.PositionAttitudeCascade`, with the settings of 003 sect. 4.2
+  (``data/robust.toml``);
+- estimator (``estimator="kalman"``, 003 sect. 3.4 / 4.3): the six measured states
+  ``(x, y, z, phi, theta, psi)`` with noise, filtered by a steady-state Kalman gain of the
+  hover linearization (:func:`rotorlab.design.kalman`) with the nonlinear model's
+  prediction (:class:`~rotorlab.laws.NonlinearPredictionKalman`); 003 prints no
+  covariances, 004's are used;
+- disturbances: 003's force steps (:func:`rotorlab.sim.steps_003`) and Dryden wind at 003's
+  sea states (:meth:`rotorlab.sim.DrydenWind.sea_state`) through quadratic drag
+  (:class:`~rotorlab.sim.WindForce`);
+- the comparison LQR of ``robust-seastates``: :func:`rotorlab.design.lqr` on the hover
+  linearization (zero-order hold at the law period), Bryson weights (``[lqr]``), with the
+  position feedforward of :func:`rotorlab.design.tracking_gains`.
+
+003's undefined parts and what is assumed (also in the TOML): no sample time (0.002 s
+inner, 0.02 s outer), no terminal weight P (the Riccati cost-to-go at hover), no γ (2; the
+gains do not depend on it), no actuator limits (thrust-to-weight 2), no yaw reference
+(0), no noise covariances (004's), no drag data (C_d A = 0.05 m²); its torques are the
+generalized ones (mapped to body torques exactly here).
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from functools import partial
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from rotorlab.design import kalman, lqr, tracking_gains
+from rotorlab.errors import CapabilityError
+from rotorlab.laws import (
+    ESSPC,
+    NonlinearHinfAttitude,
+    NonlinearPredictionKalman,
+    OutputFeedback,
+    PositionAttitudeCascade,
+    StateFeedback,
+    hinf_attitude_design,
+)
+from rotorlab.linear import discretize
+from rotorlab.metrics import ise, itae, recovery_time, saturation_fraction, step_info
+from rotorlab.modeling import linearize, operating_point
+from rotorlab.models import Quadrotor6DOF
+from rotorlab.scenarios.registry import (
+    CampaignPlan,
+    FlightLaw,
+    ScenarioOption,
+    check_options,
+    check_run,
+    check_seed,
+    register,
+)
+from rotorlab.sim import (
+    RK4,
+    ConstantReference,
+    DrydenWind,
+    FullStateOutput,
+    QuadraticDrag,
+    Saturation,
+    Sensor,
+    SimResult,
+    WindForce,
+    simulate,
+    steps_003,
+)
+
+__all__ = [
+    "CONTROLLERS",
+    "MEASURED",
+    "RobustScenario",
+    "cascade_law",
+    "kalman_estimator",
+    "load_config",
+    "lqr_law",
+    "robust_law",
+    "run_robust",
+    "seastate_study",
+]
+
+MEASURED = ("x", "y", "z", "phi", "theta", "psi")
+CONTROLLERS = ("esspc-hinf", "lqr")
+AXES = ("x", "y", "z")
+ANGLES = ("phi", "theta", "psi")
+
+
+def load_config() -> dict[str, Any]:
+    """``data/robust.toml``."""
+    text = resources.files("rotorlab.scenarios").joinpath("data", "robust.toml").read_text()
+    return tomllib.loads(text)
+
+
+def _model() -> Quadrotor6DOF:
+    return Quadrotor6DOF.preset("003")
+
+
+def _dt(cfg: Mapping[str, Any], dt_law: float | None) -> float:
+    return float(cfg["run"]["dt_law"]) if dt_law is None else float(dt_law)
+
+
+# ============================================================================ laws
+def cascade_law(
+    model: Quadrotor6DOF, cfg: Mapping[str, Any], dt_law: float
+) -> PositionAttitudeCascade:
+    """003's E-SSPC outer loop and nonlinear H∞ inner loop with the TOML's settings."""
+    e, h = cfg["esspc"], cfg["hinf"]
+    every = int(cfg["run"]["outer_every"])
+    p = model.params
+    lo, hi = model.input_bounds
+    outer = ESSPC(
+        mass=p.m,
+        dt=every * dt_law,
+        g=p.g,
+        N2z=int(e["N2z"]),
+        Nuz=int(e["Nuz"]),
+        N2xy=int(e["N2xy"]),
+        Nuxy=int(e["Nuxy"]),
+        Qz=e["Qz"],
+        Rz=float(e["Rz"]),
+        Qxy=e["Qxy"],
+        Rxy=e["Rxy"],
+        terminal=str(e["terminal"]),
+        thrust_min=float(lo[0]),
+        thrust_max=float(hi[0]),
+        max_tilt=float(e["max_tilt"]),
+    )
+    design = hinf_attitude_design(
+        float(h["omega1"]),
+        float(h["omega2"]),
+        float(h["omega3"]),
+        float(h["omega_u"]),
+        gamma=float(h["gamma"]),
+    )
+    inner = NonlinearHinfAttitude(model, design, dt_law)
+    return PositionAttitudeCascade(outer, inner, every)
+
+
+def _hover_plant(model: Quadrotor6DOF, dt_law: float) -> Any:
+    op = operating_point(model, model.hover_state(), model.hover_input(), label="hover")
+    return discretize(linearize(model, op), dt_law, "zoh")  # type: ignore[arg-type]
+
+
+def kalman_estimator(
+    model: Quadrotor6DOF, cfg: Mapping[str, Any], dt_law: float, x0: np.ndarray
+) -> NonlinearPredictionKalman:
+    """003 sect. 3.4's filter on the six measured states (gain of the hover linearization)."""
+    k = cfg["kalman"]
+    plant = _hover_plant(model, dt_law)
+    Rv = np.diag([float(k["sigma2_pos"])] * 3 + [float(k["sigma2_ang"])] * 3)
+    Qw = float(k["sigma2_state"]) * np.eye(12)
+    kd = kalman(plant, Qw, Rv)
+    return NonlinearPredictionKalman(model, kd.M, dt_law, measured=MEASURED, x0=x0)
+
+
+def robust_law(
+    model: Quadrotor6DOF,
+    cfg: Mapping[str, Any],
+    dt_law: float,
+    estimator: str,
+    x0: np.ndarray,
+) -> Any:
+    """The cascade fed the true state (``"none"``) or the Kalman estimate (``"kalman"``)."""
+    law = cascade_law(model, cfg, dt_law)
+    if estimator == "none":
+        return law
+    est = kalman_estimator(model, cfg, dt_law, x0)
+    lo, hi = model.input_bounds
+    return OutputFeedback(law, est, applied=Saturation(lo, hi))
+
+
+def lqr_law(model: Quadrotor6DOF, cfg: Mapping[str, Any], dt_law: float) -> StateFeedback:
+    """The comparison LQR: hover linearization, ZOH at ``dt_law``, Bryson weights."""
+    plant = _hover_plant(model, dt_law)
+    d = lqr(plant, np.diag(cfg["lqr"]["Q"]), np.diag(cfg["lqr"]["R"]))
+    tg = tracking_gains(plant, list(AXES))
+    return StateFeedback(
+        d.K, x_eq=model.hover_state(), u_eq=model.hover_input(), Nx=tg.Nx, Nu=tg.Nu
+    )
+
+
+def _reference(controller: str, cfg: Mapping[str, Any]) -> ConstantReference:
+    tr = cfg["track"]
+    xr = [float(v) for v in tr["xr"]]
+    if controller == "lqr":
+        return ConstantReference(xr)
+    return ConstantReference([*xr, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, float(tr["psi_r"])])
+
+
+def _x0(model: Quadrotor6DOF, cfg: Mapping[str, Any]) -> np.ndarray:
+    tr = cfg["track"]
+    x0 = model.hover_state(tr["x0"])
+    x0[6:9] = [float(v) for v in tr["eta0"]]
+    return x0
+
+
+# ============================================================================ runs
+@dataclass(frozen=True, eq=False)
+class RobustRun:
+    """One run: the law, its result, the metrics."""
+
+    kind: str
+    controller: str
+    estimator: str
+    law: Any
+    result: SimResult
+    metrics: dict[str, Any]
+    baseline: SimResult | None = None
+
+
+def _loop(
+    model: Quadrotor6DOF,
+    cfg: Mapping[str, Any],
+    dt_law: float,
+    estimator: str,
+    t_final: float,
+    controller: str = "esspc-hinf",
+) -> dict[str, Any]:
+    """simulate's keyword arguments but the model, the law and the rng."""
+    k = cfg["kalman"]
+    sensors = None
+    if estimator == "kalman":
+        var = [float(k["sigma2_pos"])] * 3 + [float(k["sigma2_ang"])] * 3
+        sensors = [Sensor(MEASURED, noise_variance=var)]
+    return {
+        "x0": _x0(model, cfg),
+        "t_final": t_final,
+        "dt_law": dt_law,
+        "integrator": RK4(dt=dt_law / int(cfg["run"]["substeps"])),
+        "u0": model.hover_input(),
+        "sensors": sensors,
+        "actuators": None,
+        "reference": _reference(controller, cfg),
+    }
+
+
+def _plant(model: Quadrotor6DOF, estimator: str) -> Any:
+    return FullStateOutput(model) if estimator == "none" else model
+
+
+def run_robust(
+    kind: str,
+    *,
+    estimator: str = "none",
+    dt_law: float | None = None,
+    seed: int = 0,
+    cfg: Mapping[str, Any] | None = None,
+    t_final: float | None = None,
+) -> RobustRun:
+    """``kind`` "track" (no disturbance) or "disturbance" (003's force steps)."""
+    c = load_config() if cfg is None else cfg
+    model = _model()
+    h = _dt(c, dt_law)
+    section = c["track"] if kind == "track" else c["disturbance"]
+    T = float(section["t_final"]) if t_final is None else float(t_final)
+    loop = _loop(model, c, h, estimator, T)
+    law = robust_law(model, c, h, estimator, loop["x0"])
+    plant = _plant(model, estimator)
+    result = simulate(plant, law, rng=np.random.default_rng(seed), **loop)
+    baseline = None
+    if kind == "disturbance":
+        # the same flight without the steps (same seed: the same noise) is the baseline;
+        # the disturbance's effect is the difference, free of the tracking transient
+        baseline = result
+        result = simulate(
+            plant,
+            law,
+            rng=np.random.default_rng(seed),
+            disturbances=[steps_003(float(c["disturbance"]["magnitude"]))],
+            **loop,
+        )
+    metrics = _metrics(kind, law, result, c, baseline)
+    return RobustRun(kind, "esspc-hinf", estimator, law, result, metrics, baseline)
+
+
+def _attitude_references(law: Any, result: SimResult) -> np.ndarray:
+    """The held (phi_r, theta_r, psi_r) at every sample, replayed (the law is pure)."""
+    y = np.asarray(result.y, dtype=float)
+    r = np.asarray(result.r, dtype=float)
+    s = law.init()
+    out = np.empty((y.shape[0], 3))
+    for k in range(y.shape[0]):
+        _, s = law.step(s, y[k], r[k])
+        cs = s.controller if hasattr(s, "controller") else s
+        out[k] = cs.held[1:4]
+    return out
+
+
+def _num(v: float) -> float | None:
+    return None if not math.isfinite(v) else float(v)
+
+
+def _metrics(
+    kind: str,
+    law: Any,
+    result: SimResult,
+    cfg: Mapping[str, Any],
+    baseline: SimResult | None = None,
+) -> dict[str, Any]:
+    """The report's numbers. track: per-axis settling (2 %, 5 %), rise time, overshoot,
+    angle transients, error bounds after ``bound_after``; disturbance: after each step, the
+    peak deviation and the recovery time into ``recovery_tol``, of the difference from
+    ``baseline`` (the undisturbed flight) when given, else of the error itself."""
+    tr = cfg["track"]
+    t = np.asarray(result.t, dtype=float)
+    x = np.asarray(result.x, dtype=float)
+    xr = np.asarray(tr["xr"], dtype=float)
+    x0 = np.asarray(tr["x0"], dtype=float)
+    eta_r = _attitude_references(law, result)
+    eta = x[:, 6:9]
+    att_err = eta - eta_r
+    att_err[:, 2] = np.remainder(att_err[:, 2] + np.pi, 2 * np.pi) - np.pi
+    out: dict[str, Any] = {"outcome": result.outcome.status}
+    if kind == "track":
+        band = float(tr["settle_band"])
+        for i, a in enumerate(AXES):
+            info = step_info(t, x[:, i], target=float(xr[i]), initial=float(x0[i]), band=band)
+            info5 = step_info(t, x[:, i], target=float(xr[i]), initial=float(x0[i]), band=0.05)
+            out[f"settling_time_{a}_s"] = _num(info.settling_time)
+            out[f"settling_time_5pct_{a}_s"] = _num(info5.settling_time)
+            out[f"rise_time_{a}_s"] = _num(info.rise_time)
+            out[f"overshoot_{a}_pct"] = 100.0 * info.overshoot
+            out[f"transient_003_{a}_s"] = float(tr["transient_003"][i])
+        ab = float(tr["angle_band"])
+        psi_r = float(tr["psi_r"])
+        for i, a in enumerate(ANGLES):
+            target = psi_r if a == "psi" else 0.0
+            out[f"transient_{a}_s"] = _num(recovery_time(t, eta[:, i] - target, ab))
+        out["angle_transient_003_s"] = float(tr["angle_transient_003"])
+        keep = t >= float(tr["bound_after"])
+        out["bound_after_s"] = float(tr["bound_after"])
+        out["max_position_error_m"] = float(np.max(np.abs(x[keep, 0:3] - xr)))
+        out["max_attitude_tracking_error_rad"] = float(np.max(np.abs(att_err[keep])))
+        out["position_error_bound_003_m"] = float(tr["error_bound_003"][0])
+        out["attitude_error_bound_003_rad"] = float(tr["error_bound_003"][1])
+        out["peak_attitude_tracking_error_rad"] = float(np.max(np.abs(att_err)))
+    else:
+        dc = cfg["disturbance"]
+        times = [float(v) for v in dc["times"]]
+        tol_p, tol_a = (float(v) for v in dc["recovery_tol"])
+        if baseline is not None:
+            xb = np.asarray(baseline.x, dtype=float)
+            dev_p, dev_a = x[:, 0:3] - xb[:, 0:3], eta - xb[:, 6:9]
+            out["measured_against"] = "the undisturbed flight (same seed)"
+        else:
+            dev_p, dev_a = x[:, 0:3] - xr, att_err
+            out["measured_against"] = "the references"
+        ends = [*times[1:], float(t[-1])]
+        for j, (t0, t1) in enumerate(zip(times, ends, strict=True)):
+            a = AXES[j]
+            w = (t >= t0) & (t <= t1)
+            out[f"peak_deviation_{a}_m"] = float(np.max(np.abs(dev_p[w, j])))
+            out[f"recovery_{a}_s"] = _num(
+                recovery_time(t, dev_p[:, j], tol_p, t_start=t0, t_end=t1)
+            )
+            out[f"peak_angle_deviation_after_A{a}_rad"] = float(np.max(np.abs(dev_a[w])))
+            rec = [recovery_time(t, dev_a[:, i], tol_a, t_start=t0, t_end=t1) for i in range(3)]
+            out[f"recovery_angles_after_A{a}_s"] = _num(max(rec))
+        out["recovery_tol_m_rad"] = [tol_p, tol_a]
+        out["recovery_position_003_s"] = float(dc["recovery_003"][0])
+        out["recovery_angles_003_s"] = float(dc["recovery_003"][1])
+    for k in [k for k, v in out.items() if v is None]:
+        out[f"{k}_reason"] = (
+            "still outside the band at the end of its window (the next step or t_final)"
+        )
+    for name in ("thrust", "tau_x", "tau_y", "tau_z"):
+        out[f"saturated_{name}_fraction"] = float(saturation_fraction(result, input=name))
+    return out
+
+
+# ============================================================================ sea states
+def _seastate_metrics(cfg: Mapping[str, Any], result: SimResult) -> dict[str, float]:
+    """ITAE and ISE of the position error (sums over x, y, z; the whole flight), the max
+    position error (m, Euclidean) and attitude deviation from (0, 0, psi_r) (rad) from
+    ``track.bound_after`` on (after the move, so they measure the wind, not the start)."""
+    tr = cfg["track"]
+    xr = np.asarray(tr["xr"], dtype=float)
+    t = np.asarray(result.t, dtype=float)
+    x = np.asarray(result.x, dtype=float)
+    e = x[:, 0:3] - xr
+    att = x[:, 6:9] - np.array([0.0, 0.0, float(tr["psi_r"])])
+    keep = t >= float(tr["bound_after"])
+    e_late, att_late = e[keep], att[keep]
+    return {
+        "itae": float(sum(itae(t, e[:, i]) for i in range(3))),
+        "ise": float(sum(ise(t, e[:, i]) for i in range(3))),
+        "max_position_error_m": float(np.max(np.linalg.norm(e_late, axis=1))),
+        "max_attitude_deviation_rad": float(np.max(np.abs(att_late))),
+    }
+
+
+def seastate_campaign_scenario(controller: str, dt_law: float | None = None) -> Any:
+    """The sea-state flight as a :class:`rotorlab.campaign.Scenario` (picklable)."""
+    from rotorlab.campaign import Scenario as CampaignScenario
+
+    c = load_config()
+    model = _model()
+    h = _dt(c, dt_law)
+    law = cascade_law(model, c, h) if controller == "esspc-hinf" else lqr_law(model, c, h)
+    loop = _loop(model, c, h, "none", float(c["seastates"]["t_final"]), controller)
+    return CampaignScenario(
+        model=FullStateOutput(model),
+        law=law,
+        t_final=loop["t_final"],
+        dt_law=h,
+        metrics=partial(_seastate_metrics, c),
+        integrator=loop["integrator"],
+        actuators=loop["actuators"],
+        reference=loop["reference"],
+    )
+
+
+@dataclass(frozen=True)
+class SeaStateDraw:
+    """Run k of a sea-state campaign: sea state ``names[k % len(names)]`` (or the fixed
+    one), the wind from the run's generator."""
+
+    names: tuple[str, ...]
+    x0: tuple[float, ...]
+    u0: tuple[float, ...]
+    cd_area: float
+    altitude: float
+
+    def __call__(self, rng: np.random.Generator, k: int) -> Any:
+        from rotorlab.campaign import RunSpec
+
+        i = k % len(self.names)
+        wind = DrydenWind.sea_state(self.names[i], altitude=self.altitude)
+        force = WindForce(wind, QuadraticDrag(self.cd_area))
+        return RunSpec(
+            x0=self.x0, u0=self.u0, disturbances=(force,), info={"sea_state_index": float(i)}
+        )
+
+
+def _draw(cfg: Mapping[str, Any], names: tuple[str, ...]) -> SeaStateDraw:
+    model = _model()
+    sc = cfg["seastates"]
+    return SeaStateDraw(
+        names,
+        tuple(_x0(model, cfg)),
+        tuple(model.hover_input()),
+        float(sc["cd_area"]),
+        float(sc["altitude"]),
+    )
+
+
+def seastate_study(
+    *,
+    seeds: int | None = None,
+    root_seed: int = 0,
+    dt_law: float | None = None,
+    cfg: Mapping[str, Any] | None = None,
+    progress: Callable[[str], None] | None = None,
+) -> dict[str, Any]:
+    """Both controllers at every sea state of 003 table 2 over ``seeds`` wind draws: the
+    mean of each metric with its Student-t confidence interval (the same runs for both
+    controllers: run k of a sea state draws the same wind for both)."""
+    from rotorlab.campaign import mean_interval, run_chunk
+
+    c = load_config() if cfg is None else cfg
+    sc = c["seastates"]
+    n = int(sc["seeds"]) if seeds is None else int(seeds)
+    conf = float(sc["confidence"])
+    table: dict[str, Any] = {}
+    for controller in CONTROLLERS:
+        for name in sc["names"]:
+            if progress is not None:
+                progress(f"robust-seastates: {controller}, {name}, {n} wind draws")
+            rows = run_chunk(
+                partial(seastate_campaign_scenario, controller, dt_law),
+                _draw(c, (name,)),
+                n,
+                root_seed,
+                list(range(n)),
+            )
+            entry: dict[str, Any] = {
+                "completed": sum(r.status == "completed" for r in rows),
+                "runs": n,
+            }
+            for metric in ("itae", "ise", "max_position_error_m", "max_attitude_deviation_rad"):
+                mi = mean_interval([r.metrics.get(metric) for r in rows], confidence=conf)
+                entry[metric] = {"mean": mi.mean, "ci_low": mi.low, "ci_high": mi.high}
+            table[f"{controller}/{name}"] = entry
+    return {"confidence": conf, "seeds": n, "table": table}
+
+
+# ============================================================================ registry
+_DESCRIPTIONS = {
+    "track": "003 sect. 4.4: E-SSPC + nonlinear H-inf from (0.3, 0.2, 0) to (0.5, 0.5, 0.2) m",
+    "disturbance": "003 sect. 4.4: the same with force steps A_x, A_y, A_z = 0.1 N at 2, 4, 6 s",
+    "seastates": "003 sect. 4.5: E-SSPC + H-inf vs LQR under Dryden wind at 003's sea states",
+}
+
+
+@dataclass(eq=False)
+class RobustScenario:
+    """``robust-track``, ``robust-disturbance``, ``robust-seastates`` for the registry."""
+
+    kind: str
+    name: str = ""
+    description: str = ""
+
+    def __post_init__(self) -> None:
+        self.name = f"robust-{self.kind}"
+        self.description = _DESCRIPTIONS[self.kind]
+
+    @property
+    def options(self) -> tuple[ScenarioOption, ...]:
+        dt = ScenarioOption("dt_law", None, "inner-loop period in s (default run.dt_law)")
+        if self.kind == "seastates":
+            return (dt,)
+        return (
+            ScenarioOption(
+                "estimator",
+                "none",
+                "none: the true state; kalman: 003's filter on the six measured states",
+                ("none", "kalman"),
+            ),
+            dt,
+        )
+
+    def campaign(self, **options: Any) -> CampaignPlan:
+        """track / disturbance: mass and inertias within ±10 % (the law keeps the nominal
+        ones); seastates: the E-SSPC + H∞ cascade, run k at sea state k mod 3, its own wind."""
+        from rotorlab.campaign import ParameterSpread
+
+        opts = check_options(self, options)
+        c = load_config()
+        if self.kind == "seastates":
+            names = tuple(c["seastates"]["names"])
+            return CampaignPlan(
+                scenario_fn=partial(seastate_campaign_scenario, "esspc-hinf", opts["dt_law"]),
+                distribution=_draw(c, names),
+                campaign_id=f"{self.name}-esspc-hinf",
+                varies=f"sea state {', '.join(names)} (run k mod 3), Dryden wind per run",
+            )
+        model = _model()
+        spread = ParameterSpread.of_model(model, ["m", "Ixx", "Iyy", "Izz"], 10.0, x0=_x0(model, c))
+        return CampaignPlan(
+            scenario_fn=partial(
+                _track_campaign_scenario, self.kind, opts["estimator"], opts["dt_law"]
+            ),
+            distribution=spread,
+            campaign_id=f"{self.name}-{opts['estimator']}-10",
+            varies="m, Ixx, Iyy, Izz within ±10 % (the controller keeps 003's values)",
+        )
+
+    def flight_law(self, *, seed: int = 0, **options: Any) -> FlightLaw:
+        """Refused for now: no C emitter for the E-SSPC and the H∞ attitude law."""
+        check_options(self, options)
+        check_seed(seed)
+        raise CapabilityError(
+            f"{self.name}: rotorlab has no C emitter yet for the E-SSPC (its gain is "
+            "re-solved every sample from a small linear system) and the nonlinear H-infinity "
+            "attitude law (M(eta), C(eta, eta_dot) every sample); the Python laws run in the "
+            "NumPy loop."
+        )
+
+    def run(
+        self,
+        *,
+        seed: int = 0,
+        out: Path | None = None,
+        plots: bool = True,
+        progress: Callable[[str], None] | None = None,
+        **options: Any,
+    ) -> dict[str, Any]:
+        """Run the experiment; files only under ``out``: report.json, report.txt and
+        (track, disturbance) the trajectory CSV."""
+        from rotorlab.report import format_report, jsonable, write_json
+
+        opts = check_options(self, options)
+        seed, outp, plots, progress = check_run(seed=seed, out=out, plots=plots, progress=progress)
+        c = load_config()
+        report: dict[str, Any] = {"scenario": self.name, "seed": seed}
+        run = None
+        if self.kind == "seastates":
+            report.update(seastate_study(root_seed=seed, dt_law=opts["dt_law"], progress=progress))
+        else:
+            if progress is not None:
+                progress(f"{self.name}: simulating")
+            run = run_robust(
+                self.kind, estimator=opts["estimator"], dt_law=opts["dt_law"], seed=seed
+            )
+            report.update(
+                {
+                    "estimator": run.estimator,
+                    "dt_law": _dt(c, opts["dt_law"]),
+                    "backend": run.result.backend,
+                    "backend_note": run.result.backend_note,
+                    **run.metrics,
+                }
+            )
+        report = jsonable(report)
+        if outp is not None:
+            outp.mkdir(parents=True, exist_ok=True)
+            files: dict[str, str] = {}
+            if run is not None:
+                csv = outp / f"{self.kind}_trajectory.csv"
+                run.result.to_csv(csv)
+                files["trajectory"] = str(csv)
+            files["report_json"] = str(outp / "report.json")
+            files["report_text"] = str(outp / "report.txt")
+            report["files"] = files
+            write_json(report, outp / "report.json")
+            (outp / "report.txt").write_text(format_report(report), encoding="utf-8")
+        return report
+
+
+def _track_campaign_scenario(kind: str, estimator: str, dt_law: float | None) -> Any:
+    """robust-track / -disturbance as a :class:`rotorlab.campaign.Scenario` (picklable)."""
+    from rotorlab.campaign import Scenario as CampaignScenario
+
+    c = load_config()
+    model = _model()
+    h = _dt(c, dt_law)
+    section = c["track"] if kind == "track" else c["disturbance"]
+    loop = _loop(model, c, h, estimator, float(section["t_final"]))
+    law = robust_law(model, c, h, estimator, loop["x0"])
+    metrics = partial(_campaign_metrics, kind, law, c)
+    return CampaignScenario(
+        model=_plant(model, estimator),
+        law=law,
+        t_final=loop["t_final"],
+        dt_law=h,
+        metrics=metrics,
+        integrator=loop["integrator"],
+        sensors=loop["sensors"],
+        actuators=loop["actuators"],
+        reference=loop["reference"],
+    )
+
+
+def _campaign_metrics(
+    kind: str, law: Any, cfg: Mapping[str, Any], result: SimResult
+) -> dict[str, float]:
+    """The numeric metrics of one run (NaN-free: a missing time is the run's length)."""
+    m = _metrics(kind, law, result, cfg)
+    T = float(np.asarray(result.t)[-1])
+    out = {}
+    for k, v in m.items():
+        if not isinstance(v, (int, float, type(None))) or isinstance(v, bool) or "003" in k:
+            continue
+        if k.endswith("_reason") or k == "bound_after_s":
+            continue
+        out[k] = T if v is None else float(v)
+    return out
+
+
+for _kind in ("track", "disturbance", "seastates"):
+    register(RobustScenario(_kind))

@@ -1,0 +1,136 @@
+"""robust-track, robust-disturbance, robust-seastates: reference 003's experiments (sect. 4).
+
+003's printed numbers are in the reports beside ours; where ours differ the test says by
+how much and why (the explanations are also in the scenario's docstring and the issue's
+report). The numbers pinned here are rotorlab's, with 003's weights on 003's table 1
+plant; 003's own plant and units are partly undefined (sample times, P, gamma, limits).
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+
+import numpy as np
+import pytest
+
+from rotorlab.errors import CapabilityError, InvalidOptionError
+from rotorlab.scenarios import flight_law, get_scenario, scenario_names
+from rotorlab.scenarios.robust import load_config, run_robust, seastate_study
+
+
+@pytest.fixture(scope="module")
+def track(tmp_path_factory):
+    out = tmp_path_factory.mktemp("robust-track")
+    return get_scenario("robust-track").run(seed=0, out=out, plots=False), out
+
+
+@pytest.fixture(scope="module")
+def disturbance():
+    return run_robust("disturbance").metrics
+
+
+def test_registered_with_their_options():
+    assert {"robust-track", "robust-disturbance", "robust-seastates"} <= set(scenario_names())
+    opts = {o.name: o for o in get_scenario("robust-track").options}
+    assert opts["estimator"].choices == ("none", "kalman") and opts["dt_law"].default is None
+    with pytest.raises(InvalidOptionError):
+        get_scenario("robust-track").run(estimator="ekf")
+
+
+@pytest.mark.parametrize("name", ["robust-track", "robust-disturbance", "robust-seastates"])
+def test_flight_law_says_why_there_is_no_c(name):
+    with pytest.raises(CapabilityError, match="no C emitter yet"):
+        flight_law(get_scenario(name))
+
+
+def test_track_report_and_files(track):
+    rep, out = track
+    assert rep["outcome"] == "completed"
+    # the cascade has no compiled kernel: the NumPy loop runs it, and the report says so
+    assert rep["backend"] == "numpy" and "no compiled kernel" in rep["backend_note"]
+    assert json.loads((out / "report.json").read_text())["scenario"] == "robust-track"
+    assert (out / "track_trajectory.csv").exists()
+    # 003's numbers are reported beside ours
+    assert [rep[f"transient_003_{a}_s"] for a in "xyz"] == [0.3, 0.2, 0.3]
+    assert rep["position_error_bound_003_m"] == 0.005
+
+
+def test_track_transients_are_slower_than_003s(track):
+    """003 sect. 4.4 prints transient times 0.3 / 0.2 / 0.3 s (x, y, z) and no overshoot.
+    With 003's own weights (Q_xy = diag(25, 25, 30, ...), R_xy = 30; Q_z = diag(1, 0.8,
+    10), R_z = 0.05) on 003's table 1 plant, even the infinite-horizon limit of the E-SSPC
+    (the Riccati terminal weight) has closed-loop error poles near -0.9 rad/s (x, y) and
+    -1.2 rad/s (z) (test_laws_sspc), so the 2 % settling takes seconds, not 0.3 s; the heavy
+    integral weights (30, 10) give 20-40 % overshoot. 003's numbers cannot come from these
+    weights on this plant; rotorlab does not retune toward them."""
+    rep, _ = track
+    # measured with the defaults of data/robust.toml (dt 0.002 s, outer 0.02 s, P = DARE);
+    # 2 % of the run's tolerance: the NumPy loop is deterministic, this guards the wiring
+    assert rep["settling_time_x_s"] == pytest.approx(5.11, rel=0.02)
+    assert rep["settling_time_y_s"] == pytest.approx(5.10, rel=0.02)
+    assert rep["settling_time_z_s"] == pytest.approx(3.23, rel=0.02)
+    assert rep["overshoot_z_pct"] == pytest.approx(38.9, rel=0.02)
+    for a in "xyz":
+        assert rep[f"settling_time_{a}_s"] > 10 * rep[f"transient_003_{a}_s"]
+    # the yaw settles from 0.5 rad in 0.54 s (003: < 0.2 s): its torque is clipped at the
+    # assumed 0.27 N m (thrust-to-weight 2) for ~0.48 s (saturated fraction x 8 s)
+    assert rep["transient_psi_s"] == pytest.approx(0.54, rel=0.02)
+    assert rep["saturated_tau_z_fraction"] * 8.0 == pytest.approx(0.48, rel=0.05)
+
+
+def test_track_attitude_error_meets_003_but_position_error_does_not(track):
+    """003: errors within ±0.005 m and ±0.05 rad. The inner H∞ loop tracks its references
+    far inside 0.05 rad after 2 s; the position is still settling (slow outer loop)."""
+    rep, _ = track
+    assert rep["max_attitude_tracking_error_rad"] < 0.01 * rep["attitude_error_bound_003_rad"]
+    assert rep["max_position_error_m"] > 10 * rep["position_error_bound_003_m"]
+
+
+def test_disturbance_deviations(disturbance):
+    """003's steps of 0.1 N. Measured against the undisturbed flight (same seed): a few mm
+    (the integral states reject them, slowly: 003 claims recovery within 0.2 s to 0.001 m;
+    here x and y are still above 1 mm 2 s later, z recovers in 2.4 s)."""
+    m = disturbance
+    assert m["measured_against"].startswith("the undisturbed flight")
+    assert m["peak_deviation_x_m"] == pytest.approx(2.67e-3, rel=0.03)
+    assert m["peak_deviation_y_m"] == pytest.approx(2.69e-3, rel=0.03)
+    assert m["peak_deviation_z_m"] == pytest.approx(5.08e-3, rel=0.03)
+    assert m["recovery_x_s"] is None and "outside the band" in m["recovery_x_s_reason"]
+    assert m["recovery_z_s"] == pytest.approx(2.39, rel=0.03)
+    # the angles change by less than 003's 0.01 rad band (a 0.1 N force needs 0.006 rad)
+    for a in "xyz":
+        assert m[f"peak_angle_deviation_after_A{a}_rad"] < 0.01
+        assert m[f"recovery_angles_after_A{a}_s"] == 0.0
+
+
+def test_kalman_estimate_flies_like_the_true_state():
+    """003 sect. 4.3: the six measured states filtered; 3 s of the track with noise."""
+    est = run_robust("track", estimator="kalman", t_final=3.0)
+    true = run_robust("track", estimator="none", t_final=3.0)
+    assert est.result.outcome.status == "completed"
+    assert "OutputFeedback" in est.result.backend_note
+    dx = np.asarray(est.result.x)[:, 0:3] - np.asarray(true.result.x)[:, 0:3]
+    # noise of 5 mm (std) filtered: the flights differ by less than 5 mm
+    assert np.max(np.abs(dx)) < 5e-3
+
+
+def test_seastates_cascade_beats_lqr_and_rough_is_worse_than_calm():
+    cfg = copy.deepcopy(load_config())
+    cfg["seastates"]["t_final"] = 2.0
+    cfg["track"]["bound_after"] = 1.0
+    cfg["seastates"]["names"] = ["calm", "rough"]
+    rep = seastate_study(seeds=2, cfg=cfg)
+    table = rep["table"]
+    assert set(table) == {f"{c}/{s}" for c in ("esspc-hinf", "lqr") for s in ("calm", "rough")}
+    for key, entry in table.items():
+        assert entry["completed"] == 2, key
+        m = entry["itae"]
+        assert m["ci_low"] <= m["mean"] <= m["ci_high"]
+    for s in ("calm", "rough"):
+        # the LQR has no integral action: the 6.7 m/s mean wind leaves it off the reference
+        assert table[f"esspc-hinf/{s}"]["itae"]["mean"] < table[f"lqr/{s}"]["itae"]["mean"]
+    for c in ("esspc-hinf", "lqr"):
+        calm, rough = table[f"{c}/calm"], table[f"{c}/rough"]
+        key = "max_attitude_deviation_rad"
+        assert rough[key]["mean"] > calm[key]["mean"]
