@@ -15,14 +15,15 @@ import numpy as np
 import pytest
 
 from rotorlab.errors import CapabilityError, InvalidOptionError
+from rotorlab.report.robust_figures import controls_figure
 from rotorlab.scenarios import flight_law, get_scenario, scenario_names
-from rotorlab.scenarios.robust import load_config, run_robust, seastate_study
+from rotorlab.scenarios.robust import load_config, rough_flight, run_robust, seastate_study
 
 
 @pytest.fixture(scope="module")
 def track(tmp_path_factory):
     out = tmp_path_factory.mktemp("robust-track")
-    return get_scenario("robust-track").run(seed=0, out=out, plots=False), out
+    return get_scenario("robust-track").run(seed=0, out=out, plots=True), out
 
 
 @pytest.fixture(scope="module")
@@ -51,6 +52,7 @@ def test_track_report_and_files(track):
     assert rep["backend"] == "numpy" and "no compiled kernel" in rep["backend_note"]
     assert json.loads((out / "report.json").read_text())["scenario"] == "robust-track"
     assert (out / "track_trajectory.csv").exists()
+    assert (out / "track.png").stat().st_size > 1000 and rep["files"]["figures"].endswith(".png")
     # 003's numbers are reported beside ours
     assert [rep[f"transient_003_{a}_s"] for a in "xyz"] == [0.3, 0.2, 0.3]
     assert rep["position_error_bound_003_m"] == 0.005
@@ -134,3 +136,15 @@ def test_seastates_cascade_beats_lqr_and_rough_is_worse_than_calm():
         calm, rough = table[f"{c}/calm"], table[f"{c}/rough"]
         key = "max_attitude_deviation_rad"
         assert rough[key]["mean"] > calm[key]["mean"]
+
+
+def test_rough_flight_of_the_lqr_and_its_controls_figure(tmp_path):
+    """003 fig. 14's input: run 0 of the rough sea state (the wind force acts)."""
+    res = rough_flight("lqr", 0, None, load_config())
+    assert res.outcome.status == "completed"
+    d = np.asarray(res.d)
+    ax = list(res.disturbances).index("A_x")
+    # the 6.7 m/s mean wind through C_d A = 0.05 m^2: about 1.4 N along +x on average
+    assert 0.8 < float(np.mean(d[:, ax])) < 2.0
+    written = controls_figure(tmp_path / "c.png", {"lqr": res})
+    assert written == [str(tmp_path / "c.png")]

@@ -583,8 +583,10 @@ class RobustScenario:
         progress: Callable[[str], None] | None = None,
         **options: Any,
     ) -> dict[str, Any]:
-        """Run the experiment; files only under ``out``: report.json, report.txt and
-        (track, disturbance) the trajectory CSV."""
+        """Run the experiment; files only under ``out``: report.json, report.txt,
+        (track, disturbance) the trajectory CSV and, with ``plots``, the figures: the
+        flight (003 fig. 9-12), or (seastates) the control signals of both controllers in
+        run 0 of the rough sea state (003 fig. 14)."""
         from rotorlab.report import format_report, jsonable, write_json
 
         opts = check_options(self, options)
@@ -617,12 +619,61 @@ class RobustScenario:
                 csv = outp / f"{self.kind}_trajectory.csv"
                 run.result.to_csv(csv)
                 files["trajectory"] = str(csv)
+            if plots:
+                files["figures"] = ", ".join(self._figures(run, outp, seed, opts, c))
             files["report_json"] = str(outp / "report.json")
             files["report_text"] = str(outp / "report.txt")
             report["files"] = files
             write_json(report, outp / "report.json")
             (outp / "report.txt").write_text(format_report(report), encoding="utf-8")
         return report
+
+    def _figures(
+        self,
+        run: RobustRun | None,
+        outp: Path,
+        seed: int,
+        opts: Mapping[str, Any],
+        cfg: Mapping[str, Any],
+    ) -> list[str]:
+        from rotorlab.report.robust_figures import controls_figure, flight_figure
+
+        if run is not None:
+            events = tuple(cfg["disturbance"]["times"]) if self.kind == "disturbance" else ()
+            return flight_figure(
+                outp / f"{self.kind}.png",
+                run.result,
+                position_reference=cfg["track"]["xr"],
+                attitude_reference=_attitude_references(run.law, run.result),
+                title=f"{self.name}: E-SSPC + nonlinear H-inf (003 fig. 9-12)",
+                events=events,
+            )
+        runs = {c: rough_flight(c, seed, opts["dt_law"], cfg) for c in CONTROLLERS}
+        return controls_figure(
+            outp / "seastates_controls.png",
+            runs,
+            title="rough sea state, wind draw 0: control signals (003 fig. 14)",
+        )
+
+
+def rough_flight(
+    controller: str, root_seed: int, dt_law: float | None, cfg: Mapping[str, Any]
+) -> SimResult:
+    """Run 0 of the rough sea state for ``controller`` (the wind of the study's run 0)."""
+    from rotorlab.campaign import simulate_run
+
+    sc = seastate_campaign_scenario(controller, dt_law)
+    return simulate_run(
+        sc.model,
+        sc.law,
+        k=0,
+        sample=_draw(cfg, ("rough",)),
+        root_seed=root_seed,
+        t_final=sc.t_final,
+        dt_law=sc.dt_law,
+        integrator=sc.integrator,
+        reference=sc.reference,
+    )
 
 
 def _track_campaign_scenario(kind: str, estimator: str, dt_law: float | None) -> Any:
