@@ -39,10 +39,13 @@ def test_registered_with_their_options():
         get_scenario("robust-track").run(estimator="ekf")
 
 
-@pytest.mark.parametrize("name", ["robust-track", "robust-disturbance", "robust-seastates"])
-def test_flight_law_says_why_there_is_no_c(name):
-    with pytest.raises(CapabilityError, match="no C emitter yet"):
-        flight_law(get_scenario(name))
+def test_flight_laws():
+    """track / disturbance generate the cascade (tests/test_codegen_scenarios.py flies it
+    in the loop); seastates compares two controllers and says so."""
+    with pytest.raises(CapabilityError, match="compares two controllers"):
+        flight_law(get_scenario("robust-seastates"))
+    with pytest.raises(InvalidOptionError):
+        flight_law(get_scenario("robust-track"), estimator="ekf")
 
 
 def test_track_report_and_files(track):

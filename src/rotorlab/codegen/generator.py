@@ -323,7 +323,8 @@ def generate_c(
         only, see :mod:`rotorlab.codegen.emitters.mpc`), Observer, SteadyStateKalman,
         KalmanFilter, EncoderDifferentiator, NonlinearPredictionKalman,
         ExtendedKalmanFilter and UnscentedKalmanFilter (models with a C emitter),
-        OutputFeedback of those, MedianFilter, TiltCorrection) or
+        PositionAttitudeCascade of ESSPC and NonlinearHinfAttitude (003), OutputFeedback
+        of those, MedianFilter, TiltCorrection) or
         QuaternionHelpers. The Python object is the reference.
     name : str
         Prefix of the files, types and functions (sanitized; any text is safe).

@@ -70,6 +70,7 @@ __all__ = [
     "ESSPC_REFERENCES",
     "ESSPCState",
     "Prediction",
+    "ScaledGain",
     "axis_error_model",
     "prediction_matrices",
     "predictive_gain",
@@ -246,8 +247,8 @@ class ESSPC:
     thrust_min: float = 0.0
     thrust_max: float = math.inf
     max_tilt: float = 0.5
-    _z: _ScaledParts = field(init=False, repr=False)
-    _xy: _ScaledParts = field(init=False, repr=False)
+    _z: ScaledGain = field(init=False, repr=False)
+    _xy: ScaledGain = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
@@ -342,6 +343,11 @@ class ESSPC:
         return ESSPCState(np.zeros(3))
 
     # ------------------------------------------------------------------ gains
+    def gain_arrays(self) -> tuple[ScaledGain, ScaledGain]:
+        """The altitude and horizontal :class:`ScaledGain` arrays (for code generators);
+        ``b = dt cosθ cosφ / m`` and ``b = dt U1 / m``."""
+        return self._z, self._xy
+
     def gain_z(self, tilt_factor: ArrayLike) -> np.ndarray:
         """Altitude gain (..., 1, 3) at ``cosθ cosφ = tilt_factor``: ``ũ_z = -K_z x_z``."""
         return _gain(self._z, self.dt * np.asarray(tilt_factor, dtype=float) / self.mass)
@@ -463,8 +469,9 @@ def _stacked(
     return Qbar, np.kron(np.eye(Nu), r)
 
 
-class _ScaledParts(NamedTuple):
-    """``Γ₀ᵀ Q̄ Γ₀``, ``Γ₀ᵀ Q̄ Φ``, ``R̄`` and the input size m, for ``B = b B₀``."""
+class ScaledGain(NamedTuple):
+    """``Γ₀ᵀ Q̄ Γ₀``, ``Γ₀ᵀ Q̄ Φ``, ``R̄`` and the input size m, for ``B = b B₀``: the gain at
+    ``b`` is the first m rows of ``(b² GQG + Rbar)⁻¹ b GQP`` (read-only arrays)."""
 
     GQG: np.ndarray
     GQP: np.ndarray
@@ -480,15 +487,15 @@ def _scaled_parts(
     P: np.ndarray,
     N2: int,
     Nu: int,
-) -> _ScaledParts:
+) -> ScaledGain:
     """The parts of the gain at any ``b``: ``Γ(b) = b Γ₀``, so the gain is a small solve."""
     pred = prediction_matrices(A, B0, N2, Nu)
     Qbar, Rbar = _stacked(Q, R, P, N2, Nu)
     G = pred.Gamma
-    return _ScaledParts(ro(G.T @ Qbar @ G), ro(G.T @ Qbar @ pred.Phi), ro(Rbar), B0.shape[1])
+    return ScaledGain(ro(G.T @ Qbar @ G), ro(G.T @ Qbar @ pred.Phi), ro(Rbar), B0.shape[1])
 
 
-def _gain(parts: _ScaledParts, b: np.ndarray) -> np.ndarray:
+def _gain(parts: ScaledGain, b: np.ndarray) -> np.ndarray:
     """First-move gain ``[(b² Γ₀ᵀQ̄Γ₀ + R̄)⁻¹ b Γ₀ᵀQ̄Φ]_{:m}`` for every ``b`` of a batch."""
     b = np.asarray(b, dtype=float)
     H = (b * b)[..., None, None] * parts.GQG + parts.Rbar

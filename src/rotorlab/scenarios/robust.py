@@ -264,17 +264,24 @@ def run_robust(
     seed: int = 0,
     cfg: Mapping[str, Any] | None = None,
     t_final: float | None = None,
+    law: Any = None,
 ) -> RobustRun:
-    """``kind`` "track" (no disturbance) or "disturbance" (003's force steps)."""
+    """``kind`` "track" (no disturbance) or "disturbance" (003's force steps).
+
+    ``law`` flies instead of the Python law (e.g. the generated C through
+    :class:`rotorlab.codegen.CompiledLaw`); the metrics replay the Python law for the
+    attitude references it held.
+    """
     c = load_config() if cfg is None else cfg
     model = _model()
     h = _dt(c, dt_law)
     section = c["track"] if kind == "track" else c["disturbance"]
     T = float(section["t_final"]) if t_final is None else float(t_final)
     loop = _loop(model, c, h, estimator, T)
-    law = robust_law(model, c, h, estimator, loop["x0"])
+    python_law = robust_law(model, c, h, estimator, loop["x0"])
+    flown = python_law if law is None else law
     plant = _plant(model, estimator)
-    result = simulate(plant, law, rng=np.random.default_rng(seed), **loop)
+    result = simulate(plant, flown, rng=np.random.default_rng(seed), **loop)
     baseline = None
     if kind == "disturbance":
         # the same flight without the steps (same seed: the same noise) is the baseline;
@@ -282,13 +289,13 @@ def run_robust(
         baseline = result
         result = simulate(
             plant,
-            law,
+            flown,
             rng=np.random.default_rng(seed),
             disturbances=[steps_003(float(c["disturbance"]["magnitude"]))],
             **loop,
         )
-    metrics = _metrics(kind, law, result, c, baseline)
-    return RobustRun(kind, "esspc-hinf", estimator, law, result, metrics, baseline)
+    metrics = _metrics(kind, python_law, result, c, baseline)
+    return RobustRun(kind, "esspc-hinf", estimator, python_law, result, metrics, baseline)
 
 
 def _attitude_references(law: Any, result: SimResult) -> np.ndarray:
@@ -347,8 +354,11 @@ def _metrics(
         out["angle_transient_003_s"] = float(tr["angle_transient_003"])
         keep = t >= float(tr["bound_after"])
         out["bound_after_s"] = float(tr["bound_after"])
-        out["max_position_error_m"] = float(np.max(np.abs(x[keep, 0:3] - xr)))
-        out["max_attitude_tracking_error_rad"] = float(np.max(np.abs(att_err[keep])))
+        late = bool(np.any(keep))  # a run shorter than bound_after has no bound
+        out["max_position_error_m"] = float(np.max(np.abs(x[keep, 0:3] - xr))) if late else None
+        out["max_attitude_tracking_error_rad"] = (
+            float(np.max(np.abs(att_err[keep]))) if late else None
+        )
         out["position_error_bound_003_m"] = float(tr["error_bound_003"][0])
         out["attitude_error_bound_003_rad"] = float(tr["error_bound_003"][1])
         out["peak_attitude_tracking_error_rad"] = float(np.max(np.abs(att_err)))
@@ -379,7 +389,9 @@ def _metrics(
         out["recovery_angles_003_s"] = float(dc["recovery_003"][1])
     for k in [k for k, v in out.items() if v is None]:
         out[f"{k}_reason"] = (
-            "still outside the band at the end of its window (the next step or t_final)"
+            "the run ends before bound_after"
+            if k.startswith("max_")
+            else "still outside the band at the end of its window (the next step or t_final)"
         )
     for name in ("thrust", "tau_x", "tau_y", "tau_z"):
         out[f"saturated_{name}_fraction"] = float(saturation_fraction(result, input=name))
@@ -564,14 +576,23 @@ class RobustScenario:
         )
 
     def flight_law(self, *, seed: int = 0, **options: Any) -> FlightLaw:
-        """Refused for now: no C emitter for the E-SSPC and the H∞ attitude law."""
-        check_options(self, options)
-        check_seed(seed)
-        raise CapabilityError(
-            f"{self.name}: rotorlab has no C emitter yet for the E-SSPC (its gain is "
-            "re-solved every sample from a small linear system) and the nonlinear H-infinity "
-            "attitude law (M(eta), C(eta, eta_dot) every sample); the Python laws run in the "
-            "NumPy loop."
+        """track / disturbance: the cascade (with the Kalman filter for
+        ``estimator="kalman"``) and its recorded run; seastates refuses (two controllers)."""
+        opts = check_options(self, options)
+        seed = check_seed(seed)
+        if self.kind == "seastates":
+            raise CapabilityError(
+                "robust-seastates compares two controllers over many wind draws; generate "
+                "the E-SSPC + H-infinity cascade with `rotorlab codegen robust-track`."
+            )
+        run = run_robust(self.kind, estimator=opts["estimator"], dt_law=opts["dt_law"], seed=seed)
+        return FlightLaw(
+            law=run.law,
+            name=self.name.replace("-", "_"),
+            y=np.asarray(run.result.y),
+            r=np.asarray(run.result.r),
+            report=dict(run.metrics),
+            fly=partial(_fly, self.kind, opts["estimator"], opts["dt_law"], seed),
         )
 
     def run(
@@ -674,6 +695,11 @@ def rough_flight(
         integrator=sc.integrator,
         reference=sc.reference,
     )
+
+
+def _fly(kind: str, estimator: str, dt_law: float | None, seed: int, law: Any) -> dict[str, Any]:
+    """The scenario's run flown with ``law`` (e.g. the compiled C): its metrics."""
+    return dict(run_robust(kind, estimator=estimator, dt_law=dt_law, seed=seed, law=law).metrics)
 
 
 def _track_campaign_scenario(kind: str, estimator: str, dt_law: float | None) -> Any:

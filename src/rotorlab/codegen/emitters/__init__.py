@@ -16,6 +16,7 @@ module                 registers
 ``output_feedback``    OutputFeedback (any registered controller, estimator, applied map)
 ``actuators``          Saturation, RotorSaturation (OutputFeedback.applied)
 ``attitude``           QuaternionKalman, QuaternionAttitudeFeedback (000's quaternion loop)
+``robust``             PositionAttitudeCascade of ESSPC and NonlinearHinfAttitude (003)
 =====================  ===============================================================
 """
 
@@ -30,6 +31,7 @@ from rotorlab.codegen.emitters import (
     nonlinear_kalman,
     output_feedback,
     pid,
+    robust,
     state_feedback,
     tracking,
     ukf,
@@ -46,6 +48,7 @@ __all__ = [
     "nonlinear_kalman",
     "output_feedback",
     "pid",
+    "robust",
     "state_feedback",
     "tracking",
     "ukf",
