@@ -73,3 +73,12 @@ def test_only_the_003_cascade_has_an_emitter(tmp_path):
     bad = PositionAttitudeCascade(LAW.outer, _OtherInner(), 10)
     with pytest.raises(InvalidOptionError, match="ESSPC and a NonlinearHinfAttitude"):
         generate_c(bad, "bad", out_dir=tmp_path, steps=10)
+
+
+def test_constrained_variant_is_refused(tmp_path):
+    import dataclasses
+
+    outer = dataclasses.replace(LAW.outer, constrained=True)
+    law = PositionAttitudeCascade(outer, LAW.inner, 10)
+    with pytest.raises(InvalidOptionError, match="no C emitter"):
+        generate_c(law, "qp", out_dir=tmp_path, steps=10)

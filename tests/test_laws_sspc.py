@@ -241,3 +241,87 @@ def test_bad_settings_raise_with_the_fix(kwargs, error):
     args = {"mass": M, "dt": 0.02, **kwargs}
     with pytest.raises(error):
         ESSPC(**args)
+
+
+def _cvxpy_first_move(A, B, Q, R, P, N2, Nu, x0, lo, hi):
+    U = cp.Variable((Nu, B.shape[1]))
+    x, cost = x0, 0
+    for j in range(N2):
+        x = A @ x + B @ U[min(j, Nu - 1)]
+        cost += cp.quad_form(x, P if j == N2 - 1 else Q)
+    cost += sum(cp.quad_form(U[i], R) for i in range(Nu))
+    cons = [U >= np.broadcast_to(lo, U.shape), U <= np.broadcast_to(hi, U.shape)]
+    cp.Problem(cp.Minimize(cost), cons).solve(solver=cp.CLARABEL)
+    return U.value[0]
+
+
+@pytest.mark.parametrize(
+    "target",
+    [(0.5, 0.5, 0.2), (3.0, -2.0, 2.0), (-1.0, 0.3, -4.0), (0.01, -0.02, 0.01)],
+)
+def test_constrained_variant_equals_cvxpy_with_the_bounds(target):
+    """Thrust and direction bounds over the control horizon (module docstring), solved
+    by DAQP; cvxpy minimises the same cost with the same box."""
+    dt, thrust_max, tilt = 0.02, 25.0, 0.4
+    law = ESSPC(mass=M, dt=dt, constrained=True, thrust_max=thrust_max, max_tilt=tilt)
+    y = np.zeros(12)
+    y[6:8] = (0.05, -0.08)  # tilted: the altitude model's cos θ cos φ is not 1
+    y[3:6] = (0.2, -0.1, 0.3)
+    r = np.r_[target, np.zeros(7)]
+    s = law.init()._replace(integral=np.array([0.02, -0.01, 0.03]))
+    u, _ = law.step(s, y, r)
+    A = axis_error_model(dt)
+    e, ed, ig = y[0:3] - r[0:3], y[3:6], s.integral
+    bz = dt * math.cos(y[7]) * math.cos(y[6]) / M
+    U1r = M * G
+    mz = _cvxpy_first_move(
+        A,
+        np.array([[0.0], [bz], [0.0]]),
+        law.Qz,
+        np.atleast_2d(law.Rz),
+        law.Pz,
+        3,
+        3,
+        np.array([e[2], ed[2], ig[2]]),
+        -U1r,
+        thrust_max - U1r,
+    )
+    # 1e-5 N: the interior-point solver's tolerance against DAQP's exact active set
+    assert u[0] == pytest.approx(U1r + mz[0], abs=1e-5)
+    bxy = dt * u[0] / M
+    Axy = np.kron(np.eye(2), A)
+    Bxy = np.kron(np.eye(2), np.array([[0.0], [bxy], [0.0]]))
+    sb = math.sin(tilt) / math.sqrt(2.0)
+    mxy = _cvxpy_first_move(
+        Axy,
+        Bxy,
+        law.Qxy,
+        law.Rxy,
+        law.Pxy,
+        5,
+        5,
+        np.array([e[0], ed[0], ig[0], e[1], ed[1], ig[1]]),
+        -sb,
+        sb,
+    )
+    if target == (3.0, -2.0, 2.0):  # far away: both bounds active
+        assert u[0] == pytest.approx(thrust_max) and np.all(np.abs(mxy[:2]) > sb - 1e-6)
+    p, t = tilt_references(mxy[0], mxy[1], 0.0, tilt)
+    assert u[1] == pytest.approx(float(p), abs=1e-5) and u[2] == pytest.approx(float(t), abs=1e-5)
+
+
+def test_constrained_equals_unconstrained_when_no_bound_is_active():
+    y = np.zeros(12)
+    r = np.r_[0.01, -0.02, 0.01, np.zeros(7)]
+    a = ESSPC(mass=M, dt=0.02, constrained=True)
+    b = ESSPC(mass=M, dt=0.02)
+    # 1e-9: DAQP's exact solution of the unconstrained optimum against the closed form
+    np.testing.assert_allclose(a.step(a.init(), y, r)[0], b.step(b.init(), y, r)[0], atol=1e-9)
+
+
+def test_constrained_batch_and_non_finite_input():
+    law = ESSPC(mass=M, dt=0.02, constrained=True)
+    y = np.zeros((2, 12))
+    y[1, 0] = np.nan
+    u, _ = law.step(law.init(), y, np.r_[0.5, 0.5, 0.2, np.zeros(7)])
+    assert np.all(np.isfinite(u[0])) and np.isnan(u[1, 1])

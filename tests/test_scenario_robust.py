@@ -17,7 +17,13 @@ import pytest
 from rotorlab.errors import CapabilityError, InvalidOptionError
 from rotorlab.report.robust_figures import controls_figure
 from rotorlab.scenarios import flight_law, get_scenario, scenario_names
-from rotorlab.scenarios.robust import load_config, rough_flight, run_robust, seastate_study
+from rotorlab.scenarios.robust import (
+    attitude_references,
+    load_config,
+    rough_flight,
+    run_robust,
+    seastate_study,
+)
 
 
 @pytest.fixture(scope="module")
@@ -151,3 +157,14 @@ def test_rough_flight_of_the_lqr_and_its_controls_figure(tmp_path):
     assert 0.8 < float(np.mean(d[:, ax])) < 2.0
     written = controls_figure(tmp_path / "c.png", {"lqr": res})
     assert written == [str(tmp_path / "c.png")]
+
+
+def test_constrained_esspc_flies_the_track_within_its_bounds():
+    """The constrained variant (thrust and direction bounds, DAQP) in the same loop."""
+    cfg = copy.deepcopy(load_config())
+    cfg["esspc"]["constrained"] = True
+    run = run_robust("track", cfg=cfg, t_final=1.0)
+    assert run.result.outcome.status == "completed"
+    ref = attitude_references(run.law, run.result)
+    tilt = np.arccos(np.cos(ref[:, 0]) * np.cos(ref[:, 1]))
+    assert np.max(tilt) <= cfg["esspc"]["max_tilt"] + 1e-9

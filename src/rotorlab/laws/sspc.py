@@ -34,6 +34,15 @@ Prediction and the unconstrained law (003 eq. 23-30)
     subsystem (``b = dt cosθ cosφ / m`` or ``dt U1 / m``), ``Γ = b Γ₀`` and the gain is
     recomputed at every sample from the precomputed ``Γ₀ᵀ Q̄ Γ₀``, ``Γ₀ᵀ Q̄ Φ``.
 
+Constrained variant (``constrained=True``)
+    The same cost minimised over the moves with the input bounds of the whole control
+    horizon: thrust ``thrust_min <= U1r + ũ_z,i <= thrust_max`` and virtual directions
+    ``|u_jr + ũ_j,i| <= sin(max_tilt) / √2`` (j = x, y: the square inscribed in the
+    tilt disk, so every move keeps the tilt within ``max_tilt``), solved every sample by
+    the MPC law's dense active-set solver (:class:`~rotorlab.laws.DAQPSolver`; the
+    Hessian changes with ``b``, so its workspace is set up per solve). The box is always
+    feasible (``thrust_min < thrust_max``).
+
 Virtual directions to attitude references (003 eq. 31-32)
     ``ū_x = cφ_r sθ_r cψ + sφ_r sψ``, ``ū_y = cφ_r sθ_r sψ - sφ_r cψ`` are inverted with
     the measured yaw ``ψ``: ``sφ_r = ū_x sψ - ū_y cψ``, ``cφ_r sθ_r = ū_x cψ + ū_y sψ``.
@@ -228,6 +237,9 @@ class ESSPC:
         Clip of the thrust command, N (default 0 and +inf).
     max_tilt : float
         Largest tilt of the roll / pitch references, rad (default 0.5).
+    constrained : bool
+        Solve the QP with the thrust and direction bounds (module docstring) instead of
+        the closed form (default False: 003's unconstrained law).
     """
 
     mass: float
@@ -247,6 +259,7 @@ class ESSPC:
     thrust_min: float = 0.0
     thrust_max: float = math.inf
     max_tilt: float = 0.5
+    constrained: bool = False
     _z: ScaledGain = field(init=False, repr=False)
     _xy: ScaledGain = field(init=False, repr=False)
 
@@ -282,6 +295,8 @@ class ESSPC:
             raise ParameterError(
                 f"thrust_max must be above thrust_min, got {self.thrust_max} <= {lo}."
             )
+        if not isinstance(self.constrained, (bool, np.bool_)):
+            raise ParameterError(f"constrained must be True or False, got {self.constrained!r}.")
         tilt = finite_number("max_tilt", self.max_tilt)
         if not 0.0 < tilt < math.pi / 2:
             raise ParameterError(f"max_tilt must be in (0, pi/2) rad, got {tilt}.")
@@ -378,15 +393,27 @@ class ESSPC:
         U1r, uxr, uyr = self.feedforward(r)
         # altitude subsystem: ũ_z = -K_z (e_z, ė_z, ∫e_z)
         xz = np.stack([e[..., 2], ed[..., 2], ig[..., 2]], axis=-1)
-        kz = self.gain_z(np.cos(y[..., 7]) * np.cos(y[..., 6]))
-        U1 = U1r - np.einsum("...j,...j->...", kz[..., 0, :], xz)
+        bz = self.dt * (np.cos(y[..., 7]) * np.cos(y[..., 6])) / self.mass
+        if self.constrained:
+            lo = self.thrust_min - U1r
+            hi = self.thrust_max - U1r
+            U1 = U1r + _bounded_moves(self._z, bz, xz, lo[..., None], hi[..., None])[..., 0]
+        else:
+            kz = _gain(self._z, bz)
+            U1 = U1r - np.einsum("...j,...j->...", kz[..., 0, :], xz)
         U1 = np.clip(U1, self.thrust_min, self.thrust_max)
         # horizontal subsystem with the thrust just computed as its parameter
         xxy = np.stack(
             [e[..., 0], ed[..., 0], ig[..., 0], e[..., 1], ed[..., 1], ig[..., 1]], axis=-1
         )
-        kxy = self.gain_xy(U1)
-        uxy = -np.einsum("...ij,...j->...i", kxy, xxy)
+        bxy = self.dt * U1 / self.mass
+        if self.constrained:
+            s = math.sin(self.max_tilt) / math.sqrt(2.0)
+            ur = np.stack([uxr, uyr], axis=-1)
+            uxy = _bounded_moves(self._xy, bxy, xxy, -s - ur, s - ur)
+        else:
+            kxy = _gain(self._xy, bxy)
+            uxy = -np.einsum("...ij,...j->...i", kxy, xxy)
         phi_r, theta_r = tilt_references(
             uxr + uxy[..., 0], uyr + uxy[..., 1], y[..., 8], self.max_tilt
         )
@@ -501,3 +528,33 @@ def _gain(parts: ScaledGain, b: np.ndarray) -> np.ndarray:
     H = (b * b)[..., None, None] * parts.GQG + parts.Rbar
     K = np.linalg.solve(H, b[..., None, None] * parts.GQP)
     return K[..., : parts.m, :]
+
+
+def _bounded_moves(
+    parts: ScaledGain, b: np.ndarray, x: np.ndarray, lo: np.ndarray, hi: np.ndarray
+) -> np.ndarray:
+    """First move of ``min ½ Uᵀ (b² GQG + R̄) U + (b GQP x)ᵀ U`` with ``lo <= U_i <= hi``
+    for every move i (``lo``, ``hi`` of shape (..., m)), by DAQP, for each batch element."""
+    from rotorlab.laws.qp_solvers import DAQPSolver
+
+    m = parts.m
+    nU = parts.GQG.shape[0]
+    b = np.asarray(b, dtype=float)
+    batch = np.broadcast_shapes(b.shape, x.shape[:-1], lo.shape[:-1], hi.shape[:-1])
+    b = np.broadcast_to(b, batch)
+    x = np.broadcast_to(x, (*batch, x.shape[-1]))
+    lo = np.broadcast_to(lo, (*batch, m))
+    hi = np.broadcast_to(hi, (*batch, m))
+    out = np.empty((*batch, m))
+    G = np.zeros((0, nU))
+    for idx in np.ndindex(*batch):
+        H = (b[idx] * b[idx]) * parts.GQG + parts.Rbar
+        f = b[idx] * (parts.GQP @ x[idx])
+        upper = np.tile(hi[idx], nU // m)
+        lower = np.tile(lo[idx], nU // m)
+        if not (np.all(np.isfinite(f)) and np.all(np.isfinite(H))):
+            out[idx] = np.nan  # a non-finite measurement: the loop reports the NaN command
+            continue
+        res = DAQPSolver(H, G, upper, lower).solve(f, upper, lower, None)
+        out[idx] = res.z[:m] if res.ok else np.nan
+    return out

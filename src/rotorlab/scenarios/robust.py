@@ -88,6 +88,7 @@ __all__ = [
     "CONTROLLERS",
     "MEASURED",
     "RobustScenario",
+    "attitude_references",
     "cascade_law",
     "kalman_estimator",
     "load_config",
@@ -142,6 +143,7 @@ def cascade_law(
         thrust_min=float(lo[0]),
         thrust_max=float(hi[0]),
         max_tilt=float(e["max_tilt"]),
+        constrained=bool(e["constrained"]),
     )
     design = hinf_attitude_design(
         float(h["omega1"]),
@@ -298,7 +300,7 @@ def run_robust(
     return RobustRun(kind, "esspc-hinf", estimator, python_law, result, metrics, baseline)
 
 
-def _attitude_references(law: Any, result: SimResult) -> np.ndarray:
+def attitude_references(law: Any, result: SimResult) -> np.ndarray:
     """The held (phi_r, theta_r, psi_r) at every sample, replayed (the law is pure)."""
     y = np.asarray(result.y, dtype=float)
     r = np.asarray(result.r, dtype=float)
@@ -331,7 +333,7 @@ def _metrics(
     x = np.asarray(result.x, dtype=float)
     xr = np.asarray(tr["xr"], dtype=float)
     x0 = np.asarray(tr["x0"], dtype=float)
-    eta_r = _attitude_references(law, result)
+    eta_r = attitude_references(law, result)
     eta = x[:, 6:9]
     att_err = eta - eta_r
     att_err[:, 2] = np.remainder(att_err[:, 2] + np.pi, 2 * np.pi) - np.pi
@@ -665,7 +667,7 @@ class RobustScenario:
                 outp / f"{self.kind}.png",
                 run.result,
                 position_reference=cfg["track"]["xr"],
-                attitude_reference=_attitude_references(run.law, run.result),
+                attitude_reference=attitude_references(run.law, run.result),
                 title=f"{self.name}: E-SSPC + nonlinear H-inf (003 fig. 9-12)",
                 events=events,
             )
@@ -729,7 +731,8 @@ def _track_campaign_scenario(kind: str, estimator: str, dt_law: float | None) ->
 def _campaign_metrics(
     kind: str, law: Any, cfg: Mapping[str, Any], result: SimResult
 ) -> dict[str, float]:
-    """The numeric metrics of one run (NaN-free: a missing time is the run's length)."""
+    """The numeric metrics of one run (NaN-free: a time that does not exist, e.g. a
+    recovery still under way at the end of its window, counts as the run's length)."""
     m = _metrics(kind, law, result, cfg)
     T = float(np.asarray(result.t)[-1])
     out = {}
@@ -738,6 +741,8 @@ def _campaign_metrics(
             continue
         if k.endswith("_reason") or k == "bound_after_s":
             continue
+        if v is None and not k.endswith("_s"):
+            continue  # no bound in a run shorter than bound_after
         out[k] = T if v is None else float(v)
     return out
 

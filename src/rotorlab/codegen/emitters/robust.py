@@ -84,6 +84,11 @@ class RobustCascadeEmitter(ControllerEmitter):
                 "C is generated for a PositionAttitudeCascade of an ESSPC and a "
                 f"NonlinearHinfAttitude; got {type(o).__name__} and {type(i).__name__}."
             )
+        if o.constrained:
+            raise InvalidOptionError(
+                "the constrained E-SSPC solves a QP with a new Hessian every sample; it has "
+                "no C emitter. Generate the unconstrained law (003's closed form)."
+            )
         return o, i
 
     def signals(self) -> tuple[list[str], list[str], list[str]]:
