@@ -29,13 +29,14 @@ class CascadeState(NamedTuple):
     """State of :class:`PositionAttitudeCascade`.
 
     ``outer``, ``inner``: the two laws' states; ``held``: the outer command (..., 4) in
-    force; ``count``: samples since the outer law last ran (0 means it runs now).
+    force; ``phase``: samples since the outer law last ran, modulo ``outer_every`` (0
+    means it runs now).
     """
 
     outer: Any
     inner: Any
     held: np.ndarray
-    count: int
+    phase: int
 
 
 @dataclass(frozen=True, eq=False)
@@ -113,11 +114,11 @@ class PositionAttitudeCascade:
     ) -> tuple[np.ndarray, CascadeState]:
         """``(thrust, tau_x, tau_y, tau_z)`` for measurement ``y`` and reference ``r``."""
         so, held = state.outer, state.held
-        if state.count == 0:
+        if state.phase == 0:
             held, so = self.outer.step(so, y, r)
         tau, si = self.inner.step(state.inner, y, held[..., 1:4])
         u = np.concatenate([held[..., 0:1], tau], axis=-1)
-        return u, CascadeState(so, si, held, (state.count + 1) % self.outer_every)
+        return u, CascadeState(so, si, held, (state.phase + 1) % self.outer_every)
 
     def attitude_references(self, state: CascadeState) -> np.ndarray:
         """The held outer command ``(thrust, phi_r, theta_r, psi_r)`` in ``state``."""

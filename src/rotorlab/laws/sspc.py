@@ -442,15 +442,19 @@ def _terminal(
     return ro(lqr(StateSpace(A, B, dt=1.0), Q, R).P)
 
 
+def _horizon(name: str, v: object) -> int:
+    if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or int(v) < 1:
+        raise ParameterError(f"horizon {name} must be an integer >= 1, got {v!r}.")
+    return int(v)
+
+
 def _horizons(N2: object, Nu: object) -> tuple[int, int]:
-    for name, v in (("N2", N2), ("Nu", Nu)):
-        if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or int(v) < 1:
-            raise ParameterError(f"horizon {name} must be an integer >= 1, got {v!r}.")
-    if int(Nu) > int(N2):
+    n2, nu = _horizon("N2", N2), _horizon("Nu", Nu)
+    if nu > n2:
         raise ParameterError(
-            f"the control horizon Nu={Nu} cannot exceed the prediction horizon N2={N2}."
+            f"the control horizon Nu={nu} cannot exceed the prediction horizon N2={n2}."
         )
-    return int(N2), int(Nu)
+    return n2, nu
 
 
 def _diag_or_matrix(name: str, value: ArrayLike, n: int) -> np.ndarray:

@@ -47,7 +47,7 @@ from typing import Any
 import numpy as np
 
 from rotorlab.design import kalman, lqr, tracking_gains
-from rotorlab.errors import CapabilityError
+from rotorlab.errors import CapabilityError, DomainError
 from rotorlab.laws import (
     ESSPC,
     NonlinearHinfAttitude,
@@ -169,8 +169,10 @@ def kalman_estimator(
     plant = _hover_plant(model, dt_law)
     Rv = np.diag([float(k["sigma2_pos"])] * 3 + [float(k["sigma2_ang"])] * 3)
     Qw = float(k["sigma2_state"]) * np.eye(12)
-    kd = kalman(plant, Qw, Rv)
-    return NonlinearPredictionKalman(model, kd.M, dt_law, measured=MEASURED, x0=x0)
+    M = kalman(plant, Qw, Rv).M
+    if M is None:  # only a continuous design has none; the plant is discretized above
+        raise DomainError("the Kalman design is continuous; discretize the plant first.")
+    return NonlinearPredictionKalman(model, M, dt_law, measured=MEASURED, x0=x0)
 
 
 def robust_law(
