@@ -3,8 +3,15 @@
 from rotorlab.laws.allocation import Allocated, RotorPriorityAllocation
 from rotorlab.laws.attitude import QuaternionAttitudeFeedback, QuaternionKalman
 from rotorlab.laws.base import Controller, Estimator
+from rotorlab.laws.cascade import CascadeState, PositionAttitudeCascade
 from rotorlab.laws.differentiator import DifferentiatorState, EncoderDifferentiator
 from rotorlab.laws.ekf import ExtendedKalmanFilter
+from rotorlab.laws.hinf_attitude import (
+    HinfAttitudeDesign,
+    HinfAttitudeState,
+    NonlinearHinfAttitude,
+    hinf_attitude_design,
+)
 from rotorlab.laws.kalman import KalmanFilter, KalmanState, SteadyStateKalman
 from rotorlab.laws.median_filter import MedianFilter, MedianState
 from rotorlab.laws.mpc import MPC, MPCInfo, MPCState
@@ -14,6 +21,7 @@ from rotorlab.laws.output_feedback import OutputFeedback, OutputFeedbackState
 from rotorlab.laws.pid import PID, PIDState
 from rotorlab.laws.qp_solvers import DAQPSolver, OSQPSolver, QPResult
 from rotorlab.laws.scheduled import ScheduledStateFeedback
+from rotorlab.laws.sspc import ESSPC, ESSPCState
 from rotorlab.laws.state_feedback import (
     ANTI_WINDUP,
     IntegralState,
@@ -27,17 +35,22 @@ from rotorlab.laws.ukf import UnscentedKalmanFilter
 
 __all__ = [
     "ANTI_WINDUP",
+    "ESSPC",
     "MPC",
     "PID",
     "Allocated",
+    "CascadeState",
     "Controller",
     "DAQPSolver",
     "DifferentiatorState",
+    "ESSPCState",
     "EncoderDifferentiator",
     "Estimator",
     "EstimatorState",
     "ExtendedKalmanFilter",
     "HandoverRule",
+    "HinfAttitudeDesign",
+    "HinfAttitudeState",
     "IntegralState",
     "IntegralStateFeedback",
     "KalmanFilter",
@@ -46,12 +59,14 @@ __all__ = [
     "MPCState",
     "MedianFilter",
     "MedianState",
+    "NonlinearHinfAttitude",
     "NonlinearPredictionKalman",
     "OSQPSolver",
     "Observer",
     "OutputFeedback",
     "OutputFeedbackState",
     "PIDState",
+    "PositionAttitudeCascade",
     "QPResult",
     "QuaternionAttitudeFeedback",
     "QuaternionKalman",
@@ -64,4 +79,5 @@ __all__ = [
     "TiltCorrection",
     "TrackingIntegral",
     "UnscentedKalmanFilter",
+    "hinf_attitude_design",
 ]
