@@ -22,7 +22,7 @@ from rotorlab.scenarios import flight_law, get_scenario, scenario_names
 pytestmark = pytest.mark.skipif(shutil.which("gcc") is None, reason="needs gcc")
 
 # refuse with their reason (tests/test_scenario_capabilities.py, tests/test_scenario_robust.py)
-NO_C = {"pendulum-swingup", "robust-seastates"}
+NO_C = {"pendulum-swingup", "robust-seastates", "pendulum-ident"}
 WITH_C = [n for n in scenario_names() if n not in NO_C]
 
 

@@ -62,6 +62,7 @@ _NULL_ALLOWED = {
     "total_time_s",
     "time_ratio",
     "time_per_metre_s",
+    "loss",
 }
 
 

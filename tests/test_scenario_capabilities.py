@@ -47,7 +47,16 @@ def test_no_module_outside_codegen_reads_a_private_attribute_of_another_object()
     assert found == []
 
 
-@pytest.mark.parametrize("name", scenario_names())
+#: Scenarios without a Monte Carlo campaign (each refuses with its reason, tested below).
+NO_CAMPAIGN = {"pendulum-ident"}
+
+
+def test_pendulum_ident_says_why_it_has_no_campaign():
+    with pytest.raises(CapabilityError, match=r"bench/ident\.py"):
+        campaign_plan(get_scenario("pendulum-ident"))
+
+
+@pytest.mark.parametrize("name", [n for n in scenario_names() if n not in NO_CAMPAIGN])
 def test_every_scenario_has_a_campaign_whose_runs_complete(name):
     """Two runs of each scenario's campaign, without Dask (run_chunk is the Dask task)."""
     plan = campaign_plan(get_scenario(name))
@@ -137,7 +146,12 @@ def test_reports_equal_those_before_the_parts_moved_to_the_library(name):
     the heli and pendulum compositions are the same arithmetic (bit-equal in practice);
     the course's filter now integrates with rotorlab.sim's RK4, whose sum
     k1 + 2 (k2 + k3) + k4 rounds differently from the old k1 + 2 k2 + 2 k3 + k4
-    (measured: 4e-15 relative on the maximum tilt)."""
+    (measured: 4e-15 relative on the maximum tilt).
+
+    quad-course was re-recorded at issue 21, whose flight changed on purpose: the planned
+    path stays inside the flight volume and ends with a velocity the vehicle can brake
+    inside it, so the sixth segment takes 0.02 s longer (total 6.26 -> 6.28 s), and the
+    report gained ``loss`` (null: not lost)."""
     before = json.loads(BASELINE.read_text())[name]
     after = _numbers(get_scenario(name).run(seed=0, plots=False))
     # issue 19: a number that does not exist was NaN, it is now null with a "<key>_reason"

@@ -71,7 +71,9 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike
 
-from rotorlab.errors import DimensionError, InvalidOptionError, InvalidWeightError, ParameterError
+from rotorlab._arrays import real_array
+from rotorlab.design._checks import weight_matrix
+from rotorlab.errors import DimensionError, InvalidOptionError, ParameterError
 from rotorlab.laws.base import finite_number, matrix, positive_seconds, ro
 
 __all__ = [
@@ -272,10 +274,10 @@ class ESSPC:
         dt = positive_seconds("dt", self.dt)
         N2z, Nuz = _horizons(self.N2z, self.Nuz)
         N2xy, Nuxy = _horizons(self.N2xy, self.Nuxy)
-        Qz = _diag_or_matrix("Qz", self.Qz, 3)
-        Rz = _diag_or_matrix("Rz", self.Rz, 1)
-        Qxy = _diag_or_matrix("Qxy", self.Qxy, 6)
-        Rxy = _diag_or_matrix("Rxy", self.Rxy, 2)
+        Qz = _weight("Qz", self.Qz, 3, definite=False, what="altitude error weight")
+        Rz = _weight("Rz", self.Rz, 1, definite=True, what="thrust move weight")
+        Qxy = _weight("Qxy", self.Qxy, 6, definite=False, what="x-y error weight")
+        Rxy = _weight("Rxy", self.Rxy, 2, definite=True, what="x-y move weight")
         if self.terminal not in ("dare", "stage"):
             raise InvalidOptionError(
                 f"terminal must be 'dare' (Riccati cost-to-go at hover) or 'stage' (P = Q), "
@@ -287,8 +289,6 @@ class ESSPC:
         bxy0 = np.kron(np.eye(2), bz0)  # B̄_xy / (dt U1 / m)
         Pz = _terminal("Pz", self.Pz, self.terminal, a1, bz0 * dt / mass, Qz, Rz)
         Pxy = _terminal("Pxy", self.Pxy, self.terminal, axy, bxy0 * dt * g, Qxy, Rxy)
-        _weights(Qz, Rz, Pz, 3, 1)
-        _weights(Qxy, Rxy, Pxy, 6, 2)
         lo = finite_number("thrust_min", self.thrust_min)
         hi = float(self.thrust_max)
         if math.isnan(hi) or hi <= lo:
@@ -433,7 +433,7 @@ def _terminal(
 ) -> np.ndarray:
     """The terminal weight: given, the stage weight, or the Riccati cost-to-go of (A, B)."""
     if value is not None:
-        return _diag_or_matrix(name, value, Q.shape[0])
+        return _weight(name, value, Q.shape[0], definite=False, what="terminal weight")
     if terminal == "stage":
         return Q
     from rotorlab.design import lqr
@@ -457,36 +457,25 @@ def _horizons(N2: object, Nu: object) -> tuple[int, int]:
     return n2, nu
 
 
-def _diag_or_matrix(name: str, value: ArrayLike, n: int) -> np.ndarray:
-    """A weight given as its diagonal (n numbers, or a scalar when n == 1) or as a matrix."""
-    a = np.asarray(value, dtype=float)
-    if a.ndim == 0 and n == 1:
-        a = a.reshape(1, 1)
-    elif a.ndim == 1 and a.shape[0] == n:
+def _weight(name: str, value: ArrayLike, n: int, *, definite: bool, what: str) -> np.ndarray:
+    """A weight given as its diagonal (003 prints diagonals: n numbers, or a scalar when
+    n == 1) or as an (n, n) matrix, checked as every design weight is
+    (:func:`rotorlab.design._checks.weight_matrix`: finite, symmetric, semidefinite or
+    definite, at most 1e150)."""
+    a = real_array(name, value)
+    if a.ndim == 1 and a.shape[0] == n:
         a = np.diag(a)
-    if a.shape != (n, n):
-        raise DimensionError(
-            f"{name} must be {n} diagonal entries or a {n}x{n} matrix, got shape {a.shape}."
-        )
-    return ro(a)
+    return ro(weight_matrix(name, a, n, definite=definite, what=what).matrix)
 
 
 def _weights(
     Q: ArrayLike, R: ArrayLike, P: ArrayLike, n: int, m: int
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    q = _diag_or_matrix("Q", Q, n)
-    r = _diag_or_matrix("R", R, m)
-    p = _diag_or_matrix("P", P, n)
-    for name, w, definite in (("Q", q, False), ("R", r, True), ("P", p, False)):
-        if not np.all(np.isfinite(w)) or np.max(np.abs(w - w.T)) > 1e-12 * max(
-            1.0, float(np.max(np.abs(w)))
-        ):
-            raise InvalidWeightError(f"{name} must be finite and symmetric.")
-        lam = np.linalg.eigvalsh(w)
-        if (definite and lam.min() <= 0.0) or lam.min() < 0.0:
-            need = "positive definite" if definite else "positive semidefinite"
-            raise InvalidWeightError(f"{name} must be {need}, smallest eigenvalue {lam.min():.3g}.")
-    return q, r, p
+    return (
+        _weight("Q", Q, n, definite=False, what="error weight"),
+        _weight("R", R, m, definite=True, what="input weight"),
+        _weight("P", P, n, definite=False, what="terminal weight"),
+    )
 
 
 def _stacked(
