@@ -92,6 +92,31 @@ def solve_ivp_residual(gb: RigGreyBox, logs: list[ExperimentLog]) -> float:
     return time.perf_counter() - t0
 
 
+def _row(timing: dict) -> dict:
+    """The BENCHMARKS.md row (tools/bench_table.py): the whole fit against the same fit
+    with scipy's solve_ivp in the residual, extrapolated from one residual evaluation."""
+    ours = timing["estimate_median_s"] * 1e6
+    peer = timing["solve_ivp_total_s_extrapolated"] * 1e6
+    return {
+        "name": "six-parameter PEM, six 10 s experiments (002 sect. 2.6)",
+        "rotorlab_us": ours,
+        "peer": "same fit, scipy solve_ivp residual (extrapolated)",
+        "peer_us": peer,
+        "ratio": ours / peer,
+    }
+
+
+def _metrics(timing: dict, coverage: dict) -> dict:
+    out = {
+        "pem_median_s": timing["estimate_median_s"],
+        "pem_first_call_s": timing["first_call_with_compilation_s"],
+    }
+    for k in ("all_intervals", "all_six_at_once", "white_all_intervals"):
+        if isinstance(coverage.get(k), (int, float)):
+            out[f"coverage_{k}"] = coverage[k]  # share of 95 % intervals holding the truth
+    return out
+
+
 def main() -> None:
     truth = true_pendulum()
     want = np.array([getattr(truth, n) for n in SIX])
@@ -164,7 +189,8 @@ def main() -> None:
     result = {
         "area": "ident",
         "machine": machine(),
-        "rows": [{"case": "six-parameter PEM, 002 sect. 2.6", **timing}],
+        "rows": [_row(timing)],
+        "metrics": _metrics(timing, coverage),
         "summary": {"timing": timing, "coverage": coverage},
     }
     OUT.write_text(json.dumps(result, indent=2) + "\n")

@@ -28,7 +28,7 @@ def render() -> str:
         for row in data["rows"]:
             lines.append(
                 f"| {data['area']} | {row['name']} | {row['rotorlab_us']:.3g} | {row['peer']} "
-                f"| {row['peer_us']:.3g} | {row['ratio']:.2f} |"
+                f"| {row['peer_us']:.3g} | {row['ratio']:.3g} |"
             )
     lines += ["", "Headline figures (the `metrics` of each results file, same runs):", ""]
     lines += ["| area | metric | value |", "|---|---|---:|"]
