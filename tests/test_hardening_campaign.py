@@ -90,13 +90,13 @@ def test_check_scheduler_refuses_fast_on_127_0_0_1():
 
 
 def _scenario():
-    from tests.test_campaign import scenario
+    from test_campaign import scenario  # tests/ is on sys.path (rootdir-less test modules)
 
     return scenario()
 
 
 def _dist(rng, k):
-    from tests.test_campaign import offsets
+    from test_campaign import offsets
 
     return offsets(rng, k)
 
