@@ -141,19 +141,18 @@ def _at_bounds(
 _F64 = np.dtype(np.float64)
 
 
-def _list_in_range(t: list[float]) -> bool:
-    """:func:`_in_range` of a short vector as a list: Python's min, max and sum on a list
-    cost about 1 µs where two NumPy reductions of a small array cost 3 µs. A NaN passes
-    min and max (it compares False) but makes the sum NaN; an inf fails min or max."""
+def _in_range(a: np.ndarray) -> bool:
+    """Every entry finite and below :data:`QP_INFINITY` in magnitude (True if empty).
+
+    On the list of a short vector: Python's min, max and sum cost about 1 µs where two
+    NumPy reductions of a small array cost 3 µs. A NaN passes min and max (it compares
+    False) but makes the sum NaN; an inf fails min or max.
+    """
+    t = a.tolist()
     if not t:
         return True
     total = sum(t)
     return -QP_INFINITY < min(t) and max(t) < QP_INFINITY and total == total
-
-
-def _in_range(a: np.ndarray) -> bool:
-    """Every entry finite and below :data:`QP_INFINITY` in magnitude (True if empty)."""
-    return a.size == 0 or bool(a.max() < QP_INFINITY and a.min() > -QP_INFINITY)
 
 
 def _sample(name: str, value: Any, size: int) -> np.ndarray:
@@ -492,7 +491,7 @@ class MPC:
         r = _sample("r", r, self._q)
         # NaN, inf and numbers the solvers read as infinite (1e30) never reach a QP
         w = np.concatenate((x, state.u_prev))
-        if not _list_in_range(w.tolist()):
+        if not _in_range(w):
             return self._non_finite(state)
         if self._nd:
             if not _in_range(r):

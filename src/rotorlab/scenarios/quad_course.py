@@ -909,6 +909,11 @@ def campaign_scenario(
     )
 
 
+def _tilt_deg(x: np.ndarray) -> np.ndarray:
+    """Tilt (deg) of the states ``x`` (N, 12): ``acos(cos φ cos θ)``, as TiltLimit's."""
+    return np.degrees(np.arccos(np.clip(np.cos(x[:, 6]) * np.cos(x[:, 7]), -1.0, 1.0)))
+
+
 def campaign_metrics(result: Any, *, n_checkpoints: int) -> dict[str, float]:
     """checkpoints_reached, finished (0/1), total_time_s (if finished), max_tilt_deg.
 
@@ -921,7 +926,7 @@ def campaign_metrics(result: Any, *, n_checkpoints: int) -> dict[str, float]:
     finished = len(times) == n_checkpoints
     if finished:
         x = x[np.asarray(result.t) <= times[-1] + 1e-9]
-    tilt = np.degrees(np.arccos(np.clip(np.cos(x[:, 6]) * np.cos(x[:, 7]), -1.0, 1.0)))
+    tilt = _tilt_deg(x)
     out = {
         "checkpoints_reached": float(len(times)),
         "finished": float(finished),
@@ -953,7 +958,7 @@ def course_report(
         (t <= finish + 1e-9) & np.isfinite(res.x).all(axis=1) & np.isfinite(res.u_cmd).all(axis=1)
     )
     x = np.asarray(res.x)[upto]
-    tilt = np.degrees(np.arccos(np.clip(np.cos(x[:, 6]) * np.cos(x[:, 7]), -1.0, 1.0)))
+    tilt = _tilt_deg(x)
     fmax = model.params.max_rotor_thrust
     rotors = model.inputs_to_rotor_thrusts(np.asarray(res.u_cmd)[upto])
     # a rotor commanded at or beyond a limit (an allocated command sits exactly on it)
