@@ -148,3 +148,51 @@ def test_parser_mistakes_are_one_line_and_exit_2(args, needle):
     lines = res.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("error: ") and needle in lines[0], res.stderr
     assert res.stdout == ""
+
+
+@pytest.mark.parametrize(
+    ("scenario", "module", "run_length"),
+    [
+        ("heli-pd", "heli", "pd.step_duration = 5 s"),
+        ("heli-all", "heli", "pd.step_duration = 5 s"),
+        ("eagle-attitude", "eagle", "run.duration = 30 s"),
+        ("robust-track", "robust", "track.t_final = 8 s"),
+    ],
+)
+@pytest.mark.parametrize("verb", ["run", "montecarlo", "codegen"])
+def test_law_period_must_divide_the_runs_before_any_design(
+    tmp_path, monkeypatch, verb, scenario, module, run_length
+):
+    """A --dt-law that is not a whole fraction of the scenario's run lengths is refused by
+    the option check, naming a period that divides them (a CLI user cannot change the run
+    lengths): no design is started (the scenario's setup must not be reached)."""
+    import importlib
+    import re
+
+    from rotorlab.scenarios import get_scenario
+
+    mod = importlib.import_module(f"rotorlab.scenarios.{module}")
+
+    def no_design(*args, **kwargs):
+        raise AssertionError("the design started before dt_law was checked")
+
+    for name in ("setup", "cascade_law", "robust_law", "lqr_law"):
+        if hasattr(mod, name):
+            monkeypatch.setattr(mod, name, no_design)
+    args = [verb, scenario, "--dt-law", "0.007"]
+    if verb == "codegen":
+        args += ["--out", str(tmp_path / "c")]
+    if verb == "montecarlo":
+        args += ["--db", str(tmp_path / "m.sqlite")]
+    res = runner.invoke(app, args)
+    if verb != "run" and "dt_law" not in res.output:
+        # the scenario has no such capability: the capability error comes first
+        assert res.exit_code == 2 and "Traceback" not in res.output
+        return
+    _one_line_error(res, f"does not divide this scenario's {run_length}")
+    offered = [float(v) for v in re.findall(r"([0-9.e-]+) s", res.output.split("choose")[1])]
+    assert offered, res.output
+    opt = next(o for o in get_scenario(scenario).options if o.name == "dt_law")
+    for v in offered:
+        assert opt.check(v) == v  # every offered period passes the same check
+    assert list(tmp_path.iterdir()) == []

@@ -63,6 +63,7 @@ from rotorlab.scenarios.registry import (
     check_options,
     check_run,
     check_seed,
+    law_period_dividing,
     register,
 )
 from rotorlab.sim import RK4, KeyframeProfile, SimResult, StateBounds, StepDisturbance, simulate
@@ -656,6 +657,11 @@ def _fly(S: EagleSetup, law: Any) -> dict[str, float]:
     return run_metrics(S, "lqi", S.run(law, fast=None))
 
 
+def _run_length() -> dict[str, float]:
+    """The run length of eagle.toml (a ``dt_law`` must divide it)."""
+    return {"run.duration": float(load_config()["run"]["duration"])}
+
+
 @dataclass(eq=False)
 class EagleAttitudeScenario:
     """``eagle-attitude`` for :mod:`rotorlab.scenarios.registry` (``rotorlab run``)."""
@@ -666,7 +672,12 @@ class EagleAttitudeScenario:
         "mixer, disturbance torque, parameter-mismatch study"
     )
     options: tuple[ScenarioOption, ...] = (
-        ScenarioOption("dt_law", None, "law period in s (default the data's 0.005 s, 200 Hz)"),
+        ScenarioOption(
+            "dt_law",
+            None,
+            "law period in s (default the data's 0.005 s, 200 Hz)",
+            check=law_period_dividing(_run_length),
+        ),
     )
 
     def _setup(self, seed: int, options: Mapping[str, Any]) -> tuple[EagleSetup, dict[str, Any]]:

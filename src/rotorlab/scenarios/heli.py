@@ -84,6 +84,7 @@ from rotorlab.scenarios.registry import (
     check_options,
     check_run,
     check_seed,
+    law_period_dividing,
     register,
 )
 from rotorlab.sim import (
@@ -1250,14 +1251,22 @@ class HeliScenario:
     name: str
     description: str
     fn: Callable[..., dict[str, Any]]
-    options: tuple[ScenarioOption, ...] = (
-        ScenarioOption(
-            "dt_law",
-            None,
-            "law period in s (the continuous designs run as discrete laws at this rate); "
-            "default: the data's run.dt_law, 0.002 s",
-        ),
-    )
+    #: The data's run lengths this scenario flies ("section.key" in heli.toml): a
+    #: ``dt_law`` must divide each (:func:`~rotorlab.scenarios.registry.law_period_dividing`).
+    durations: tuple[str, ...] = ()
+
+    @property
+    def options(self) -> tuple[ScenarioOption, ...]:
+        """``dt_law``, checked against :attr:`durations` before any design."""
+        return (
+            ScenarioOption(
+                "dt_law",
+                None,
+                "law period in s (the continuous designs run as discrete laws at this rate); "
+                "default: the data's run.dt_law, 0.002 s",
+                check=law_period_dividing(partial(_durations, self.durations)),
+            ),
+        )
 
     def run(
         self,
@@ -1333,12 +1342,50 @@ class HeliScenario:
         )
 
 
-for _name, _fn, _desc in (
-    ("heli-pd", heli_pd, "001 part II: PD pitch (table 1) and P travel rate on the helicopter"),
-    ("heli-lqr", heli_lqr, "001 part III: LQR with feedforward u = P r - K x (eq. 36-47)"),
-    ("heli-lqi", heli_lqi, "001 part III: LQR with integral action (eq. 48-52)"),
-    ("heli-observer", heli_observer, "001 part IV: 6-state observer from (p, e, lam)"),
-    ("heli-observer-2", heli_observer_2, "001 part IV: observers from (e, lam); (e, p) refused"),
-    ("heli-all", heli_all, "the five helicopter scenarios of 001 and one summary table"),
+def _durations(keys: tuple[str, ...]) -> dict[str, float]:
+    """The run lengths ``keys`` ("section.key") of heli.toml, in s."""
+    cfg = load_config()
+    return {k: float(cfg[k.split(".")[0]][k.split(".")[1]]) for k in keys}
+
+
+_PD_RUNS = ("pd.step_duration", "pd.travel_duration")
+_OBSERVER_RUNS = ("observer.duration", "observer.sweep_duration")
+for _name, _fn, _desc, _runs in (
+    (
+        "heli-pd",
+        heli_pd,
+        "001 part II: PD pitch (table 1) and P travel rate on the helicopter",
+        _PD_RUNS,
+    ),
+    (
+        "heli-lqr",
+        heli_lqr,
+        "001 part III: LQR with feedforward u = P r - K x (eq. 36-47)",
+        ("lqr.duration",),
+    ),
+    (
+        "heli-lqi",
+        heli_lqi,
+        "001 part III: LQR with integral action (eq. 48-52)",
+        ("lqi.duration",),
+    ),
+    (
+        "heli-observer",
+        heli_observer,
+        "001 part IV: 6-state observer from (p, e, lam)",
+        _OBSERVER_RUNS,
+    ),
+    (
+        "heli-observer-2",
+        heli_observer_2,
+        "001 part IV: observers from (e, lam); (e, p) refused",
+        ("observer2.duration",),
+    ),
+    (
+        "heli-all",
+        heli_all,
+        "the five helicopter scenarios of 001 and one summary table",
+        (*_PD_RUNS, "lqr.duration", "lqi.duration", *_OBSERVER_RUNS, "observer2.duration"),
+    ),
 ):
-    register(HeliScenario(_name, _desc, _fn))
+    register(HeliScenario(_name, _desc, _fn, _runs))

@@ -68,6 +68,7 @@ __all__ = [
     "flight_law",
     "get_scenario",
     "law_period",
+    "law_period_dividing",
     "payload_kg",
     "register",
     "report_text",
@@ -134,6 +135,59 @@ def law_period(value: object) -> float:
             "give it in seconds (2 ms is 0.002)."
         )
     return v
+
+
+#: Mantissas of the "round" law periods :func:`law_period_dividing` suggests (1, 2, 2.5,
+#: 4, 5 times a power of ten: 0.002, 0.0025, 0.004, 0.005, 0.01 s, ...).
+_ROUND_MANTISSAS = (1.0, 2.0, 2.5, 4.0, 5.0)
+
+
+def _periods(duration: float, dt: float) -> float | None:
+    """``duration / dt`` when it is a whole number (1e-9 relative, as the simulator
+    judges ``t_final``), else None."""
+    ratio = duration / dt
+    k = round(ratio)
+    return float(k) if k >= 1 and abs(ratio - k) <= 1e-9 * max(1.0, ratio) else None
+
+
+def law_period_dividing(
+    durations: Callable[[], Mapping[str, float]],
+) -> Callable[[object], float]:
+    """A ``dt_law`` check for a scenario whose runs last fixed durations.
+
+    The returned check applies :func:`law_period`, then refuses a period that is not a
+    whole fraction of every duration ``durations()`` returns (name -> s, read from the
+    scenario's data when the option is checked), the rule the simulator applies to
+    ``t_final``: the user learns it before the design step, with round periods that do
+    divide them (ParameterError). A command-line user cannot change the durations, so
+    the message offers law periods, not durations.
+    """
+
+    def check(value: object) -> float:
+        v = law_period(value)
+        named = {str(k): float(t) for k, t in durations().items()}
+        bad = {k: t for k, t in named.items() if _periods(t, v) is None}
+        if not bad:
+            return v
+        lo, hi = DT_LAW_RANGE
+        rounds = sorted(
+            m * 10.0**e
+            for e in range(-6, 1)
+            for m in _ROUND_MANTISSAS
+            if lo <= m * 10.0**e <= hi
+            and all(_periods(t, m * 10.0**e) is not None for t in named.values())
+        )
+        below = [c for c in rounds if c < v]
+        above = [c for c in rounds if c > v]
+        offer = [f"{c:g} s" for c in (below[-1:] + above[:1])]
+        name, t = next(iter(bad.items()))
+        raise ParameterError(
+            f"dt_law = {v:g} s does not divide this scenario's {name} = {t:g} s "
+            f"({t / v:.6g} periods); every run must last a whole number of law periods: "
+            + (f"choose dt_law = {' or '.join(offer)}." if offer else "choose another dt_law.")
+        )
+
+    return check
 
 
 def payload_kg(value: object) -> float:

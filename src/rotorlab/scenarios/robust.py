@@ -68,6 +68,7 @@ from rotorlab.scenarios.registry import (
     check_options,
     check_run,
     check_seed,
+    law_period_dividing,
     register,
 )
 from rotorlab.sim import (
@@ -519,6 +520,11 @@ def seastate_study(
 
 
 # ============================================================================ registry
+def _run_length(section: str) -> dict[str, float]:
+    """The run length of robust.toml's ``section`` (a ``dt_law`` must divide it)."""
+    return {f"{section}.t_final": float(load_config()[section]["t_final"])}
+
+
 _DESCRIPTIONS = {
     "track": "003 sect. 4.4: E-SSPC + nonlinear H-inf from (0.3, 0.2, 0) to (0.5, 0.5, 0.2) m",
     "disturbance": "003 sect. 4.4: the same with force steps A_x, A_y, A_z = 0.1 N at 2, 4, 6 s",
@@ -540,7 +546,12 @@ class RobustScenario:
 
     @property
     def options(self) -> tuple[ScenarioOption, ...]:
-        dt = ScenarioOption("dt_law", None, "inner-loop period in s (default run.dt_law)")
+        dt = ScenarioOption(
+            "dt_law",
+            None,
+            "inner-loop period in s (default run.dt_law)",
+            check=law_period_dividing(partial(_run_length, self.kind)),
+        )
         if self.kind == "seastates":
             return (dt,)
         return (
