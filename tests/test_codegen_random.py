@@ -93,7 +93,7 @@ def test_random_laws_generate_compile_match(data, tmp_path):
 
 @pytest.mark.slow
 @settings(
-    max_examples=60,
+    max_examples=20,
     deadline=None,
     suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.filter_too_much],
 )

@@ -108,8 +108,8 @@ def test_out_writes_text_json_csv_and_figures(written, name: str) -> None:
     assert {"report_json", "report_text"} <= set(rep["files"])
 
 
-# no column may have an unknown unit ("?"); quad-course passes the unit of its filter's
-# thrust-bias estimate (xhat12, N) itself
+# no column may have an unknown unit ("?"); quad-course's filter names its estimates after
+# the model's states and its thrust_bias (N, by the <signal>_bias rule)
 _UNKNOWN_OK: set[tuple[str, str]] = set()
 
 

@@ -234,27 +234,11 @@ def test_plan_settings_errors_name_the_table(tmp_path):
         load_config(f)
 
 
-def test_lqg_with_payload_flies_most_random_courses(designs):
-    # 8 random valid courses (seed 2026): measured 8/8 (24 courses: 24/24, median 1.55x
-    # the reference; 22/24 with the earlier box-smoothed raw plan); require 7 of 8
-    rng = np.random.default_rng(2026)
-    ok = 0
-    for _ in range(8):
-        c = random_course(rng, time_limit=20.0)
-        run = run_course(
-            CONFIG.with_course(c),
-            controller="lqg",
-            reference="planned",
-            payload_kg=0.1,
-            design=designs["planned"],
-        )
-        ok += _reached(run) == 7
-    assert ok >= 7
-
-
 def test_planned_lqr_without_payload_flies_most_random_courses(designs):
-    # the same 8 courses: measured 8/8 with no miss (24 courses: 24/24, median 1.41x, at
-    # most 1.50x; one needed the planner's SLSQP fallback start); require 7 of 8
+    # 8 random valid courses (seed 2026; the default lqg flight on harder ones is
+    # test_loss_guard's varied courses): measured 8/8 with no miss (24 courses: 24/24,
+    # median 1.41x, at most 1.50x; one needed the planner's SLSQP fallback start);
+    # require 7 of 8
     rng = np.random.default_rng(2026)
     ok = 0
     for _ in range(8):

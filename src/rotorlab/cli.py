@@ -85,6 +85,10 @@ class _FlagHelpCommand(typer.core.TyperCommand):
 # Help strings are rich markup: a literal "[" is escaped (escape()), or rich swallows "[course]".
 _SCENARIO_HELP = "scenario name (see `rotorlab list`; `rotorlab list --verbose` for its options)"
 _COURSE_HELP = escape("quad-course: course TOML file ([course] table)")
+_COURSE_SEED_HELP = (
+    "quad-course: fly the course planning.varied_course draws from this seed (0..2**52-1) "
+    "in the course's volume"
+)
 _CONTROLLER_HELP = "quad-course: lqr, lqi or lqg; pendulum-swingup: lqr or mpc"
 _ESTIMATOR_HELP = (
     "quad-course: auto, none or kalman; pendulum-lqr, -mpc, -compare: luenberger, kalman or none"
@@ -232,6 +236,9 @@ def run(
     task: Annotated[str | None, typer.Option(help=_TASK_HELP)] = None,
     dt_law: Annotated[float | None, typer.Option("--dt-law", help=_DT_LAW_HELP)] = None,
     params: Annotated[Path | None, typer.Option(help=_PARAMS_HELP)] = None,
+    course_seed: Annotated[
+        int | None, typer.Option("--course-seed", help=_COURSE_SEED_HELP)
+    ] = None,
     no_plots: Annotated[bool, typer.Option("--no-plots", help="do not draw figures")] = False,
     json_out: Annotated[
         bool, typer.Option("--json", help="print the machine-readable report on stdout")
@@ -242,6 +249,7 @@ def run(
 
     given = _given(payload, controller, estimator, reference, course, equilibrium, task, dt_law)
     given["params"] = None if params is None else str(params)
+    given["course_seed"] = course_seed
     try:
         sc = get_scenario(scenario)
         options = _scenario_options(sc, given)
@@ -339,6 +347,17 @@ def montecarlo(
     task: Annotated[str | None, typer.Option(help=_TASK_HELP)] = None,
     dt_law: Annotated[float | None, typer.Option("--dt-law", help=_DT_LAW_HELP)] = None,
     params: Annotated[Path | None, typer.Option(help=_PARAMS_HELP)] = None,
+    course_seed: Annotated[
+        int | None, typer.Option("--course-seed", help=_COURSE_SEED_HELP)
+    ] = None,
+    random_courses: Annotated[
+        bool,
+        typer.Option(
+            "--random-courses",
+            help="quad-course: each run flies a generated course of its own (its "
+            "course_seed is stored with the run)",
+        ),
+    ] = False,
 ) -> None:
     """Run a Monte Carlo campaign of a scenario (what varies: each scenario's TOML)."""
     from rotorlab.campaign import Campaign
@@ -347,6 +366,8 @@ def montecarlo(
 
     given = _given(payload, controller, estimator, reference, course, equilibrium, task, dt_law)
     given["params"] = None if params is None else str(params)
+    given["course_seed"] = course_seed
+    given["random_courses"] = True if random_courses else None
     created = False
     try:
         sc = get_scenario(scenario)
@@ -483,6 +504,9 @@ def codegen(
     task: Annotated[str | None, typer.Option(help=_TASK_HELP)] = None,
     dt_law: Annotated[float | None, typer.Option("--dt-law", help=_DT_LAW_HELP)] = None,
     params: Annotated[Path | None, typer.Option(help=_PARAMS_HELP)] = None,
+    course_seed: Annotated[
+        int | None, typer.Option("--course-seed", help=_COURSE_SEED_HELP)
+    ] = None,
 ) -> None:
     """Generate the ANSI C89 code of a scenario's flight law, with its recorded test vectors."""
     from rotorlab.codegen import generate_c
@@ -491,6 +515,7 @@ def codegen(
 
     given = _given(payload, controller, estimator, reference, course, equilibrium, task, dt_law)
     given["params"] = None if params is None else str(params)
+    given["course_seed"] = course_seed
     try:
         sc = get_scenario(scenario)
         options = _scenario_options(sc, given)

@@ -6,7 +6,8 @@
 - :class:`Campaign`: a study over a parameter distribution on Dask (a LocalCluster or an
   existing scheduler), chunked into vectorized tasks, results in a SQLite
   :class:`ResultStore` written as each chunk finishes, resumable, with summary
-  statistics and confidence intervals.
+  statistics and confidence intervals; a run may fly a scenario of its own
+  (:class:`ScenarioSeeds`: e.g. a generated course per run).
 """
 
 from rotorlab.campaign.batch import (
@@ -28,7 +29,7 @@ from rotorlab.campaign.campaign import (
     run_chunk,
     wilson_interval,
 )
-from rotorlab.campaign.distributions import ParameterSpread
+from rotorlab.campaign.distributions import ParameterSpread, ScenarioSeeds
 from rotorlab.campaign.store import ResultStore, RunRecord
 
 __all__ = [
@@ -43,6 +44,7 @@ __all__ = [
     "RunRecord",
     "RunSpec",
     "Scenario",
+    "ScenarioSeeds",
     "mean_interval",
     "run_chunk",
     "run_generator",

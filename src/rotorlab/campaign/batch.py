@@ -58,6 +58,28 @@ def _float_map(name: str, value: Mapping[str, float]) -> dict[str, float]:
     return out
 
 
+def _scenario_args(value: Mapping[str, Any]) -> dict[str, Any]:
+    """RunSpec.scenario: names to JSON scalars (they key a cache and go to the store)."""
+    if not isinstance(value, Mapping):
+        raise InvalidOptionError(
+            f"RunSpec.scenario must map scenario_fn's keyword names to values, got {value!r}."
+        )
+    out = {}
+    for key, v in value.items():
+        if not isinstance(key, str) or not key.isidentifier():
+            raise InvalidOptionError(
+                f"RunSpec.scenario keys must be keyword names of scenario_fn, got {key!r}."
+            )
+        if not isinstance(v, (bool, int, float, str, np.integer, np.floating)) or (
+            isinstance(v, (float, np.floating)) and not math.isfinite(v)
+        ):
+            raise InvalidOptionError(
+                f"RunSpec.scenario[{key!r}] must be a finite number, a bool or a str, got {v!r}."
+            )
+        out[key] = v.item() if isinstance(v, (np.integer, np.floating)) else v
+    return out
+
+
 @dataclasses.dataclass(frozen=True, eq=False)
 class RunSpec:
     """What one run of a batch samples (returned by ``sample(rng, k)``).
@@ -78,6 +100,12 @@ class RunSpec:
         Applied input before the first law sample (default zeros).
     info : Mapping[str, float]
         Extra sampled quantities to record with the run (e.g. a sea-state index).
+    scenario : Mapping[str, int | float | str | bool]
+        Keyword arguments of the campaign's ``scenario_fn`` for this run (e.g.
+        ``{"course_seed": 17}``: a closed loop of its own, such as a generated course with
+        its own plan and stop conditions). Empty (the default): the campaign's one
+        scenario. Runs with equal ones share one built scenario
+        (:func:`rotorlab.campaign.run_chunk`); :func:`simulate_batch` itself ignores it.
     """
 
     x0: Any
@@ -86,6 +114,7 @@ class RunSpec:
     disturbances: tuple[Any, ...] = ()
     u0: Any = None
     info: Mapping[str, float] = dataclasses.field(default_factory=dict)
+    scenario: Mapping[str, Any] = dataclasses.field(default_factory=dict)
 
     def __post_init__(self) -> None:
         x0 = np.array(self.x0, dtype=float)
@@ -104,6 +133,7 @@ class RunSpec:
         object.__setattr__(self, "params", _float_map("RunSpec.params", self.params))
         object.__setattr__(self, "d_const", _float_map("RunSpec.d_const", self.d_const))
         object.__setattr__(self, "info", _float_map("RunSpec.info", self.info))
+        object.__setattr__(self, "scenario", _scenario_args(self.scenario))
         ds = self.disturbances
         seq = isinstance(ds, (tuple, list)) or isinstance(ds, Sequence)  # tuple: no ABC check
         object.__setattr__(self, "disturbances", tuple(ds) if seq else (ds,))
@@ -119,8 +149,14 @@ class RunSpec:
             rec["u0"] = self.u0.tolist()
         if self.disturbances:
             rec["disturbances"] = [repr(d) for d in self.disturbances]
+        if self.scenario:
+            rec["scenario"] = dict(self.scenario)
         rec.update(self.info)
         return rec
+
+    def scenario_key(self) -> tuple[tuple[str, Any], ...]:
+        """:attr:`scenario` as a sorted tuple (equal for runs that share a scenario)."""
+        return tuple(sorted(self.scenario.items()))
 
 
 def run_seed(root_seed: int, k: int) -> np.random.SeedSequence:

@@ -38,7 +38,7 @@ from typing import Any
 import numpy as np
 from scipy import stats
 
-from rotorlab.campaign.batch import RunSpec, simulate_batch
+from rotorlab.campaign.batch import RunSpec, _sampled, run_generator, simulate_batch
 from rotorlab.campaign.store import ResultStore, RunRecord
 from rotorlab.errors import InvalidOptionError
 
@@ -135,17 +135,58 @@ def run_chunk(
     ``(root_seed, k)``, not on the batching.
 
     The scenario is built once per process and ``scenario_fn`` (keyed by its pickle) and
-    reused by later chunks, so small chunks do not pay for the design again.
+    reused by later chunks, so small chunks do not pay for the design again. Runs whose
+    :attr:`RunSpec.scenario <rotorlab.campaign.RunSpec.scenario>` is not empty fly
+    ``scenario_fn(**spec.scenario)`` (e.g. a course of their own): the chunk's runs are
+    grouped by it, each group built once and simulated as one batch.
 
     ``wall_time`` of a run: the wall time of the vectorized ``simulate_batch`` call it ran
     in, metrics included, divided by the runs of that call (the runs of one call advance
     together in one loop, so a single run's own time does not exist; building the
-    scenario is not counted).
+    scenario is not counted, except for runs with a scenario of their own, whose build is
+    shared by the runs that fly it).
     """
-    sc = _scenario(scenario_fn)
     runs = [int(k) for k in runs]
     if not runs or len(set(runs)) != len(runs):
         raise InvalidOptionError("runs must hold at least one run index, each index once.")
+    groups: dict[tuple[tuple[str, Any], ...], list[int]] = {}
+    for k in runs:  # a second draw of the same spec (run k's generator is fresh each time)
+        spec = _sampled(distribution, run_generator(root_seed, k), k)
+        groups.setdefault(spec.scenario_key(), []).append(k)
+    computed = []
+    for key, members in groups.items():
+        fn = functools.partial(scenario_fn, **dict(key)) if key else scenario_fn
+        t0 = time.perf_counter()
+        sc = _scenario(fn)
+        build = (time.perf_counter() - t0) / len(members) if key else 0.0
+        rows = _run_group(sc, distribution, n_runs, root_seed, members)
+        computed.extend((*row[:-1], row[-1] + build) for row in rows)
+    order = {k: i for i, k in enumerate(runs)}
+    computed.sort(key=lambda row: order[row[0]])
+    return [
+        RunRecord(
+            run=k,
+            seed=f"{root_seed}/{k}",
+            params=params,
+            metrics=values,
+            status=outcome.status,
+            reason=outcome.reason,
+            t_end=outcome.t,
+            wall_time=wall,
+        )
+        for k, outcome, values, params, wall in computed
+    ]
+
+
+def _run_group(
+    sc: Scenario,
+    distribution: Callable[[np.random.Generator, int], RunSpec],
+    n_runs: int,
+    root_seed: int,
+    runs: list[int],
+) -> list[tuple[Any, ...]]:
+    """Runs of one scenario, batches of at most SUB_BATCH: (k, outcome, metrics, record,
+    wall time per run)."""
     computed = []
     for start in range(0, len(runs), SUB_BATCH):
         t0 = time.perf_counter()
@@ -175,19 +216,7 @@ def run_chunk(
         del batch
         wall = (time.perf_counter() - t0) / len(part)
         computed.extend((*p, wall) for p in part)
-    return [
-        RunRecord(
-            run=k,
-            seed=f"{root_seed}/{k}",
-            params=params,
-            metrics=values,
-            status=outcome.status,
-            reason=outcome.reason,
-            t_end=outcome.t,
-            wall_time=wall,
-        )
-        for k, outcome, values, params, wall in computed
-    ]
+    return computed
 
 
 def _scenario(scenario_fn: Callable[[], Scenario]) -> Scenario:

@@ -5,6 +5,10 @@ named (sourced) model parameter is drawn uniformly within ``± spread_pct`` perc
 its nominal value, constant disturbance channels within their ranges, and the noise of
 the sensors comes from the run's own generator (:func:`rotorlab.campaign.run_generator`),
 so every run is reproducible alone from the root seed and its index.
+
+:class:`ScenarioSeeds` wraps a distribution so that each run also draws a seed for a
+closed loop of its own (a generated course: its own plan, reference and stop
+conditions), passed to the campaign's ``scenario_fn`` through ``RunSpec.scenario``.
 """
 
 from __future__ import annotations
@@ -19,7 +23,11 @@ import numpy as np
 from rotorlab.campaign.batch import RunSpec
 from rotorlab.errors import InvalidNamesError, ParameterError
 
-__all__ = ["ParameterSpread"]
+__all__ = ["ParameterSpread", "ScenarioSeeds"]
+
+#: Seeds :class:`ScenarioSeeds` draws are below 2**52, so that the float record of the
+#: result store keeps them exactly.
+SCENARIO_SEED_MAX = 2**52
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -92,4 +100,57 @@ class ParameterSpread:
             disturbances=tuple(self.disturbances),
             u0=None if self.u0 is None else np.asarray(self.u0, dtype=float),
             info=info,
+        )
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class ScenarioSeeds:
+    """A distribution whose runs each fly a scenario of their own, named by a drawn seed.
+
+    Run ``k`` draws ``base(rng, k)`` first (so it draws what the same run of ``base``
+    alone would: the same payload, parameters, disturbances), then a seed
+    ``s = rng.integers(0, 2**52)`` that goes to the campaign's ``scenario_fn`` as keyword
+    ``keyword`` (``RunSpec.scenario``) and to the record (``info[keyword]``, exact as a
+    float). A seed names the scenario for good: ``scenario_fn(**{keyword: s})`` rebuilds
+    the run's closed loop alone, e.g. to fly a failed run's course again.
+
+    Parameters
+    ----------
+    base : callable ``(rng, k) -> RunSpec``
+        What every run draws besides the seed (e.g. a :class:`ParameterSpread`); picklable.
+    keyword : str
+        ``scenario_fn``'s keyword that takes the seed (e.g. ``"course_seed"``).
+    x0_of : callable ``seed -> (n,) x0``, optional
+        The initial state of the scenario a seed names (e.g. hover at a generated course's
+        start); None keeps ``base``'s. Picklable.
+    """
+
+    base: Any
+    keyword: str
+    x0_of: Any = None
+
+    def __post_init__(self) -> None:
+        if not callable(self.base):
+            raise ParameterError(
+                f"ScenarioSeeds.base must be a distribution (rng, k) -> RunSpec, got {self.base!r}."
+            )
+        if not isinstance(self.keyword, str) or not self.keyword.isidentifier():
+            raise ParameterError(
+                f"ScenarioSeeds.keyword must be a keyword name of scenario_fn, got "
+                f"{self.keyword!r}."
+            )
+        if self.x0_of is not None and not callable(self.x0_of):
+            raise ParameterError(
+                f"ScenarioSeeds.x0_of must be None or callable, got {self.x0_of!r}."
+            )
+
+    def __call__(self, rng: np.random.Generator, k: int) -> RunSpec:
+        """Run ``k``: ``base``'s draw, then the scenario seed (class docstring)."""
+        spec = self.base(rng, k)
+        seed = int(rng.integers(0, SCENARIO_SEED_MAX))
+        return dataclasses.replace(
+            spec,
+            x0=spec.x0 if self.x0_of is None else np.asarray(self.x0_of(seed), dtype=float),
+            info={**spec.info, self.keyword: float(seed)},
+            scenario={**spec.scenario, self.keyword: seed},
         )

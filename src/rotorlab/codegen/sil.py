@@ -24,6 +24,7 @@ import numpy as np
 from rotorlab.codegen.generator import GeneratedC, generate_sources
 from rotorlab.codegen.harness import CFLAGS
 from rotorlab.errors import DimensionError, InvalidOptionError
+from rotorlab.sim.bind import estimate_names_of
 
 __all__ = ["CompiledLaw"]
 
@@ -110,6 +111,8 @@ class CompiledLaw:
             self._estimate.restype = None
             # an instance attribute: simulate records estimates of laws that have one
             self.estimate_of = self._estimate_of
+            # named as the Python law's (a stop condition on the estimate finds them)
+            self.estimate_names = estimate_names_of(law)
         self.references = tuple(getattr(law, "references", ()) or ())
 
     @property

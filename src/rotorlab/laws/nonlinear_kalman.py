@@ -139,6 +139,12 @@ class NonlinearPredictionKalman:
         return int(self._out.shape[0])
 
     @property
+    def estimate_names(self) -> tuple[str, ...]:
+        """Names of the recorded estimate (:meth:`estimate_of`): the model's states, then
+        ``<input>_bias`` per bias (in that input's unit)."""
+        return (*self.model.states, *(f"{u}_bias" for u in self.bias_inputs))
+
+    @property
     def nbias(self) -> int:
         """Number of estimated input biases."""
         return len(self._bias)

@@ -153,6 +153,7 @@ def _course_text(r: Mapping[str, Any]) -> str:
 _LOSS_TEXT = {
     "tilt": "the vehicle tilted beyond the loss-of-control limit",
     "floor": "the vehicle hit the floor of the flight volume",
+    "estimate": "the Kalman filter's estimate left the truth beyond the loss limit",
     "non-finite": "the state or the command became non-finite",
 }
 

@@ -34,6 +34,7 @@ Every law sees the reference ``r = (x_ref (12), u_ref (4))`` and commands
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import tomllib
 from dataclasses import dataclass
@@ -68,6 +69,7 @@ from rotorlab.planning import (
     course_from_dict,
     load_course,
     plan_smoothed,
+    varied_course,
 )
 from rotorlab.scenarios.registry import (
     CampaignPlan,
@@ -126,6 +128,18 @@ MEASURED = ("x", "y", "z", "phi", "theta", "psi")
 #: recover; beyond 80° the thrust's vertical share (17 %) cannot carry the weight and the
 #: attitude loop, linearized at hover, no longer recovers (a flip follows).
 LOSS_TILT_DEG = 80.0
+
+#: Loss guard on the Kalman filter's estimate (:func:`loss_guard`): the run ends when the
+#: estimated position is off by more than LOSS_ESTIMATE_M (m) on an axis, or an estimated
+#: angle by more than LOSS_ESTIMATE_DEG (deg). Fixed bounds, not multiples of the filter's
+#: covariance: the design's steady-state standard deviations (2.5 mm in x, y; 9.4 mm/s in
+#: vx) describe hover, while sound flights of hard courses show up to 35 mm (14 sigma) and
+#: 0.37 m/s (39 sigma) from the aggressive motion and the unknown payload, so a covariance
+#: bound would end them. 0.3 m is three checkpoint radii (a filter that far off cannot find
+#: a checkpoint) and about 8 times the largest error of a sound flight; 10 deg is 18 times
+#: the largest angle error seen (0.56 deg).
+LOSS_ESTIMATE_M = 0.3
+LOSS_ESTIMATE_DEG = 10.0
 
 #: Margins (m) the planned path keeps from the flight volume's walls and ceiling, and from
 #: its floor (:func:`plan_volume`). The floor's is the larger: with the unknown payload
@@ -347,10 +361,56 @@ def check_payload(model: Quadrotor6DOF, payload: float) -> None:
         )
 
 
-def config_for(course_file: str | Path | None) -> QuadCourseConfig:
-    """The shipped configuration, flown on the course of ``course_file`` if given."""
+#: Course seeds are below 2**52 (what :class:`rotorlab.campaign.ScenarioSeeds` draws and
+#: the result store keeps exactly).
+COURSE_SEED_MAX = 2**52 - 1
+
+
+def check_course_seed(value: object) -> int:
+    """A course seed: an integer in 0..:data:`COURSE_SEED_MAX` (InvalidOptionError)."""
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+        raise InvalidOptionError(
+            f"course_seed must be an integer in 0..2**52 - 1 (it names a generated course), "
+            f"got {value!r}."
+        )
+    if not 0 <= int(value) <= COURSE_SEED_MAX:
+        raise InvalidOptionError(f"course_seed must be in 0..2**52 - 1, got {int(value)}.")
+    return int(value)
+
+
+def generated_course(course: Course, course_seed: int) -> Course:
+    """The course :func:`rotorlab.planning.varied_course` draws from ``course_seed``, in
+    ``course``'s flight volume, with its number of checkpoints, radius and time limit
+    (what ``--course-seed`` and ``montecarlo --random-courses`` fly)."""
+    seed = check_course_seed(course_seed)
+    new = varied_course(
+        np.random.default_rng(seed),
+        n_checkpoints=course.n_checkpoints,
+        volume_min=course.volume_min,
+        volume_max=course.volume_max,
+        time_limit=course.time_limit,
+        radius=float(np.max(course.radii)),
+        clearance=max(0.1, float(np.max(course.radii))),
+    )
+    return dataclasses.replace(new, name=f"generated course {seed} (planning.varied_course)")
+
+
+def config_for(course_file: str | Path | None, course_seed: int | None = None) -> QuadCourseConfig:
+    """The shipped configuration, flown on the course of ``course_file`` if given, or on
+    the course :func:`generated_course` draws from ``course_seed`` in that course's
+    volume."""
     config = load_config()
-    return config if course_file is None else config.with_course(load_course(course_file))
+    if course_file is not None:
+        config = config.with_course(load_course(course_file))
+    if course_seed is not None:
+        config = config.with_course(generated_course(config.course, course_seed))
+    return config
+
+
+def course_start_state(course_file: str | None, course_seed: int) -> np.ndarray:
+    """Hover at the start of the generated course ``course_seed`` (a campaign run's x0)."""
+    config = config_for(course_file, course_seed)
+    return Quadrotor6DOF.preset(config.preset).hover_state(config.course.start)
 
 
 # ---------------------------------------------------------------------------- weights
@@ -645,22 +705,36 @@ def braking_end_velocity(
     return v_lo, v_hi
 
 
-def loss_guard(course: Course) -> list[Any]:
+def loss_guard(course: Course, estimator: str = "none") -> list[Any]:
     """The stop conditions that end a run whose vehicle is lost (outcome ``"diverged"``).
 
     - the tilt beyond :data:`LOSS_TILT_DEG` (:class:`~rotorlab.sim.TiltLimit`);
     - the vehicle below the flight volume's floor (``z < volume_min[2]``): it hit the
       floor (:class:`~rotorlab.sim.StateBounds`);
+    - with ``estimator = "kalman"``: the filter's estimate of a position beyond
+      :data:`LOSS_ESTIMATE_M` or of an angle beyond :data:`LOSS_ESTIMATE_DEG` from the
+      truth (:class:`~rotorlab.sim.EstimateDivergence`);
     - a NaN or inf in the state or the command (always on in
       :func:`~rotorlab.sim.simulate`).
 
     The run's report (:func:`course_report`) then gives the numbers up to the loss and the
     loss itself (``loss``: kind, time, checkpoint).
     """
-    from rotorlab.sim import StateBounds, TiltLimit
+    from rotorlab.sim import EstimateDivergence, StateBounds, TiltLimit
 
     floor = float(np.asarray(course.volume_min)[2])
-    return [TiltLimit(LOSS_TILT_DEG, ("phi", "theta")), StateBounds(lower={"z": floor})]
+    guard: list[Any] = [TiltLimit(LOSS_TILT_DEG, ("phi", "theta")), StateBounds(lower={"z": floor})]
+    if estimator == "kalman":
+        angle = math.radians(LOSS_ESTIMATE_DEG)
+        guard.append(
+            EstimateDivergence(
+                {
+                    **dict.fromkeys(("x", "y", "z"), LOSS_ESTIMATE_M),
+                    **dict.fromkeys(("phi", "theta", "psi"), angle),
+                }
+            )
+        )
+    return guard
 
 
 # ---------------------------------------------------------------------------- one run
@@ -766,7 +840,7 @@ def run_course(
         reference=ref,
         rng=rng,
         integrator=RK4(dt=d.dt),
-        stop=[CourseFinished(course, settle), *loss_guard(course)],
+        stop=[CourseFinished(course, settle), *loss_guard(course, est)],
     )
     holds = None
     if reference == "planned":
@@ -874,9 +948,13 @@ def campaign_scenario(
     course_file: str | None = None,
     estimator: str = "auto",
     settle: float = 1.0,
+    course_seed: int | None = None,
 ) -> Any:
     """The quad-course closed loop as a :class:`rotorlab.campaign.Scenario`.
 
+    On the course of ``course_file`` (None: the shipped one), or on the course
+    :func:`generated_course` draws from ``course_seed`` in its volume (a campaign with
+    ``random_courses`` passes each run's seed: its own plan, reference and stops).
     Module-level (picklable, e.g. through functools.partial) so that Dask workers can
     build it. Each run of a batch ends ``settle`` s after it reached the last checkpoint
     (:class:`~rotorlab.planning.checkpoints.CourseFinished`, outcome ``"completed"``: the
@@ -888,23 +966,36 @@ def campaign_scenario(
     from rotorlab.campaign import Scenario as CampaignScenario
     from rotorlab.sim import RK4
 
-    config = config_for(course_file)
+    config = config_for(course_file, course_seed)
     est = resolve_estimator(controller, estimator)
     d = design_course_controllers(config, reference)
     sim_model, law, ref, sensors, _ = _closed_loop(config, d, controller, est, reference)
+    # the time-optimal reference of the unloaded vehicle: a lower bound for every payload
+    optimum = plan_for(
+        config,
+        d.model,
+        margin=1.0,
+        mass=d.model.params.m,
+        radius=config.course.radii,
+        brake_in_volume=False,
+    )
     return CampaignScenario(
         model=sim_model,
         law=law,
         t_final=round(config.course.time_limit / d.dt) * d.dt,
         dt_law=d.dt,
-        metrics=partial(campaign_metrics, n_checkpoints=config.course.n_checkpoints),
+        metrics=partial(
+            campaign_metrics,
+            n_checkpoints=config.course.n_checkpoints,
+            reference_time_s=float(optimum.total_time),
+        ),
         integrator=RK4(dt=d.dt),
         sensors=sensors,
         actuators=[RotorSaturation(d.model)],
         reference=ref,
         stop=[
             CourseFinished(config.course, settle, status="completed"),
-            *loss_guard(config.course),
+            *loss_guard(config.course, est),
         ],
     )
 
@@ -914,12 +1005,18 @@ def _tilt_deg(x: np.ndarray) -> np.ndarray:
     return np.degrees(np.arccos(np.clip(np.cos(x[:, 6]) * np.cos(x[:, 7]), -1.0, 1.0)))
 
 
-def campaign_metrics(result: Any, *, n_checkpoints: int) -> dict[str, float]:
-    """checkpoints_reached, finished (0/1), total_time_s (if finished), max_tilt_deg.
+def campaign_metrics(
+    result: Any, *, n_checkpoints: int, reference_time_s: float | None = None
+) -> dict[str, float]:
+    """checkpoints_reached, finished (0/1), max_tilt_deg; total_time_s and time_ratio if
+    finished.
 
     ``max_tilt_deg`` is over the course (up to the last checkpoint, as
     :func:`course_report`'s), or over the whole run when the course was not finished, so
-    it does not depend on how long the run goes on after the finish.
+    it does not depend on how long the run goes on after the finish. ``time_ratio`` is
+    the course time over ``reference_time_s`` (the campaign's: the time-optimal reference
+    of the unloaded vehicle, a lower bound whatever a run's payload, so slightly above
+    the report's ratio, which plans for the loaded mass).
     """
     times = [e.t for e in result.events if e.kind == "checkpoint reached"]
     x = np.asarray(result.x)
@@ -934,6 +1031,8 @@ def campaign_metrics(result: Any, *, n_checkpoints: int) -> dict[str, float]:
     }
     if finished:
         out["total_time_s"] = float(times[-1])
+        if reference_time_s is not None:
+            out["time_ratio"] = float(times[-1]) / float(reference_time_s)
     return out
 
 
@@ -1003,7 +1102,8 @@ def course_report(
 def loss_of_control(outcome: Any, reached: int, total: int) -> dict[str, Any] | None:
     """How the vehicle was lost (:func:`loss_guard`), or None for a run that was not.
 
-    ``kind`` is ``"tilt"``, ``"floor"`` or ``"non-finite"``; ``t_s`` the time of the loss;
+    ``kind`` is ``"tilt"``, ``"floor"``, ``"estimate"`` or ``"non-finite"``; ``t_s`` the
+    time of the loss;
     ``checkpoints_reached`` and ``flying_to`` (1-based) where on the course it happened.
     """
     if outcome.status != "diverged":
@@ -1013,6 +1113,8 @@ def loss_of_control(outcome: Any, reached: int, total: int) -> dict[str, Any] | 
         kind = "tilt"
     elif reason.startswith("state 'z'") and "lower bound" in reason:
         kind = "floor"
+    elif reason.startswith("lost the estimate"):
+        kind = "estimate"
     else:
         kind = "non-finite"
     return {
@@ -1034,9 +1136,8 @@ def write_outputs(run: CourseRun, report: dict[str, Any], out: Path, *, plots: b
         "report_json": out / "report.json",
         "trajectory_csv": out / "trajectory.csv",
     }
-    # the filter's 13th state is its thrust-bias estimate (N), see NonlinearPredictionKalman
-    units = {"estimates.xhat12": "N"} if run.result.estimates is not None else None
-    run.result.to_csv(files["trajectory_csv"], units=units)
+    # the filter's thrust_bias estimate takes the thrust's unit (N) by its name
+    run.result.to_csv(files["trajectory_csv"])
     if plots:
         files["figure"] = out / "course.png"
         res = run.result
@@ -1069,6 +1170,16 @@ def write_outputs(run: CourseRun, report: dict[str, Any], out: Path, *, plots: b
     return report
 
 
+def _single_course(opts: dict[str, Any], verb: str) -> dict[str, Any]:
+    """``opts``, refusing ``random_courses`` (a campaign's) for one flight."""
+    if opts["random_courses"]:
+        raise InvalidOptionError(
+            f"random_courses draws a course per run of a campaign (montecarlo); {verb} flies "
+            "one course: give --course-seed SEED to fly a generated course."
+        )
+    return opts
+
+
 class QuadCourseScenario:
     """``quad-course``: 004's checkpoint course with lqr / lqi / lqg (module docstring)."""
 
@@ -1086,6 +1197,20 @@ class QuadCourseScenario:
             ScenarioOption("reference", "planned", "steps (004) or planned", REFERENCES),
             ScenarioOption("payload", None, "payload in kg (default from the TOML: 0.1)"),
             ScenarioOption("course", None, "course TOML file with a [course] table"),
+            ScenarioOption(
+                "course_seed",
+                None,
+                "fly the course planning.varied_course draws from this seed (0..2**52-1) "
+                "in the course's volume instead of its checkpoints",
+                check=check_course_seed,
+            ),
+            ScenarioOption(
+                "random_courses",
+                False,
+                "montecarlo: each run draws a generated course of its own (its course_seed "
+                "is stored with the run)",
+                (False, True),
+            ),
         )
 
     def run(
@@ -1098,11 +1223,11 @@ class QuadCourseScenario:
         **options: Any,
     ) -> dict[str, Any]:
         """Design, plan, fly and report; write files under ``out`` if given."""
-        opts = check_options(self, options)
+        opts = _single_course(check_options(self, options), "run")
         seed, out, plots, progress = check_run(seed=seed, out=out, plots=plots, progress=progress)
         est = resolve_estimator(opts["controller"], opts["estimator"])
         note = progress if progress is not None else (lambda _msg: None)
-        config = config_for(opts["course"])
+        config = config_for(opts["course"], opts["course_seed"])
         payload = config.payload_kg if opts["payload"] is None else opts["payload"]
         check_payload(Quadrotor6DOF.preset(config.preset), payload)  # before any design
         note("design")
@@ -1135,28 +1260,55 @@ class QuadCourseScenario:
 
         ``payload`` (default 0.1 kg) is the upper end of the uniform payload; the other
         options as for :meth:`run`. Each run ends 1 s after its last checkpoint (outcome
-        "completed"), or at the course's time limit.
+        "completed"), or at the course's time limit. With ``random_courses`` each run
+        also draws a course seed (:class:`rotorlab.campaign.ScenarioSeeds`, after its
+        payload, so the payloads equal those of the same campaign on one course) and
+        flies :func:`generated_course` of it, in the course's volume: its own plan, design
+        and stops, about 3-5 s per run on one core. The seed is stored with the run
+        (``course_seed``); ``rotorlab run quad-course --course-seed SEED`` flies it again.
         """
-        from rotorlab.campaign import ParameterSpread
+        from rotorlab.campaign import ParameterSpread, ScenarioSeeds
 
         opts = check_options(self, options)
+        if opts["random_courses"] and opts["course_seed"] is not None:
+            raise InvalidOptionError(
+                "random_courses draws a course per run; course_seed fixes one: give one of them."
+            )
         payload = 0.1 if opts["payload"] is None else opts["payload"]
         resolve_estimator(opts["controller"], opts["estimator"])
-        config = config_for(opts["course"])
+        config = config_for(opts["course"], opts["course_seed"])
         model = Quadrotor6DOF.preset(config.preset)
         check_payload(model, payload)
         c, ref = opts["controller"], opts["reference"]
+        spread = ParameterSpread(
+            {},
+            0.0,
+            x0=model.hover_state(config.course.start).tolist(),
+            u0=model.hover_input().tolist(),
+            d_const_range={"m_payload": (0.0, payload)},
+        )
+        scenario_fn = partial(
+            campaign_scenario,
+            c,
+            ref,
+            opts["course"],
+            opts["estimator"],
+            course_seed=opts["course_seed"],
+        )
+        campaign_id = f"quad-course-{c}-{opts['estimator']}-{ref}-{payload:g}"
+        varies = f"payload U[0, {payload:g}] kg, sensor noise per run"
+        if opts["course_seed"] is not None:
+            campaign_id += f"-course{opts['course_seed']}"
+        if not opts["random_courses"]:
+            return CampaignPlan(scenario_fn, spread, campaign_id, varies, success="finished")
         return CampaignPlan(
             scenario_fn=partial(campaign_scenario, c, ref, opts["course"], opts["estimator"]),
-            distribution=ParameterSpread(
-                {},
-                0.0,
-                x0=model.hover_state(config.course.start).tolist(),
-                u0=model.hover_input().tolist(),
-                d_const_range={"m_payload": (0.0, payload)},
+            distribution=ScenarioSeeds(
+                spread, "course_seed", x0_of=partial(course_start_state, opts["course"])
             ),
-            campaign_id=f"quad-course-{c}-{opts['estimator']}-{ref}-{payload:g}",
-            varies=f"payload U[0, {payload:g}] kg, sensor noise per run",
+            campaign_id=campaign_id + "-random-courses",
+            varies=f"a generated course per run (planning.varied_course, its course_seed "
+            f"stored), {varies}",
             success="finished",
         )
 
@@ -1164,7 +1316,7 @@ class QuadCourseScenario:
         """The flight law of these options and one recorded flight (payload as for run)."""
         from rotorlab.errors import CapabilityError
 
-        opts = check_options(self, options)
+        opts = _single_course(check_options(self, options), "codegen")
         seed = check_seed(seed)
         if opts["controller"] == "lqr" and opts["reference"] == "planned":
             raise CapabilityError(
@@ -1173,7 +1325,7 @@ class QuadCourseScenario:
                 "board): generate 'lqg' or 'lqi', or 'lqr' with --reference steps."
             )
         est = resolve_estimator(opts["controller"], opts["estimator"])
-        config = config_for(opts["course"])
+        config = config_for(opts["course"], opts["course_seed"])
         payload = config.payload_kg if opts["payload"] is None else opts["payload"]
         check_payload(Quadrotor6DOF.preset(config.preset), payload)  # before any design
         design = design_course_controllers(config, opts["reference"])

@@ -59,7 +59,14 @@ from rotorlab.sim.sensors import (
     eagle_sonar,
     sensors_004,
 )
-from rotorlab.sim.stop import NonFinite, Predicate, StateBounds, StopCondition, TiltLimit
+from rotorlab.sim.stop import (
+    EstimateDivergence,
+    NonFinite,
+    Predicate,
+    StateBounds,
+    StopCondition,
+    TiltLimit,
+)
 from rotorlab.sim.wind import (
     SEA_STATES_003,
     DrydenWind,
@@ -86,6 +93,7 @@ __all__ = [
     "Disturbance",
     "DormandPrince",
     "DrydenWind",
+    "EstimateDivergence",
     "Euler",
     "Event",
     "FirstOrderLag",

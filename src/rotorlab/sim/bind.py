@@ -47,7 +47,7 @@ from rotorlab.sim.stop import NonFinite
 if TYPE_CHECKING:
     from rotorlab.sim.compiled import CompiledPlan
 
-__all__ = ["BoundLoop", "SignalNames", "bind"]
+__all__ = ["BoundLoop", "SignalNames", "bind", "estimate_names_of"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -278,6 +278,7 @@ def bind(
     lo, hi = (np.asarray(b, dtype=float) for b in model.input_bounds)
     has_est = hasattr(law, "estimate_of")
     names = _signal_names(model, law, meas_names, has_est, states, inputs, outputs, dnames)
+    bound_stops = _bind_estimate_stops(bound_stops, law, has_est, names.estimate_names)
     bound = BoundLoop(
         model=model,
         law=law,
@@ -599,11 +600,34 @@ def _check_actuators(act_list: list[Any]) -> None:
             raise TypeError(f"actuator {i} ({type(a).__name__}) needs init(u0) and apply(...).")
 
 
-def _estimate_names(law: Any) -> tuple[str, ...]:
-    """The estimator's state names when they fit its estimate, else ``xhat0..``."""
+def _bind_estimate_stops(
+    stops: tuple[Any, ...], law: Any, has_est: bool, names: tuple[str, ...]
+) -> tuple[Any, ...]:
+    """The stop conditions, those that judge the estimate bound to its names."""
+    out = []
+    for c in stops:
+        if getattr(c, "uses_estimate", False):
+            if not has_est:
+                raise InvalidOptionError(
+                    f"{type(c).__name__} judges the law's estimate, but the law "
+                    f"({type(law).__name__}) has none (no estimate_of): give a law with an "
+                    "estimator, or drop the condition."
+                )
+            c = c.bind_estimate(names)
+        out.append(c)
+    return tuple(out)
+
+
+def estimate_names_of(law: Any) -> tuple[str, ...]:
+    """The names of a law's recorded estimate (``estimate_of``) when they fit it: the
+    law's own ``estimate_names``, else its estimator's, else its estimator system's state
+    names; else ``xhat0..``."""
     e0 = np.asarray(law.estimate_of(law.init()))
-    sys_ = getattr(getattr(law, "estimator", None), "sys", None)
-    cand = tuple(getattr(sys_, "states", ())) if sys_ is not None else ()
+    est = getattr(law, "estimator", None)
+    sys_ = getattr(est, "sys", None)
+    cand = tuple(getattr(law, "estimate_names", ()) or getattr(est, "estimate_names", ()) or ())
+    if not cand and sys_ is not None:
+        cand = tuple(getattr(sys_, "states", ()))
     ne = e0.shape[-1]
     return cand if len(cand) == ne else tuple(f"xhat{i}" for i in range(ne))
 
@@ -629,6 +653,6 @@ def _signal_names(
         measurements=meas_names,
         disturbances=dnames,
         references=law_refs if len(law_refs) == q else tuple(f"r{i}" for i in range(q)),
-        estimate_names=_estimate_names(law) if has_est else (),
+        estimate_names=estimate_names_of(law) if has_est else (),
         units=units,
     )

@@ -215,7 +215,7 @@ def _loop_source(parts: _Parts, bound: BoundLoop) -> str:
     for j in range(len(stops)):
         args += [f"p_t{j}"]
     args += ["rec_x", "rec_y", "rec_yt", "rec_uc", "rec_u", "rec_r", "rec_d", "rec_e"]
-    args += ["sat", "satv", "rev", "code", "k_end", "U_end", "W"]
+    args += ["sat", "satv", "rev", "code", "k_end", "U_end", "E_end", "W"]
     L: list[str] = [_DECORATOR, f"def run_loop({', '.join(args)}):"]
     a = L.append
     a("    N = X.shape[0]")
@@ -313,7 +313,8 @@ def _loop_source(parts: _Parts, bound: BoundLoop) -> str:
         a(f"            _record({rec}, kr, {src})")
     a("        # a non-finite command, then the stop conditions in order")
     for j, st in enumerate(stops):
-        a(f"        {st.check}(p_t{j}, t, X, Uc, HIT)")
+        judged = "E" if getattr(bound.stops[j], "uses_estimate", False) else "Uc"
+        a(f"        {st.check}(p_t{j}, t, X, {judged}, HIT)")
         a("        for i in range(N):")
         a("            if alive[i] and HIT[i] and code[i] == 0:")
         a(f"                code[i] = {10 + j}")
@@ -332,6 +333,8 @@ def _loop_source(parts: _Parts, bound: BoundLoop) -> str:
     a("                alive[i] = False")
     a("                for j in range(m):")
     a("                    U_end[i, j] = Uc[i, j]")
+    a("                for j in range(E_end.shape[1]):")
+    a("                    E_end[i, j] = E[i, j]")
     a("        any_alive = False")
     a("        for i in range(N):")
     a("            if alive[i]:")
@@ -599,6 +602,7 @@ def _call(run_loop: Any, bound: BoundLoop, parts: _Parts, ctx: KernelContext) ->
         "code": np.zeros(N, dtype=np.int64),
         "k_end": np.zeros(N, dtype=np.int64),
         "U_end": np.zeros((N, m)),
+        "E_end": np.zeros((N, rec["estimates"].shape[2])),
     }
     args: list[Any] = [
         X,
@@ -627,7 +631,7 @@ def _call(run_loop: Any, bound: BoundLoop, parts: _Parts, ctx: KernelContext) ->
     args += [rec["x"], rec["y"], rec["y_true"], rec["u_cmd"], rec["u"], rec["r"], rec["d"]]
     args += [rec["estimates"]]
     args += [out["sat"], out["satv"], out["rev"], out["code"], out["k_end"]]
-    args += [out["U_end"], np.empty((5, n))]
+    args += [out["U_end"], out["E_end"], np.empty((5, n))]
     run_loop(*args)
     out["x_end"] = X
     out["records"] = rec
@@ -678,7 +682,7 @@ def _endings(
                 keyed.append((int(k), 2, int(i), int(j), ev))
     outcomes: list[Outcome | None] = [None] * N
     lengths = [bound.n_records] * N
-    X, U = out["x_end"], out["U_end"]
+    X, U, E = out["x_end"], out["U_end"], out["E_end"]
     for i in range(N):
         code, k_end = int(codes[i]), int(k_ends[i])
         if code == 0:
@@ -695,7 +699,8 @@ def _endings(
             status, why, phase = "diverged", bound.nonfinite.reason(t, x_at, u_at, row), 0
         else:
             c = bound.stops[code - 10]
-            status, why, phase = c.status, c.reason(t, x_at, u_at, row), 3
+            judged = (E if batch else E[0]) if getattr(c, "uses_estimate", False) else u_at
+            status, why, phase = c.status, c.reason(t, x_at, judged, row), 3
         outcomes[i] = Outcome(status, why, t)
         lengths[i] = int(lasts[i]) // bound.record_every + 1
         keyed.append((k_end, phase, i, 0, Event(t, status, why, row)))

@@ -340,7 +340,7 @@ class _NumpyLoop:
         signals["d"] = self.d_model if self.pass_d else self.d_zero
         signals["estimates"] = est
         nrec = self.rec.write(k, signals)
-        self._check(t, u_cmd, nrec)
+        self._check(t, u_cmd, est, nrec)
         if not self.ends.alive.any() or k == b.n_steps:
             return False
         self._integrate(k, u_app, nrec)  # 7. the plant over one law period
@@ -393,11 +393,13 @@ class _NumpyLoop:
             )
             self.ends.events.append(event)
 
-    def _check(self, t: float, u_cmd: np.ndarray, nrec: int) -> None:
-        """A NaN command, then the stop conditions in order, on sample ``k``."""
+    def _check(self, t: float, u_cmd: np.ndarray, est: np.ndarray | None, nrec: int) -> None:
+        """A NaN command, then the stop conditions in order, on sample ``k`` (those that
+        judge the estimate get it in place of the command)."""
         x, ends = self.x, self.ends
         bad_u = ~np.isfinite(u_cmd).all(axis=-1)
-        stop_masks = [(c, c.check(t, x, u_cmd)) for c in self.b.stops]
+        args = [est if getattr(c, "uses_estimate", False) else u_cmd for c in self.b.stops]
+        stop_masks = [(c, c.check(t, x, a), a) for c, a in zip(self.b.stops, args, strict=True)]
         for row in ends.rows():
             if bad_u if row is None else bad_u[row]:
                 ends.end(
@@ -408,9 +410,9 @@ class _NumpyLoop:
                     nrec,
                 )
                 continue
-            for c, mask in stop_masks:
+            for c, mask, arg in stop_masks:
                 if mask if row is None else mask[row]:
-                    ends.end(row, c.status, c.reason(t, x, u_cmd, row), t, nrec)
+                    ends.end(row, c.status, c.reason(t, x, arg, row), t, nrec)
                     break
 
     def _integrate(self, k: int, u_app: np.ndarray, nrec: int) -> None:

@@ -83,6 +83,19 @@ def tilt_check(p, t, X, U, HIT):  # type: ignore[no-untyped-def]
 
 
 @_jit
+def estimate_error_check(p, t, X, E, HIT):  # type: ignore[no-untyped-def]
+    """:class:`~rotorlab.sim.EstimateDivergence`: ``not |E[ei] - X[xi]| <= lim`` for any
+    named state (``p = (xi, ei, lim)``; ``E`` is the law's estimate, NaN triggers)."""
+    xi, ei, lim = p
+    for i in range(X.shape[0]):
+        hit = False
+        for j in range(xi.shape[0]):
+            if not abs(E[i, ei[j]] - X[i, xi[j]]) <= lim[j]:
+                hit = True
+        HIT[i] = hit
+
+
+@_jit
 def constant_sample(p, S, t, X, V):  # type: ignore[no-untyped-def]
     """A constant disturbance: ``p = (values (N, c),)``, one row per run."""
     vals = p[0]

@@ -12,6 +12,11 @@ as ``StopConditionLike`` and ``BoundStopCondition``)::
 :class:`NonFinite` is always on in :func:`~rotorlab.sim.simulate` (a NaN or inf in the
 state gives ``"diverged"``; in the command, ``"diverged"`` with the reason
 ``"law produced a non-finite command (NaN or inf) at t = ..."``).
+
+A condition with ``uses_estimate = True`` (:class:`EstimateDivergence`) judges the law's
+recorded estimate instead of the command: the loop calls ``bind_estimate(names)`` after
+``bind(model)`` with the estimate's names, then ``check(t, x, e)`` and
+``reason(t, x, e, i)`` with the estimate ``e`` of the same sample.
 """
 
 from __future__ import annotations
@@ -20,14 +25,21 @@ import math
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 
 from rotorlab.errors import InvalidNamesError, InvalidOptionError
 from rotorlab.sim.result import STATUSES
 
-__all__ = ["NonFinite", "Predicate", "StateBounds", "StopCondition", "TiltLimit"]
+__all__ = [
+    "EstimateDivergence",
+    "NonFinite",
+    "Predicate",
+    "StateBounds",
+    "StopCondition",
+    "TiltLimit",
+]
 
 
 def _at(a: np.ndarray, i: int | None) -> np.ndarray:
@@ -38,6 +50,8 @@ class StopCondition(ABC):
     """Base class: ``status``, ``bind(model)``, ``check``, ``reason`` (module docstring)."""
 
     status: str = "stopped"
+    #: True: ``check`` and ``reason`` take the law's estimate in place of the command.
+    uses_estimate: ClassVar[bool] = False
 
     def bind(self, model: Any) -> StopCondition:
         return self
@@ -310,3 +324,150 @@ class Predicate(StopCondition):
 
     def reason(self, t: float, x: np.ndarray, u: np.ndarray, i: int | None) -> str:
         return f"{self.reason_text} at t = {t:g} s"
+
+
+@dataclass(frozen=True, eq=False)
+class EstimateDivergence(StopCondition):
+    """Stop when the law's estimate of named states is off the truth by more than a bound:
+    the estimate is lost, and a law that trusts it flies blind.
+
+    Checked on the estimate the simulator records (the law's ``estimate_of``: for a
+    filter, the prediction ``x̂[k|k-1]``), matched by name: the law's estimate names
+    (:func:`rotorlab.sim.simulate` takes its estimator's ``estimate_names``, else its
+    system's state names) must contain each name of ``limits``. A non-finite estimate
+    triggers it. ``|x̂ - x| > limit`` per named state, any of them.
+
+    Parameters
+    ----------
+    limits : mapping of state name to float
+        Largest error ``|x̂ - x|`` of each named state, in its units (> 0), e.g. a few
+        standard deviations of the filter's error beyond what a flight shows
+        (:meth:`from_covariance` builds them from a covariance).
+    status : {"diverged", "stopped"}
+        Outcome status (default ``"diverged"``).
+    """
+
+    limits: Mapping[str, float] = field(default_factory=dict)
+    status: str = "diverged"
+    uses_estimate: ClassVar[bool] = True
+    _names: tuple[str, ...] = field(default=(), repr=False)
+    _lim: np.ndarray | None = field(default=None, repr=False)
+    _xi: tuple[int, ...] = field(default=(), repr=False)
+    _ei: tuple[int, ...] = field(default=(), repr=False)
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.limits, Mapping) or not self.limits:
+            raise InvalidOptionError(
+                "EstimateDivergence limits must map at least one state name to its largest "
+                f"estimate error, got {self.limits!r}."
+            )
+        lims = {}
+        for name, v in self.limits.items():
+            if not isinstance(name, str):
+                raise InvalidOptionError(
+                    f"EstimateDivergence limits keys must be names, got {name!r}."
+                )
+            if isinstance(v, bool) or not isinstance(v, (int, float, np.floating, np.integer)):
+                raise InvalidOptionError(
+                    f"EstimateDivergence limit of {name!r} must be a number, got {v!r}."
+                )
+            if not (math.isfinite(float(v)) and float(v) > 0.0):
+                raise InvalidOptionError(
+                    f"EstimateDivergence limit of {name!r} must be finite and > 0, got {v!r}."
+                )
+            lims[name] = float(v)
+        object.__setattr__(self, "limits", lims)
+        if self.status not in ("diverged", "stopped"):
+            raise InvalidOptionError(
+                f"EstimateDivergence status must be 'diverged' or 'stopped', got {self.status!r}."
+            )
+
+    @classmethod
+    def from_covariance(
+        cls, P: Any, names: tuple[str, ...] | list[str], n_sigma: float, **kwargs: Any
+    ) -> EstimateDivergence:
+        """Limits ``n_sigma sqrt(P_ii)`` for the states ``names`` (the rows of ``P``)."""
+        P = np.asarray(P, dtype=float)
+        names = tuple(names)
+        if P.shape != (len(names), len(names)) or not np.all(np.isfinite(P)):
+            raise InvalidOptionError(
+                f"EstimateDivergence.from_covariance: P must be finite and {len(names)} x "
+                f"{len(names)} (one row per name), got shape {P.shape}."
+            )
+        d = np.diag(P)
+        if np.any(d <= 0.0):
+            raise InvalidOptionError(
+                "EstimateDivergence.from_covariance: every named variance must be > 0, got "
+                f"{dict(zip(names, d.tolist(), strict=True))}."
+            )
+        if not (math.isfinite(n_sigma) and n_sigma > 0.0):
+            raise InvalidOptionError(f"n_sigma must be finite and > 0, got {n_sigma!r}.")
+        return cls(
+            {n: float(n_sigma * math.sqrt(v)) for n, v in zip(names, d, strict=True)}, **kwargs
+        )
+
+    def bind(self, model: Any) -> EstimateDivergence:
+        states = tuple(model.states)
+        unknown = [n for n in self.limits if n not in states]
+        if unknown:
+            raise InvalidNamesError(
+                f"EstimateDivergence names {unknown} are not states of {type(model).__name__}; "
+                f"its states are {list(states)}."
+            )
+        b = EstimateDivergence(self.limits, self.status)
+        object.__setattr__(b, "_names", tuple(self.limits))
+        object.__setattr__(b, "_lim", np.array(list(self.limits.values())))
+        object.__setattr__(b, "_xi", tuple(states.index(n) for n in self.limits))
+        return b
+
+    def bind_estimate(self, names: tuple[str, ...]) -> EstimateDivergence:
+        """The condition bound to the law's estimate names (after :meth:`bind`)."""
+        if not self._xi:
+            raise TypeError("EstimateDivergence.bind_estimate() needs bind(model) first.")
+        names = tuple(names)
+        missing = [n for n in self._names if n not in names]
+        if missing:
+            raise InvalidNamesError(
+                f"EstimateDivergence needs the law's estimate of {missing}; the law estimates "
+                f"{list(names)} (an estimator names them with estimate_names)."
+            )
+        b = EstimateDivergence(self.limits, self.status)
+        for f in ("_names", "_lim", "_xi"):
+            object.__setattr__(b, f, getattr(self, f))
+        object.__setattr__(b, "_ei", tuple(names.index(n) for n in self._names))
+        return b
+
+    def _errors(self, x: np.ndarray, e: np.ndarray) -> np.ndarray:
+        if not self._ei:
+            raise TypeError("EstimateDivergence needs bind(model) and bind_estimate(names).")
+        with np.errstate(invalid="ignore"):
+            return np.abs(e[..., list(self._ei)] - x[..., list(self._xi)])
+
+    def check(self, t: float, x: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """``u`` is the law's estimate here (``uses_estimate``)."""
+        return ~np.all(self._errors(x, u) <= self._lim, axis=-1)
+
+    def reason(self, t: float, x: np.ndarray, u: np.ndarray, i: int | None) -> str:
+        err = self._errors(_at(x, i), _at(u, i))
+        j = int(np.argmax(np.where(np.isfinite(err), err / self._lim, np.inf)))
+        name, lim = self._names[j], float(self._lim[j])  # type: ignore[index]
+        return (
+            f"lost the estimate: |{name} estimate - {name}| = {float(err[j]):.3g}, beyond its "
+            f"{lim:.3g} limit, at t = {t:g} s"
+        )
+
+    def compiled_kernel(self, ctx: Any) -> Any:
+        """The compiled check (:func:`rotorlab.sim.part_kernels.estimate_error_check`)."""
+        from rotorlab.sim.kernels import Kernel
+
+        xi = np.array(self._xi, dtype=np.int64)
+        ei = np.array(self._ei, dtype=np.int64)
+        lim = np.array(self._lim, dtype=float)
+        for a in (xi, ei, lim):
+            a.setflags(write=False)
+        return Kernel(
+            functions={"check": "rotorlab.sim.part_kernels:estimate_error_check"},
+            data=(xi, ei, lim),
+            state=np.zeros((ctx.n_runs, 0)),
+            label="EstimateDivergence",
+        )
