@@ -48,7 +48,7 @@ def test_registered_with_their_options():
 def test_flight_laws():
     """track / disturbance generate the cascade (tests/test_codegen_scenarios.py flies it
     in the loop); seastates compares two controllers and says so."""
-    with pytest.raises(CapabilityError, match="compares two controllers"):
+    with pytest.raises(CapabilityError, match="compares controllers"):
         flight_law(get_scenario("robust-seastates"))
     with pytest.raises(InvalidOptionError):
         flight_law(get_scenario("robust-track"), estimator="ekf")
@@ -126,36 +126,60 @@ def test_kalman_estimate_flies_like_the_true_state():
     assert np.max(np.abs(dx)) < 5e-3
 
 
-def test_seastates_cascade_beats_lqr_and_rough_is_worse_than_calm():
+def test_seastates_integral_action_beats_lqr_and_rough_is_worse_than_calm():
+    """003 sect. 4.5's comparison with the LQR, plus the LQI (the library's
+    rotorlab.design.lqi on the same plant and weights, integrators on x, y, z). 4 s of
+    flight (the default is 8 s): long enough for the mean wind's offset to dominate the
+    LQR's ITAE (at 2 s the step transient still does, and the LQR's is the shortest)."""
     cfg = copy.deepcopy(load_config())
-    cfg["seastates"]["t_final"] = 2.0
-    cfg["track"]["bound_after"] = 1.0
+    cfg["seastates"]["t_final"] = 4.0
+    cfg["track"]["bound_after"] = 2.0
     cfg["seastates"]["names"] = ["calm", "rough"]
     rep = seastate_study(seeds=2, cfg=cfg)
     table = rep["table"]
-    assert set(table) == {f"{c}/{s}" for c in ("esspc-hinf", "lqr") for s in ("calm", "rough")}
+    assert rep["controllers"] == ["esspc-hinf", "lqr", "lqi"]
+    assert set(table) == {f"{c}/{s}" for c in rep["controllers"] for s in ("calm", "rough")}
     for key, entry in table.items():
         assert entry["completed"] == 2, key
-        m = entry["itae"]
-        assert m["ci_low"] <= m["mean"] <= m["ci_high"]
+        for metric in ("itae", "ise", "max_position_error_m", "max_attitude_deviation_rad"):
+            m = entry[metric]
+            assert m["ci_low"] <= m["mean"] <= m["ci_high"], (key, metric)
     for s in ("calm", "rough"):
         # the LQR has no integral action: the 6.7 m/s mean wind leaves it off the reference
-        assert table[f"esspc-hinf/{s}"]["itae"]["mean"] < table[f"lqr/{s}"]["itae"]["mean"]
-    for c in ("esspc-hinf", "lqr"):
+        lqr = table[f"lqr/{s}"]["itae"]["mean"]
+        assert table[f"esspc-hinf/{s}"]["itae"]["mean"] < lqr
+        assert table[f"lqi/{s}"]["itae"]["mean"] < lqr
+    for c in rep["controllers"]:
         calm, rough = table[f"{c}/calm"], table[f"{c}/rough"]
         key = "max_attitude_deviation_rad"
         assert rough[key]["mean"] > calm[key]["mean"]
+    with pytest.raises(InvalidOptionError, match="controllers must be some of"):
+        seastate_study(controllers=("pid",), cfg=cfg)
 
 
-def test_rough_flight_of_the_lqr_and_its_controls_figure(tmp_path):
-    """003 fig. 14's input: run 0 of the rough sea state (the wind force acts)."""
-    res = rough_flight("lqr", 0, None, load_config())
-    assert res.outcome.status == "completed"
+def test_seastates_options_and_campaign_choose_the_controller():
+    sc = get_scenario("robust-seastates")
+    opts = {o.name: o for o in sc.options}
+    assert opts["controller"].choices == ("all", "esspc-hinf", "lqr", "lqi")
+    assert sc.campaign().campaign_id == "robust-seastates-esspc-hinf"
+    plan = sc.campaign(controller="lqi")
+    assert plan.campaign_id == "robust-seastates-lqi" and plan.varies.startswith("controller lqi")
+    assert type(plan.scenario_fn().law).__name__ == "TrackingIntegral"
+    with pytest.raises(InvalidOptionError):
+        sc.campaign(controller="pid")
+
+
+def test_rough_flight_of_the_lqi_and_its_controls_figure(tmp_path):
+    """003 fig. 14's input: run 0 of the rough sea state (the wind force acts); 2 s."""
+    cfg = copy.deepcopy(load_config())
+    cfg["seastates"]["t_final"] = 2.0
+    res = rough_flight("lqi", 0, None, cfg)
+    assert res.outcome.status == "completed" and float(np.asarray(res.t)[-1]) == 2.0
     d = np.asarray(res.d)
     ax = list(res.disturbances).index("A_x")
     # the 6.7 m/s mean wind through C_d A = 0.05 m^2: about 1.4 N along +x on average
     assert 0.8 < float(np.mean(d[:, ax])) < 2.0
-    written = controls_figure(tmp_path / "c.png", {"lqr": res})
+    written = controls_figure(tmp_path / "c.png", {"lqi": res})
     assert written == [str(tmp_path / "c.png")]
 
 

@@ -24,7 +24,11 @@ Wiring only; the parts are library ones:
   (:class:`~rotorlab.sim.WindForce`);
 - the comparison LQR of ``robust-seastates``: :func:`rotorlab.design.lqr` on the hover
   linearization (zero-order hold at the law period), Bryson weights (``[lqr]``), with the
-  position feedforward of :func:`rotorlab.design.tracking_gains`.
+  position feedforward of :func:`rotorlab.design.tracking_gains`; it has no integral
+  action, so the sea states' mean wind leaves it off the reference. The LQI
+  (:func:`rotorlab.design.lqi` on the same plant with the same Q and R plus integrator
+  weights ``[lqi]``, flown as :class:`~rotorlab.laws.TrackingIntegral` with clamping
+  anti-windup, as in quad-course) is the fair comparison: integral action on both sides.
 
 003's undefined parts and what is assumed (also in the TOML): no sample time (0.002 s
 inner, 0.02 s outer), no terminal weight P (the Riccati cost-to-go at hover), no γ (2; the
@@ -46,8 +50,8 @@ from typing import Any
 
 import numpy as np
 
-from rotorlab.design import kalman, lqr, tracking_gains
-from rotorlab.errors import CapabilityError, DomainError
+from rotorlab.design import kalman, lqi, lqr, tracking_gains
+from rotorlab.errors import CapabilityError, DomainError, InvalidOptionError
 from rotorlab.laws import (
     ESSPC,
     NonlinearHinfAttitude,
@@ -55,6 +59,7 @@ from rotorlab.laws import (
     OutputFeedback,
     PositionAttitudeCascade,
     StateFeedback,
+    TrackingIntegral,
     hinf_attitude_design,
 )
 from rotorlab.linear import discretize
@@ -93,6 +98,7 @@ __all__ = [
     "cascade_law",
     "kalman_estimator",
     "load_config",
+    "lqi_law",
     "lqr_law",
     "robust_law",
     "run_robust",
@@ -100,7 +106,7 @@ __all__ = [
 ]
 
 MEASURED = ("x", "y", "z", "phi", "theta", "psi")
-CONTROLLERS = ("esspc-hinf", "lqr")
+CONTROLLERS = ("esspc-hinf", "lqr", "lqi")
 AXES = ("x", "y", "z")
 ANGLES = ("phi", "theta", "psi")
 
@@ -202,11 +208,57 @@ def lqr_law(model: Quadrotor6DOF, cfg: Mapping[str, Any], dt_law: float) -> Stat
     )
 
 
+def lqi_law(model: Quadrotor6DOF, cfg: Mapping[str, Any], dt_law: float) -> TrackingIntegral:
+    """The comparison LQI: :func:`rotorlab.design.lqi` on the LQR's plant (hover
+    linearization, ZOH at ``dt_law``) with the LQR's Q and R and integrators of x, y, z
+    weighted by ``[lqi] Q_int`` (per (m s)^2, converted to the per-sample integrators
+    ``z[k+1] = z[k] + r - y`` of :func:`rotorlab.linear.with_integral_action`:
+    ``z = ∫e dt / dt``, so the weight on z is ``Q_int dt^2``), flown as quad-course's
+    :class:`~rotorlab.laws.TrackingIntegral` about the hover at the reference with
+    ``[lqi] anti_windup`` at the model's input box."""
+    plant = _hover_plant(model, dt_law)
+    w = cfg["lqi"]
+    q_int = dt_law**2 * np.asarray(w["Q_int"], dtype=float)
+    Q = np.diag(np.concatenate([np.asarray(cfg["lqr"]["Q"], dtype=float), q_int]))
+    d = lqi(plant, Q, np.diag(cfg["lqr"]["R"]), list(AXES))
+    lo, hi = model.input_bounds
+    return TrackingIntegral.from_gains(
+        d.Kx,
+        d.Kz,
+        plant.C[plant.output_index(list(AXES)), :],
+        u_eq=model.hover_input(),
+        u_min=lo,
+        u_max=hi,
+        anti_windup=str(w["anti_windup"]),
+        measured_index=(0, 1, 2),
+    )
+
+
+def _comparison_law(
+    controller: str, model: Quadrotor6DOF, cfg: Mapping[str, Any], dt_law: float
+) -> Any:
+    """One of :data:`CONTROLLERS` built for the sea-state study."""
+    if controller == "esspc-hinf":
+        return cascade_law(model, cfg, dt_law)
+    if controller == "lqr":
+        return lqr_law(model, cfg, dt_law)
+    if controller == "lqi":
+        return lqi_law(model, cfg, dt_law)
+    raise InvalidOptionError(
+        f"unknown controller {controller!r}; choose one of {', '.join(CONTROLLERS)}."
+    )
+
+
 def _reference(controller: str, cfg: Mapping[str, Any]) -> ConstantReference:
     tr = cfg["track"]
     xr = [float(v) for v in tr["xr"]]
     if controller == "lqr":
         return ConstantReference(xr)
+    if controller == "lqi":
+        # TrackingIntegral's r = (x_ref, u_ref): the hover at the reference
+        model = _model()
+        hover = model.hover_state(xr, yaw=float(tr["psi_r"]))
+        return ConstantReference([*hover, *model.hover_input()])
     return ConstantReference([*xr, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, float(tr["psi_r"])])
 
 
@@ -424,14 +476,17 @@ def _seastate_metrics(cfg: Mapping[str, Any], result: SimResult) -> dict[str, fl
     }
 
 
-def seastate_campaign_scenario(controller: str, dt_law: float | None = None) -> Any:
-    """The sea-state flight as a :class:`rotorlab.campaign.Scenario` (picklable)."""
+def seastate_campaign_scenario(
+    controller: str, dt_law: float | None = None, cfg: Mapping[str, Any] | None = None
+) -> Any:
+    """The sea-state flight of ``controller`` (one of :data:`CONTROLLERS`) as a
+    :class:`rotorlab.campaign.Scenario` (picklable); ``cfg`` defaults to robust.toml."""
     from rotorlab.campaign import Scenario as CampaignScenario
 
-    c = load_config()
+    c = load_config() if cfg is None else cfg
     model = _model()
     h = _dt(c, dt_law)
-    law = cascade_law(model, c, h) if controller == "esspc-hinf" else lqr_law(model, c, h)
+    law = _comparison_law(controller, model, c, h)
     loop = _loop(model, c, h, "none", float(c["seastates"]["t_final"]), controller)
     return CampaignScenario(
         model=FullStateOutput(model),
@@ -486,23 +541,30 @@ def seastate_study(
     dt_law: float | None = None,
     cfg: Mapping[str, Any] | None = None,
     progress: Callable[[str], None] | None = None,
+    controllers: tuple[str, ...] = CONTROLLERS,
 ) -> dict[str, Any]:
-    """Both controllers at every sea state of 003 table 2 over ``seeds`` wind draws: the
-    mean of each metric with its Student-t confidence interval (the same runs for both
-    controllers: run k of a sea state draws the same wind for both)."""
+    """The ``controllers`` (default all of :data:`CONTROLLERS`: the E-SSPC + H∞ cascade,
+    the LQR, the LQI) at every sea state of 003 table 2 over ``seeds`` wind draws: the
+    mean of each metric with its Student-t confidence interval (the same runs for every
+    controller: run k of a sea state draws the same wind for all)."""
     from rotorlab.campaign import mean_interval, run_chunk
 
+    unknown = [c for c in controllers if c not in CONTROLLERS]
+    if unknown or not controllers:
+        raise InvalidOptionError(
+            f"controllers must be some of {', '.join(CONTROLLERS)}, got {list(controllers)}."
+        )
     c = load_config() if cfg is None else cfg
     sc = c["seastates"]
     n = int(sc["seeds"]) if seeds is None else int(seeds)
     conf = float(sc["confidence"])
     table: dict[str, Any] = {}
-    for controller in CONTROLLERS:
+    for controller in controllers:
         for name in sc["names"]:
             if progress is not None:
                 progress(f"robust-seastates: {controller}, {name}, {n} wind draws")
             rows = run_chunk(
-                partial(seastate_campaign_scenario, controller, dt_law),
+                partial(seastate_campaign_scenario, controller, dt_law, c),
                 _draw(c, (name,)),
                 n,
                 root_seed,
@@ -516,7 +578,7 @@ def seastate_study(
                 mi = mean_interval([r.metrics.get(metric) for r in rows], confidence=conf)
                 entry[metric] = {"mean": mi.mean, "ci_low": mi.low, "ci_high": mi.high}
             table[f"{controller}/{name}"] = entry
-    return {"confidence": conf, "seeds": n, "table": table}
+    return {"confidence": conf, "seeds": n, "controllers": list(controllers), "table": table}
 
 
 # ============================================================================ registry
@@ -528,7 +590,8 @@ def _run_length(section: str) -> dict[str, float]:
 _DESCRIPTIONS = {
     "track": "003 sect. 4.4: E-SSPC + nonlinear H-inf from (0.3, 0.2, 0) to (0.5, 0.5, 0.2) m",
     "disturbance": "003 sect. 4.4: the same with force steps A_x, A_y, A_z = 0.1 N at 2, 4, 6 s",
-    "seastates": "003 sect. 4.5: E-SSPC + H-inf vs LQR under Dryden wind at 003's sea states",
+    "seastates": "003 sect. 4.5: E-SSPC + H-inf vs LQR and LQI under Dryden wind at 003's "
+    "sea states",
 }
 
 
@@ -553,7 +616,16 @@ class RobustScenario:
             check=law_period_dividing(partial(_run_length, self.kind)),
         )
         if self.kind == "seastates":
-            return (dt,)
+            return (
+                ScenarioOption(
+                    "controller",
+                    "all",
+                    "all: run compares esspc-hinf, lqr and lqi (montecarlo: esspc-hinf); or "
+                    "one of them alone",
+                    ("all", *CONTROLLERS),
+                ),
+                dt,
+            )
         return (
             ScenarioOption(
                 "estimator",
@@ -566,18 +638,23 @@ class RobustScenario:
 
     def campaign(self, **options: Any) -> CampaignPlan:
         """track / disturbance: mass and inertias within ±10 % (the law keeps the nominal
-        ones); seastates: the E-SSPC + H∞ cascade, run k at sea state k mod 3, its own wind."""
+        ones); seastates: the ``controller`` option's law (``"all"``: the E-SSPC + H∞
+        cascade), run k at sea state k mod 3, its own wind."""
         from rotorlab.campaign import ParameterSpread
 
         opts = check_options(self, options)
         c = load_config()
         if self.kind == "seastates":
             names = tuple(c["seastates"]["names"])
+            ctl = "esspc-hinf" if opts["controller"] == "all" else opts["controller"]
             return CampaignPlan(
-                scenario_fn=partial(seastate_campaign_scenario, "esspc-hinf", opts["dt_law"]),
+                scenario_fn=partial(seastate_campaign_scenario, ctl, opts["dt_law"]),
                 distribution=_draw(c, names),
-                campaign_id=f"{self.name}-esspc-hinf",
-                varies=f"sea state {', '.join(names)} (run k mod 3), Dryden wind per run",
+                campaign_id=f"{self.name}-{ctl}",
+                varies=(
+                    f"controller {ctl}: sea state {', '.join(names)} (run k mod "
+                    f"{len(names)}), Dryden wind per run"
+                ),
             )
         model = _model()
         spread = ParameterSpread.of_model(model, ["m", "Ixx", "Iyy", "Izz"], 10.0, x0=_x0(model, c))
@@ -592,12 +669,12 @@ class RobustScenario:
 
     def flight_law(self, *, seed: int = 0, **options: Any) -> FlightLaw:
         """track / disturbance: the cascade (with the Kalman filter for
-        ``estimator="kalman"``) and its recorded run; seastates refuses (two controllers)."""
+        ``estimator="kalman"``) and its recorded run; seastates refuses (a comparison)."""
         opts = check_options(self, options)
         seed = check_seed(seed)
         if self.kind == "seastates":
             raise CapabilityError(
-                "robust-seastates compares two controllers over many wind draws; generate "
+                "robust-seastates compares controllers over many wind draws; generate "
                 "the E-SSPC + H-infinity cascade with `rotorlab codegen robust-track`."
             )
         run = run_robust(self.kind, estimator=opts["estimator"], dt_law=opts["dt_law"], seed=seed)
@@ -621,8 +698,8 @@ class RobustScenario:
     ) -> dict[str, Any]:
         """Run the experiment; files only under ``out``: report.json, report.txt,
         (track, disturbance) the trajectory CSV and, with ``plots``, the figures: the
-        flight (003 fig. 9-12), or (seastates) the control signals of both controllers in
-        run 0 of the rough sea state (003 fig. 14)."""
+        flight (003 fig. 9-12), or (seastates) the control signals of every compared
+        controller in run 0 of the rough sea state (003 fig. 14)."""
         from rotorlab.report import format_report, jsonable, write_json
 
         opts = check_options(self, options)
@@ -631,7 +708,14 @@ class RobustScenario:
         report: dict[str, Any] = {"scenario": self.name, "seed": seed}
         run = None
         if self.kind == "seastates":
-            report.update(seastate_study(root_seed=seed, dt_law=opts["dt_law"], progress=progress))
+            report.update(
+                seastate_study(
+                    root_seed=seed,
+                    dt_law=opts["dt_law"],
+                    progress=progress,
+                    controllers=_study_controllers(opts["controller"]),
+                )
+            )
         else:
             if progress is not None:
                 progress(f"{self.name}: simulating")
@@ -684,12 +768,18 @@ class RobustScenario:
                 title=f"{self.name}: E-SSPC + nonlinear H-inf (003 fig. 9-12)",
                 events=events,
             )
-        runs = {c: rough_flight(c, seed, opts["dt_law"], cfg) for c in CONTROLLERS}
+        ctls = _study_controllers(opts["controller"])
+        runs = {c: rough_flight(c, seed, opts["dt_law"], cfg) for c in ctls}
         return controls_figure(
             outp / "seastates_controls.png",
             runs,
             title="rough sea state, wind draw 0: control signals (003 fig. 14)",
         )
+
+
+def _study_controllers(option: str) -> tuple[str, ...]:
+    """The controllers of the seastates ``controller`` option ("all" or one name)."""
+    return CONTROLLERS if option == "all" else (option,)
 
 
 def rough_flight(
@@ -698,7 +788,7 @@ def rough_flight(
     """Run 0 of the rough sea state for ``controller`` (the wind of the study's run 0)."""
     from rotorlab.campaign import simulate_run
 
-    sc = seastate_campaign_scenario(controller, dt_law)
+    sc = seastate_campaign_scenario(controller, dt_law, cfg)
     return simulate_run(
         sc.model,
         sc.law,
