@@ -20,10 +20,12 @@ from rotorlab.scenarios import flight_law, get_scenario, scenario_names
 from rotorlab.scenarios.robust import (
     attitude_references,
     load_config,
+    quintic_transfer,
     rough_flight,
     run_robust,
     seastate_study,
 )
+from rotorlab.sim import SimResult
 
 
 @pytest.fixture(scope="module")
@@ -37,12 +39,25 @@ def disturbance():
     return run_robust("disturbance").metrics
 
 
+@pytest.fixture(scope="module")
+def quintic():
+    """robust-track with the minimum-jerk reference; 4 s (the move ends at 2 s)."""
+    return run_robust("track", reference="quintic", t_final=4.0)
+
+
 def test_registered_with_their_options():
     assert {"robust-track", "robust-disturbance", "robust-seastates"} <= set(scenario_names())
-    opts = {o.name: o for o in get_scenario("robust-track").options}
-    assert opts["estimator"].choices == ("none", "kalman") and opts["dt_law"].default is None
+    for name in ("robust-track", "robust-disturbance"):
+        opts = {o.name: o for o in get_scenario(name).options}
+        assert opts["estimator"].choices == ("none", "kalman") and opts["dt_law"].default is None
+        assert opts["reference"].choices == ("step", "quintic")
+        assert opts["reference"].default == "step"
     with pytest.raises(InvalidOptionError):
         get_scenario("robust-track").run(estimator="ekf")
+    with pytest.raises(InvalidOptionError, match="unknown reference 'ramp'"):
+        run_robust("track", reference="ramp")
+    plan = get_scenario("robust-track").campaign(reference="quintic")
+    assert plan.campaign_id == "robust-track-none-10-quintic"
 
 
 def test_flight_laws():
@@ -98,6 +113,49 @@ def test_track_attitude_error_meets_003_but_position_error_does_not(track):
     assert rep["max_position_error_m"] > 10 * rep["position_error_bound_003_m"]
 
 
+def test_track_attitude_tracking_transients_are_slower_than_003s(track):
+    """003: angle transients < 0.2 s. Measured on the attitude tracking error (the angle
+    minus the outer loop's held reference) into the 0.01 rad band: the yaw's 0.5 rad
+    initial error takes 0.54 s (its torque is clipped at the assumed 0.27 N m), and the
+    roll and pitch errors it couples into (the E-SSPC's references rotate with the
+    measured yaw, 003 eq. 31-32) take 0.50 s and 0.66 s."""
+    rep, _ = track
+    assert rep["reference"] == "step"
+    assert rep["attitude_tracking_transient_psi_s"] == pytest.approx(0.54, rel=0.02)
+    assert rep["attitude_tracking_transient_phi_s"] == pytest.approx(0.50, rel=0.03)
+    assert rep["attitude_tracking_transient_theta_s"] == pytest.approx(0.66, rel=0.03)
+    for a in ("phi", "theta", "psi"):
+        assert rep[f"attitude_tracking_transient_{a}_s"] > rep["angle_transient_003_s"]
+    # with a step the position reference jumps: the tracking error starts at the step
+    assert rep["peak_position_tracking_error_m"] == pytest.approx(0.3)
+
+
+def test_quintic_reference_meets_003s_error_bounds(quintic):
+    """003 sect. 4.4: "position tracking errors ... within ±0.005 m", "orientation
+    tracking errors ... within ±0.05 radians" while following a trajectory. With a 2 s
+    minimum-jerk move from x0 to xr (its velocity and acceleration fed to the E-SSPC's
+    virtual reference vehicle, 003 eq. 17) the position error peaks at 1.76 mm over the
+    whole run: inside 003's bound (and near its "peak errors ... below 0.002 m"). The
+    yaw's initial 0.5 rad error is the attitude's transient (0.63 s into 0.01 rad); after
+    it the attitude tracking error stays below 0.0086 rad."""
+    m = quintic.metrics
+    assert m["outcome"] == "completed" and m["reference"] == "quintic"
+    assert m["peak_position_tracking_error_m"] == pytest.approx(1.76e-3, rel=0.03)
+    assert m["peak_position_tracking_error_m"] < m["position_error_bound_003_m"]
+    assert m["max_attitude_tracking_error_rad"] < 0.2 * m["attitude_error_bound_003_rad"]
+    assert m["attitude_tracking_transient_psi_s"] == pytest.approx(0.63, rel=0.03)
+    # no overshoot of the target worth the name (003: "no overshoot"); 0.3 % in z
+    for a in "xyz":
+        assert m[f"overshoot_{a}_pct"] < 0.5
+    # the reference the E-SSPC saw is the transfer with its derivatives (p, v, a, psi_r)
+    tr = quintic_transfer(load_config())
+    t = np.asarray(quintic.result.t)
+    r = np.asarray(quintic.result.r)
+    k = int(np.argmin(np.abs(t - 1.0)))
+    assert np.allclose(r[k, 0:9], tr.stacked(t[k])) and r[k, 9] == 0.0
+    assert np.linalg.norm(r[k, 3:6]) == pytest.approx(tr.peak_speed, rel=1e-9)
+
+
 def test_disturbance_deviations(disturbance):
     """003's steps of 0.1 N. Measured against the undisturbed flight (same seed): a few mm
     (the integral states reject them, slowly: 003 claims recovery within 0.2 s to 0.001 m;
@@ -115,13 +173,17 @@ def test_disturbance_deviations(disturbance):
         assert m[f"recovery_angles_after_A{a}_s"] == 0.0
 
 
-def test_kalman_estimate_flies_like_the_true_state():
-    """003 sect. 4.3: the six measured states filtered; 3 s of the track with noise."""
+def test_kalman_estimate_flies_like_the_true_state(track):
+    """003 sect. 4.3: the six measured states filtered; 3 s of the track with noise,
+    against the first 3 s of the noise-free track (its trajectory CSV: the loop is
+    deterministic and the CSV round-trips floats exactly)."""
     est = run_robust("track", estimator="kalman", t_final=3.0)
-    true = run_robust("track", estimator="none", t_final=3.0)
     assert est.result.outcome.status == "completed"
     assert "OutputFeedback" in est.result.backend_note
-    dx = np.asarray(est.result.x)[:, 0:3] - np.asarray(true.result.x)[:, 0:3]
+    true = SimResult.load(track[1] / "track_trajectory.csv")
+    k = np.asarray(est.result.t).shape[0]
+    assert np.array_equal(np.asarray(true.t)[:k], np.asarray(est.result.t))
+    dx = np.asarray(est.result.x)[:, 0:3] - np.asarray(true.x)[:k, 0:3]
     # noise of 5 mm (std) filtered: the flights differ by less than 5 mm
     assert np.max(np.abs(dx)) < 5e-3
 

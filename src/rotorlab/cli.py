@@ -85,7 +85,11 @@ class _FlagHelpCommand(typer.core.TyperCommand):
 # Help strings are rich markup: a literal "[" is escaped (escape()), or rich swallows "[course]".
 _SCENARIO_HELP = "scenario name (see `rotorlab list`; `rotorlab list --verbose` for its options)"
 _COURSE_HELP = escape("quad-course: course TOML file ([course] table)")
-_CONTROLLER_HELP = "quad-course: lqr, lqi or lqg; pendulum-swingup: lqr or mpc"
+_CONTROLLER_HELP = (
+    "quad-course: lqr, lqi or lqg; pendulum-swingup: lqr or mpc; robust-seastates: all, "
+    "esspc-hinf, lqr or lqi"
+)
+_REFERENCE_HELP = "quad-course: steps or planned; robust-track, -disturbance: step or quintic"
 _ESTIMATOR_HELP = (
     "quad-course: auto, none or kalman; pendulum-lqr, -mpc, -compare: luenberger, kalman or none"
 )
@@ -226,7 +230,7 @@ def run(
     ] = None,
     controller: Annotated[str | None, typer.Option(help=_CONTROLLER_HELP)] = None,
     estimator: Annotated[str | None, typer.Option(help=_ESTIMATOR_HELP)] = None,
-    reference: Annotated[str | None, typer.Option(help="quad-course: steps or planned")] = None,
+    reference: Annotated[str | None, typer.Option(help=_REFERENCE_HELP)] = None,
     course: Annotated[Path | None, typer.Option(help=_COURSE_HELP)] = None,
     equilibrium: Annotated[str | None, typer.Option(help=_EQUILIBRIUM_HELP)] = None,
     task: Annotated[str | None, typer.Option(help=_TASK_HELP)] = None,
@@ -333,7 +337,7 @@ def montecarlo(
     ] = None,
     controller: Annotated[str | None, typer.Option(help=_CONTROLLER_HELP)] = None,
     estimator: Annotated[str | None, typer.Option(help=_ESTIMATOR_HELP)] = None,
-    reference: Annotated[str | None, typer.Option(help="quad-course: steps or planned")] = None,
+    reference: Annotated[str | None, typer.Option(help=_REFERENCE_HELP)] = None,
     course: Annotated[Path | None, typer.Option(help=_COURSE_HELP)] = None,
     equilibrium: Annotated[str | None, typer.Option(help=_EQUILIBRIUM_HELP)] = None,
     task: Annotated[str | None, typer.Option(help=_TASK_HELP)] = None,
@@ -477,7 +481,7 @@ def codegen(
     payload: Annotated[float | None, typer.Option(help="quad-course: payload in kg")] = None,
     controller: Annotated[str | None, typer.Option(help=_CONTROLLER_HELP)] = None,
     estimator: Annotated[str | None, typer.Option(help=_ESTIMATOR_HELP)] = None,
-    reference: Annotated[str | None, typer.Option(help="quad-course: steps or planned")] = None,
+    reference: Annotated[str | None, typer.Option(help=_REFERENCE_HELP)] = None,
     course: Annotated[Path | None, typer.Option(help=_COURSE_HELP)] = None,
     equilibrium: Annotated[str | None, typer.Option(help=_EQUILIBRIUM_HELP)] = None,
     task: Annotated[str | None, typer.Option(help=_TASK_HELP)] = None,

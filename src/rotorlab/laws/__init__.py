@@ -21,7 +21,7 @@ from rotorlab.laws.output_feedback import OutputFeedback, OutputFeedbackState
 from rotorlab.laws.pid import PID, PIDState
 from rotorlab.laws.qp_solvers import DAQPSolver, OSQPSolver, QPResult
 from rotorlab.laws.scheduled import ScheduledStateFeedback
-from rotorlab.laws.sspc import ESSPC, ESSPCState
+from rotorlab.laws.sspc import ESSPC, ESSPC_REFERENCES, ESSPCState
 from rotorlab.laws.state_feedback import (
     ANTI_WINDUP,
     IntegralState,
@@ -36,6 +36,7 @@ from rotorlab.laws.ukf import UnscentedKalmanFilter
 __all__ = [
     "ANTI_WINDUP",
     "ESSPC",
+    "ESSPC_REFERENCES",
     "MPC",
     "PID",
     "Allocated",

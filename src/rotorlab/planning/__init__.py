@@ -1,5 +1,6 @@
-"""Reference trajectories: checkpoint courses, time-optimal point-mass plans, and the
-course as a stateful reference for a quadrotor law (through its flatness map)."""
+"""Reference trajectories: checkpoint courses, time-optimal point-mass plans, minimum-jerk
+(quintic) transfers, and the course as a stateful reference for a quadrotor law (through
+its flatness map)."""
 
 from rotorlab.planning.checkpoints import (
     MODES,
@@ -21,6 +22,7 @@ from rotorlab.planning.point_mass import (
     plan_time_optimal,
     rest_to_rest_accel,
 )
+from rotorlab.planning.quintic import QuinticTransfer
 
 __all__ = [
     "MODES",
@@ -28,6 +30,7 @@ __all__ = [
     "Course",
     "CourseFinished",
     "PlannedPath",
+    "QuinticTransfer",
     "RefState",
     "course_from_dict",
     "load_course",

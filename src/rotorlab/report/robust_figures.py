@@ -31,8 +31,9 @@ def flight_figure(
 ) -> list[str]:
     """Two panels: x, y, z (m) and φ, θ, ψ (rad) against t, references dashed.
 
-    ``position_reference`` (3,), ``attitude_reference`` (K, 3) (the inner loop's held
-    references); ``events`` are marked by vertical lines (the disturbance steps).
+    ``position_reference`` (3,) (a set point) or (K, 3) (a trajectory, e.g. a quintic
+    move), ``attitude_reference`` (K, 3) (the inner loop's held references); ``events``
+    are marked by vertical lines (the disturbance steps).
     """
     plt = agg_pyplot()
     t = np.asarray(result.t, dtype=float)
@@ -42,7 +43,10 @@ def flight_figure(
     fig, (a1, a2) = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
     for i, name in enumerate(("x", "y", "z")):
         line = a1.plot(t, x[:, i], label=name)[0]
-        a1.axhline(pr[i], ls="--", lw=0.8, color=line.get_color())
+        if pr.ndim == 1:
+            a1.axhline(pr[i], ls="--", lw=0.8, color=line.get_color())
+        else:
+            a1.plot(t, pr[:, i], "--", lw=0.8, color=line.get_color())
     for i, name in enumerate(("phi", "theta", "psi")):
         line = a2.plot(t, x[:, 6 + i], label=name)[0]
         a2.plot(t, ar[:, i], "--", lw=0.8, color=line.get_color())

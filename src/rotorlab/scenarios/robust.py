@@ -54,6 +54,7 @@ from rotorlab.design import kalman, lqi, lqr, tracking_gains
 from rotorlab.errors import CapabilityError, DomainError, InvalidOptionError
 from rotorlab.laws import (
     ESSPC,
+    ESSPC_REFERENCES,
     NonlinearHinfAttitude,
     NonlinearPredictionKalman,
     OutputFeedback,
@@ -66,6 +67,7 @@ from rotorlab.linear import discretize
 from rotorlab.metrics import ise, itae, recovery_time, saturation_fraction, step_info
 from rotorlab.modeling import linearize, operating_point
 from rotorlab.models import Quadrotor6DOF
+from rotorlab.planning import QuinticTransfer
 from rotorlab.scenarios.registry import (
     CampaignPlan,
     FlightLaw,
@@ -81,6 +83,7 @@ from rotorlab.sim import (
     ConstantReference,
     DrydenWind,
     FullStateOutput,
+    FunctionReference,
     QuadraticDrag,
     Saturation,
     Sensor,
@@ -93,13 +96,16 @@ from rotorlab.sim import (
 __all__ = [
     "CONTROLLERS",
     "MEASURED",
+    "REFERENCES",
     "RobustScenario",
     "attitude_references",
     "cascade_law",
+    "esspc_reference",
     "kalman_estimator",
     "load_config",
     "lqi_law",
     "lqr_law",
+    "quintic_transfer",
     "robust_law",
     "run_robust",
     "seastate_study",
@@ -249,9 +255,36 @@ def _comparison_law(
     )
 
 
-def _reference(controller: str, cfg: Mapping[str, Any]) -> ConstantReference:
+#: The position references of robust-track and robust-disturbance (option ``reference``).
+REFERENCES = ("step", "quintic")
+
+
+def quintic_transfer(cfg: Mapping[str, Any]) -> QuinticTransfer:
+    """The minimum-jerk move ``track.x0 -> track.xr`` over ``track.quintic_duration`` s
+    from t = 0 (:class:`rotorlab.planning.QuinticTransfer`)."""
+    tr = cfg["track"]
+    return QuinticTransfer(tr["x0"], tr["xr"], float(tr["quintic_duration"]))
+
+
+def esspc_reference(transfer: QuinticTransfer, psi_r: float, t: float) -> np.ndarray:
+    """:data:`~rotorlab.laws.ESSPC_REFERENCES` at ``t``: the transfer's position, velocity
+    and acceleration (the virtual reference vehicle's inputs, 003 eq. 17, come from the
+    acceleration) and the yaw reference ``psi_r`` (rad)."""
+    return np.concatenate([transfer.stacked(t), [psi_r]])
+
+
+def _reference(
+    controller: str, cfg: Mapping[str, Any], reference: str = "step"
+) -> ConstantReference | FunctionReference:
     tr = cfg["track"]
     xr = [float(v) for v in tr["xr"]]
+    if reference == "quintic":
+        if controller != "esspc-hinf":
+            raise CapabilityError(
+                f"the quintic reference is wired for the E-SSPC + H-inf cascade, not {controller}."
+            )
+        fn = partial(esspc_reference, quintic_transfer(cfg), float(tr["psi_r"]))
+        return FunctionReference(fn, len(ESSPC_REFERENCES))
     if controller == "lqr":
         return ConstantReference(xr)
     if controller == "lqi":
@@ -290,6 +323,7 @@ def _loop(
     estimator: str,
     t_final: float,
     controller: str = "esspc-hinf",
+    reference: str = "step",
 ) -> dict[str, Any]:
     """simulate's keyword arguments but the model, the law and the rng."""
     k = cfg["kalman"]
@@ -305,7 +339,7 @@ def _loop(
         "u0": model.hover_input(),
         "sensors": sensors,
         "actuators": None,
-        "reference": _reference(controller, cfg),
+        "reference": _reference(controller, cfg, reference),
     }
 
 
@@ -322,8 +356,13 @@ def run_robust(
     cfg: Mapping[str, Any] | None = None,
     t_final: float | None = None,
     law: Any = None,
+    reference: str = "step",
 ) -> RobustRun:
     """``kind`` "track" (no disturbance) or "disturbance" (003's force steps).
+
+    ``reference`` "step" (003's: the position reference jumps to ``track.xr`` at t = 0) or
+    "quintic" (:func:`quintic_transfer`: a minimum-jerk move over
+    ``track.quintic_duration`` s, its velocity and acceleration fed to the E-SSPC).
 
     ``law`` flies instead of the Python law (e.g. the generated C through
     :class:`rotorlab.codegen.CompiledLaw`); the metrics replay the Python law for the
@@ -334,7 +373,11 @@ def run_robust(
     h = _dt(c, dt_law)
     section = c["track"] if kind == "track" else c["disturbance"]
     T = float(section["t_final"]) if t_final is None else float(t_final)
-    loop = _loop(model, c, h, estimator, T)
+    if reference not in REFERENCES:
+        raise InvalidOptionError(
+            f"unknown reference {reference!r}; choose one of {', '.join(REFERENCES)}."
+        )
+    loop = _loop(model, c, h, estimator, T, reference=reference)
     python_law = robust_law(model, c, h, estimator, loop["x0"])
     flown = python_law if law is None else law
     plant = _plant(model, estimator)
@@ -351,7 +394,7 @@ def run_robust(
             disturbances=[steps_003(float(c["disturbance"]["magnitude"]))],
             **loop,
         )
-    metrics = _metrics(kind, python_law, result, c, baseline)
+    metrics = {"reference": reference, **_metrics(kind, python_law, result, c, baseline)}
     return RobustRun(kind, "esspc-hinf", estimator, python_law, result, metrics, baseline)
 
 
@@ -379,8 +422,12 @@ def _metrics(
     cfg: Mapping[str, Any],
     baseline: SimResult | None = None,
 ) -> dict[str, Any]:
-    """The report's numbers. track: per-axis settling (2 %, 5 %), rise time, overshoot,
-    angle transients, error bounds after ``bound_after``; disturbance: after each step, the
+    """The report's numbers. track: per-axis settling (2 %, 5 %), rise time, overshoot
+    (of the position against the final target ``xr``), angle transients (of the angle
+    itself and of the attitude tracking error, the angle minus the outer loop's held
+    reference, into ``angle_band``), the position tracking error (the position minus the
+    recorded reference, a step or a quintic) over the whole run and after
+    ``bound_after``, the same of the attitude tracking error; disturbance: after each step, the
     peak deviation and the recovery time into ``recovery_tol``, of the difference from
     ``baseline`` (the undisturbed flight) when given, else of the error itself."""
     tr = cfg["track"]
@@ -408,11 +455,15 @@ def _metrics(
         for i, a in enumerate(ANGLES):
             target = psi_r if a == "psi" else 0.0
             out[f"transient_{a}_s"] = _num(recovery_time(t, eta[:, i] - target, ab))
+        for i, a in enumerate(ANGLES):
+            out[f"attitude_tracking_transient_{a}_s"] = _num(recovery_time(t, att_err[:, i], ab))
         out["angle_transient_003_s"] = float(tr["angle_transient_003"])
+        pos_err = x[:, 0:3] - np.asarray(result.r, dtype=float)[:, 0:3]
+        out["peak_position_tracking_error_m"] = float(np.max(np.abs(pos_err)))
         keep = t >= float(tr["bound_after"])
         out["bound_after_s"] = float(tr["bound_after"])
         late = bool(np.any(keep))  # a run shorter than bound_after has no bound
-        out["max_position_error_m"] = float(np.max(np.abs(x[keep, 0:3] - xr))) if late else None
+        out["max_position_error_m"] = float(np.max(np.abs(pos_err[keep]))) if late else None
         out["max_attitude_tracking_error_rad"] = (
             float(np.max(np.abs(att_err[keep]))) if late else None
         )
@@ -633,6 +684,13 @@ class RobustScenario:
                 "none: the true state; kalman: 003's filter on the six measured states",
                 ("none", "kalman"),
             ),
+            ScenarioOption(
+                "reference",
+                "step",
+                "step: 003's jump to xr at t = 0; quintic: a minimum-jerk move to xr over "
+                "track.quintic_duration s, its derivatives fed to the E-SSPC",
+                REFERENCES,
+            ),
             dt,
         )
 
@@ -658,12 +716,14 @@ class RobustScenario:
             )
         model = _model()
         spread = ParameterSpread.of_model(model, ["m", "Ixx", "Iyy", "Izz"], 10.0, x0=_x0(model, c))
+        ref = opts["reference"]
         return CampaignPlan(
             scenario_fn=partial(
-                _track_campaign_scenario, self.kind, opts["estimator"], opts["dt_law"]
+                _track_campaign_scenario, self.kind, opts["estimator"], opts["dt_law"], ref
             ),
             distribution=spread,
-            campaign_id=f"{self.name}-{opts['estimator']}-10",
+            campaign_id=f"{self.name}-{opts['estimator']}-10"
+            + ("" if ref == "step" else f"-{ref}"),
             varies="m, Ixx, Iyy, Izz within ±10 % (the controller keeps 003's values)",
         )
 
@@ -677,14 +737,22 @@ class RobustScenario:
                 "robust-seastates compares controllers over many wind draws; generate "
                 "the E-SSPC + H-infinity cascade with `rotorlab codegen robust-track`."
             )
-        run = run_robust(self.kind, estimator=opts["estimator"], dt_law=opts["dt_law"], seed=seed)
+        run = run_robust(
+            self.kind,
+            estimator=opts["estimator"],
+            dt_law=opts["dt_law"],
+            seed=seed,
+            reference=opts["reference"],
+        )
         return FlightLaw(
             law=run.law,
             name=self.name.replace("-", "_"),
             y=np.asarray(run.result.y),
             r=np.asarray(run.result.r),
             report=dict(run.metrics),
-            fly=partial(_fly, self.kind, opts["estimator"], opts["dt_law"], seed),
+            fly=partial(
+                _fly, self.kind, opts["estimator"], opts["dt_law"], seed, opts["reference"]
+            ),
         )
 
     def run(
@@ -720,7 +788,11 @@ class RobustScenario:
             if progress is not None:
                 progress(f"{self.name}: simulating")
             run = run_robust(
-                self.kind, estimator=opts["estimator"], dt_law=opts["dt_law"], seed=seed
+                self.kind,
+                estimator=opts["estimator"],
+                dt_law=opts["dt_law"],
+                seed=seed,
+                reference=opts["reference"],
             )
             report.update(
                 {
@@ -763,7 +835,7 @@ class RobustScenario:
             return flight_figure(
                 outp / f"{self.kind}.png",
                 run.result,
-                position_reference=cfg["track"]["xr"],
+                position_reference=np.asarray(run.result.r, dtype=float)[:, 0:3],
                 attitude_reference=attitude_references(run.law, run.result),
                 title=f"{self.name}: E-SSPC + nonlinear H-inf (003 fig. 9-12)",
                 events=events,
@@ -802,12 +874,19 @@ def rough_flight(
     )
 
 
-def _fly(kind: str, estimator: str, dt_law: float | None, seed: int, law: Any) -> dict[str, Any]:
+def _fly(
+    kind: str, estimator: str, dt_law: float | None, seed: int, reference: str, law: Any
+) -> dict[str, Any]:
     """The scenario's run flown with ``law`` (e.g. the compiled C): its metrics."""
-    return dict(run_robust(kind, estimator=estimator, dt_law=dt_law, seed=seed, law=law).metrics)
+    run = run_robust(
+        kind, estimator=estimator, dt_law=dt_law, seed=seed, law=law, reference=reference
+    )
+    return dict(run.metrics)
 
 
-def _track_campaign_scenario(kind: str, estimator: str, dt_law: float | None) -> Any:
+def _track_campaign_scenario(
+    kind: str, estimator: str, dt_law: float | None, reference: str = "step"
+) -> Any:
     """robust-track / -disturbance as a :class:`rotorlab.campaign.Scenario` (picklable)."""
     from rotorlab.campaign import Scenario as CampaignScenario
 
@@ -815,7 +894,7 @@ def _track_campaign_scenario(kind: str, estimator: str, dt_law: float | None) ->
     model = _model()
     h = _dt(c, dt_law)
     section = c["track"] if kind == "track" else c["disturbance"]
-    loop = _loop(model, c, h, estimator, float(section["t_final"]))
+    loop = _loop(model, c, h, estimator, float(section["t_final"]), reference=reference)
     law = robust_law(model, c, h, estimator, loop["x0"])
     metrics = partial(_campaign_metrics, kind, law, c)
     return CampaignScenario(
