@@ -5,13 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from rotorlab.design import hinf_attitude_design
 from rotorlab.errors import DimensionError, ParameterError
-from rotorlab.laws import (
-    ESSPC,
-    NonlinearHinfAttitude,
-    PositionAttitudeCascade,
-    hinf_attitude_design,
-)
+from rotorlab.laws import ESSPC, NonlinearHinfAttitude, PositionAttitudeCascade
 from rotorlab.models import Quadrotor6DOF
 
 MODEL = Quadrotor6DOF.preset("003")

@@ -9,8 +9,9 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
+from rotorlab.design import hinf_attitude_design
 from rotorlab.errors import ParameterError
-from rotorlab.laws import NonlinearHinfAttitude, hinf_attitude_design
+from rotorlab.laws import NonlinearHinfAttitude
 from rotorlab.models import Quadrotor6DOF
 from rotorlab.sim import ConstantReference, FullStateOutput, simulate
 

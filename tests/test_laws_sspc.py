@@ -11,14 +11,10 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from rotorlab.design import axis_error_model, predictive_gain, sspc_prediction
 from rotorlab.errors import DimensionError, InvalidOptionError, InvalidWeightError, ParameterError
 from rotorlab.laws import ESSPC
-from rotorlab.laws.sspc import (
-    axis_error_model,
-    prediction_matrices,
-    predictive_gain,
-    tilt_references,
-)
+from rotorlab.laws.sspc import tilt_references
 
 M, G = 1.74, 9.81  # 003 table 1
 
@@ -47,13 +43,13 @@ def _rollout(A, B, x0, moves, N2):
     N2=st.integers(1, 7),
     data=st.data(),
 )
-def test_prediction_matrices_equal_a_rollout(seed, n, m, N2, data):
+def test_sspc_prediction_equals_a_rollout(seed, n, m, N2, data):
     Nu = data.draw(st.integers(1, N2))
     rng = np.random.default_rng(seed)
     A, B = _random_system(rng, n, m)
     x0 = rng.normal(size=n)
     moves = rng.normal(size=(Nu, m))
-    pred = prediction_matrices(A, B, N2, Nu)
+    pred = sspc_prediction(A, B, N2, Nu)
     got = pred.Phi @ x0 + pred.Gamma @ moves.ravel()
     # 1e-10: a few products of O(1) matrices, round-off only
     np.testing.assert_allclose(got, _rollout(A, B, x0, moves, N2), atol=1e-10)

@@ -13,6 +13,7 @@ array whose imaginary parts are all exactly zero loses nothing and is accepted.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterable
 
 import numpy as np
@@ -33,8 +34,10 @@ __all__ = [
     "as_vector",
     "check_dt",
     "check_finite",
+    "finite_number",
     "frozen",
     "make_names",
+    "positive_seconds",
     "real_array",
 ]
 
@@ -130,6 +133,28 @@ def as_number(name: str, value: object, what: str = "a number") -> float:
         raise NonFiniteError(f"{name} = {_short(value)} is too large for a float.") from None
     if not np.isfinite(v):
         raise NonFiniteError(f"{name} must be finite, got {v}.")
+    return v
+
+
+def finite_number(name: str, value: object) -> float:
+    """``value`` as a finite float; ParameterError naming ``name`` otherwise (bools,
+    non-numbers and integers too large for a float included)."""
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.number)):
+        raise ParameterError(f"{name} must be a real number, got {value!r}.")
+    try:
+        v = float(value)
+    except OverflowError:
+        v = math.inf
+    if not math.isfinite(v):
+        raise ParameterError(f"{name} must be finite, got {value!r}.")
+    return v
+
+
+def positive_seconds(name: str, value: object) -> float:
+    """A positive finite time in seconds (a law period ``dt``, a time constant)."""
+    v = finite_number(name, value)
+    if v <= 0.0:
+        raise ParameterError(f"{name} must be a positive number of seconds, got {v:g}.")
     return v
 
 

@@ -1,5 +1,5 @@
 """Design: pure functions returning frozen designs (LQR, LQI, placement, tracking, Kalman, PD,
-H-infinity).
+H-infinity, 003's nonlinear H-infinity attitude gains and E-SSPC predictions).
 
 Sign convention: u = u_eq - K (x - x_eq), so A - B K is the closed loop; observers
 x̂⁺ = A x̂ + B u + L (y - C x̂ - D u), so A - L C is the error dynamics.
@@ -12,6 +12,7 @@ from rotorlab.design.hinf import (
     hinf_state_feedback,
     mixed_sensitivity_plant,
 )
+from rotorlab.design.hinf_attitude import HinfAttitudeDesign, hinf_attitude_design
 from rotorlab.design.kalman import KalmanDesign, kalman
 from rotorlab.design.lqr import (
     FiniteHorizonLQR,
@@ -32,6 +33,15 @@ from rotorlab.design.mpc import (
 )
 from rotorlab.design.pd import PDDesign, pd_from_frequency
 from rotorlab.design.placement import acker, faster_poles, observer_gain, place, poles_on_arc
+from rotorlab.design.sspc import (
+    ScaledGain,
+    SSPCPrediction,
+    axis_error_model,
+    predictive_gain,
+    scaled_gain,
+    sspc_prediction,
+    terminal_weight,
+)
 from rotorlab.design.tracking import (
     TrackingGains,
     feedforward_gain,
@@ -42,6 +52,7 @@ from rotorlab.design.tracking import (
 __all__: list[str] = [
     "CondensedQP",
     "FiniteHorizonLQR",
+    "HinfAttitudeDesign",
     "HinfOutputFeedback",
     "HinfStateFeedback",
     "KalmanDesign",
@@ -49,12 +60,16 @@ __all__: list[str] = [
     "LQRDesign",
     "MPCDesign",
     "PDDesign",
+    "SSPCPrediction",
+    "ScaledGain",
     "SparseQP",
     "TargetSelection",
     "TrackingGains",
     "acker",
+    "axis_error_model",
     "faster_poles",
     "feedforward_gain",
+    "hinf_attitude_design",
     "hinf_output_feedback",
     "hinf_state_feedback",
     "kalman",
@@ -68,7 +83,11 @@ __all__: list[str] = [
     "place",
     "poles_on_arc",
     "prediction_matrices",
+    "predictive_gain",
     "reference_gain",
     "riccati_step",
+    "scaled_gain",
+    "sspc_prediction",
+    "terminal_weight",
     "tracking_gains",
 ]

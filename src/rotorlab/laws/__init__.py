@@ -6,12 +6,7 @@ from rotorlab.laws.base import Controller, Estimator
 from rotorlab.laws.cascade import CascadeState, PositionAttitudeCascade
 from rotorlab.laws.differentiator import DifferentiatorState, EncoderDifferentiator
 from rotorlab.laws.ekf import ExtendedKalmanFilter
-from rotorlab.laws.hinf_attitude import (
-    HinfAttitudeDesign,
-    HinfAttitudeState,
-    NonlinearHinfAttitude,
-    hinf_attitude_design,
-)
+from rotorlab.laws.hinf_attitude import HinfAttitudeState, NonlinearHinfAttitude
 from rotorlab.laws.kalman import KalmanFilter, KalmanState, SteadyStateKalman
 from rotorlab.laws.median_filter import MedianFilter, MedianState
 from rotorlab.laws.mpc import MPC, MPCInfo, MPCState
@@ -50,7 +45,6 @@ __all__ = [
     "EstimatorState",
     "ExtendedKalmanFilter",
     "HandoverRule",
-    "HinfAttitudeDesign",
     "HinfAttitudeState",
     "IntegralState",
     "IntegralStateFeedback",
@@ -80,5 +74,4 @@ __all__ = [
     "TiltCorrection",
     "TrackingIntegral",
     "UnscentedKalmanFilter",
-    "hinf_attitude_design",
 ]

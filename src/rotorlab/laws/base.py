@@ -31,19 +31,24 @@ reproduces.
 
 from __future__ import annotations
 
-import math
 from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from rotorlab._arrays import as_matrix, as_vector, frozen, real_array
+from rotorlab._arrays import (  # noqa: F401  (the laws' checks)
+    as_matrix,
+    as_vector,
+    finite_number,
+    frozen,
+    positive_seconds,
+    real_array,
+)
 from rotorlab.errors import (
     DimensionError,
     DomainError,
     InvalidOptionError,
     InvalidWeightError,
-    ParameterError,
 )
 from rotorlab.linear.statespace import StateSpace
 
@@ -161,28 +166,6 @@ def check_form(form: str) -> str:
 def ro(a: np.ndarray) -> np.ndarray:
     """A read-only, C-contiguous float copy of ``a``."""
     return frozen(np.ascontiguousarray(a, dtype=float).copy())
-
-
-def finite_number(name: str, value: object) -> float:
-    """``value`` as a finite float; ParameterError naming ``name`` otherwise (bools,
-    non-numbers and integers too large for a float included)."""
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.number)):
-        raise ParameterError(f"{name} must be a real number, got {value!r}.")
-    try:
-        v = float(value)
-    except OverflowError:
-        v = math.inf
-    if not math.isfinite(v):
-        raise ParameterError(f"{name} must be finite, got {value!r}.")
-    return v
-
-
-def positive_seconds(name: str, value: object) -> float:
-    """A positive finite time in seconds (a law period ``dt``, a time constant)."""
-    v = finite_number(name, value)
-    if v <= 0.0:
-        raise ParameterError(f"{name} must be a positive number of seconds, got {v:g}.")
-    return v
 
 
 def vec_or_default(name: str, value: ArrayLike | None, size: int, fill: float = 0.0) -> np.ndarray:

@@ -71,104 +71,27 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike
 
-from rotorlab._arrays import real_array
-from rotorlab.design._checks import weight_matrix
-from rotorlab.errors import DimensionError, InvalidOptionError, ParameterError
-from rotorlab.laws.base import finite_number, matrix, positive_seconds, ro
+from rotorlab.design.sspc import (
+    ScaledGain,
+    axis_error_model,
+    esspc_horizons,
+    esspc_weight,
+    scaled_gain,
+    terminal_weight,
+)
+from rotorlab.errors import InvalidOptionError, ParameterError
+from rotorlab.laws.base import finite_number, positive_seconds
 
 __all__ = [
     "ESSPC",
     "ESSPC_REFERENCES",
     "ESSPCState",
-    "Prediction",
-    "ScaledGain",
-    "axis_error_model",
-    "prediction_matrices",
-    "predictive_gain",
     "tilt_references",
 ]
 
 #: Reference channels of :class:`ESSPC` (m, m/s, m/s², rad).
 ESSPC_REFERENCES = ("x_r", "y_r", "z_r", "vx_r", "vy_r", "vz_r", "ax_r", "ay_r", "az_r", "psi_r")
 _MEASURED = ("x", "y", "z", "vx", "vy", "vz", "phi", "theta", "psi", "p", "q", "r")
-
-
-class Prediction(NamedTuple):
-    """Prediction over ``N2`` steps: ``X̂ = Phi x_k + Gamma Ũ`` (stacked, shapes below).
-
-    ``Phi`` (N2 n, n), ``Gamma`` (N2 n, Nu m); ``X̂ = (x̂_{k+1}, ..., x̂_{k+N2})`` and
-    ``Ũ = (ũ_k, ..., ũ_{k+Nu-1})``, the moves after ``Nu`` held at ``ũ_{k+Nu-1}``.
-    """
-
-    Phi: np.ndarray
-    Gamma: np.ndarray
-
-
-def axis_error_model(dt: float) -> np.ndarray:
-    """003's Euler-discretized error model of one axis, state ``(e, ė, ∫e)``: ``Ā_z``.
-
-    ``[[1, dt, 0], [0, 1, 0], [dt, 0, 1]]`` (eq. 21): ``e⁺ = e + dt ė``, ``ė⁺ = ė + dt
-    (accel. error)``, ``(∫e)⁺ = ∫e + dt e``.
-    """
-    h = positive_seconds("dt", dt)
-    return np.array([[1.0, h, 0.0], [0.0, 1.0, 0.0], [h, 0.0, 1.0]])
-
-
-def prediction_matrices(A: ArrayLike, B: ArrayLike, N2: int, Nu: int) -> Prediction:
-    """``Phi``, ``Gamma`` of ``x_{j+1} = A x_j + B ũ_j`` over ``N2`` steps, ``Nu`` moves.
-
-    Row block ``j`` (0-based, state ``x̂_{k+j+1}``) of ``Phi`` is ``A^{j+1}``; block
-    ``(j, i)`` of ``Gamma`` is ``A^{j-i} B`` for ``i < Nu - 1``, and the last column block
-    collects every later move held at ``ũ_{k+Nu-1}``: ``Σ_{l=Nu-1}^{j} A^{j-l} B``.
-    """
-    a = matrix("A", A, (None, None))
-    n = a.shape[0]
-    if a.shape != (n, n):
-        raise DimensionError(f"A must be square, got shape {a.shape}.")
-    b = matrix("B", B, (n, None))
-    m = b.shape[1]
-    N2, Nu = _horizons(N2, Nu)
-    powers = [np.eye(n)]
-    for _ in range(N2):
-        powers.append(a @ powers[-1])
-    Phi = np.vstack(powers[1:])
-    Gamma = np.zeros((N2 * n, Nu * m))
-    for j in range(N2):
-        for i in range(min(j + 1, Nu)):
-            if i < Nu - 1:
-                blk = powers[j - i] @ b
-            else:
-                blk = sum((powers[j - l] @ b for l in range(Nu - 1, j + 1)), np.zeros((n, m)))
-            Gamma[j * n : (j + 1) * n, i * m : (i + 1) * m] = blk
-    return Prediction(ro(Phi), ro(Gamma))
-
-
-def predictive_gain(
-    A: ArrayLike,
-    B: ArrayLike,
-    Q: ArrayLike,
-    R: ArrayLike,
-    P: ArrayLike,
-    N2: int,
-    Nu: int,
-) -> np.ndarray:
-    """The unconstrained E-SSPC gain ``K`` (m, n): the first move is ``ũ_k = -K x_k``.
-
-    Minimises ``Σ_{j=1}^{N2-1} x̂_jᵀ Q x̂_j + x̂_{N2}ᵀ P x̂_{N2} + Σ_{i=0}^{Nu-1} ũ_iᵀ R ũ_i``
-    over the predictions of :func:`prediction_matrices` (003 eq. 27 with zero targets).
-    """
-    a = matrix("A", A, (None, None))
-    n = a.shape[0]
-    b = matrix("B", B, (n, None))
-    m = b.shape[1]
-    N2, Nu = _horizons(N2, Nu)
-    q, r, p = _weights(Q, R, P, n, m)
-    pred = prediction_matrices(a, b, N2, Nu)
-    Qbar, Rbar = _stacked(q, r, p, N2, Nu)
-    G = pred.Gamma
-    H = G.T @ Qbar @ G + Rbar
-    F = G.T @ Qbar @ pred.Phi
-    return ro(np.linalg.solve(H, F)[:m])
 
 
 def tilt_references(
@@ -272,12 +195,12 @@ class ESSPC:
         if mass <= 0.0 or g <= 0.0:
             raise ParameterError(f"mass and g must be > 0, got mass={mass}, g={g}.")
         dt = positive_seconds("dt", self.dt)
-        N2z, Nuz = _horizons(self.N2z, self.Nuz)
-        N2xy, Nuxy = _horizons(self.N2xy, self.Nuxy)
-        Qz = _weight("Qz", self.Qz, 3, definite=False, what="altitude error weight")
-        Rz = _weight("Rz", self.Rz, 1, definite=True, what="thrust move weight")
-        Qxy = _weight("Qxy", self.Qxy, 6, definite=False, what="x-y error weight")
-        Rxy = _weight("Rxy", self.Rxy, 2, definite=True, what="x-y move weight")
+        N2z, Nuz = esspc_horizons(self.N2z, self.Nuz)
+        N2xy, Nuxy = esspc_horizons(self.N2xy, self.Nuxy)
+        Qz = esspc_weight("Qz", self.Qz, 3, definite=False, what="altitude error weight")
+        Rz = esspc_weight("Rz", self.Rz, 1, definite=True, what="thrust move weight")
+        Qxy = esspc_weight("Qxy", self.Qxy, 6, definite=False, what="x-y error weight")
+        Rxy = esspc_weight("Rxy", self.Rxy, 2, definite=True, what="x-y move weight")
         if self.terminal not in ("dare", "stage"):
             raise InvalidOptionError(
                 f"terminal must be 'dare' (Riccati cost-to-go at hover) or 'stage' (P = Q), "
@@ -287,8 +210,8 @@ class ESSPC:
         bz0 = np.array([[0.0], [1.0], [0.0]])  # B̄_z / (dt cosθ cosφ / m)
         axy = np.kron(np.eye(2), a1)
         bxy0 = np.kron(np.eye(2), bz0)  # B̄_xy / (dt U1 / m)
-        Pz = _terminal("Pz", self.Pz, self.terminal, a1, bz0 * dt / mass, Qz, Rz)
-        Pxy = _terminal("Pxy", self.Pxy, self.terminal, axy, bxy0 * dt * g, Qxy, Rxy)
+        Pz = terminal_weight("Pz", self.Pz, self.terminal, a1, bz0 * dt / mass, Qz, Rz)
+        Pxy = terminal_weight("Pxy", self.Pxy, self.terminal, axy, bxy0 * dt * g, Qxy, Rxy)
         lo = finite_number("thrust_min", self.thrust_min)
         hi = float(self.thrust_max)
         if math.isnan(hi) or hi <= lo:
@@ -319,8 +242,8 @@ class ESSPC:
             ("max_tilt", tilt),
         ):
             set_(self, name, v)
-        set_(self, "_z", _scaled_parts(a1, bz0, Qz, Rz, Pz, N2z, Nuz))
-        set_(self, "_xy", _scaled_parts(axy, bxy0, Qxy, Rxy, Pxy, N2xy, Nuxy))
+        set_(self, "_z", scaled_gain(a1, bz0, Qz, Rz, Pz, N2z, Nuz))
+        set_(self, "_xy", scaled_gain(axy, bxy0, Qxy, Rxy, Pxy, N2xy, Nuxy))
 
     # ------------------------------------------------------------------ protocol
     @property
@@ -422,99 +345,6 @@ class ESSPC:
 
 
 # ---------------------------------------------------------------------- helpers
-def _terminal(
-    name: str,
-    value: ArrayLike | None,
-    terminal: str,
-    A: np.ndarray,
-    B: np.ndarray,
-    Q: np.ndarray,
-    R: np.ndarray,
-) -> np.ndarray:
-    """The terminal weight: given, the stage weight, or the Riccati cost-to-go of (A, B)."""
-    if value is not None:
-        return _weight(name, value, Q.shape[0], definite=False, what="terminal weight")
-    if terminal == "stage":
-        return Q
-    from rotorlab.design import lqr
-    from rotorlab.linear.statespace import StateSpace
-
-    return ro(lqr(StateSpace(A, B, dt=1.0), Q, R).P)
-
-
-def _horizon(name: str, v: object) -> int:
-    if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or int(v) < 1:
-        raise ParameterError(f"horizon {name} must be an integer >= 1, got {v!r}.")
-    return int(v)
-
-
-def _horizons(N2: object, Nu: object) -> tuple[int, int]:
-    n2, nu = _horizon("N2", N2), _horizon("Nu", Nu)
-    if nu > n2:
-        raise ParameterError(
-            f"the control horizon Nu={nu} cannot exceed the prediction horizon N2={n2}."
-        )
-    return n2, nu
-
-
-def _weight(name: str, value: ArrayLike, n: int, *, definite: bool, what: str) -> np.ndarray:
-    """A weight given as its diagonal (003 prints diagonals: n numbers, or a scalar when
-    n == 1) or as an (n, n) matrix, checked as every design weight is
-    (:func:`rotorlab.design._checks.weight_matrix`: finite, symmetric, semidefinite or
-    definite, at most 1e150)."""
-    a = real_array(name, value)
-    if a.ndim == 1 and a.shape[0] == n:
-        a = np.diag(a)
-    return ro(weight_matrix(name, a, n, definite=definite, what=what).matrix)
-
-
-def _weights(
-    Q: ArrayLike, R: ArrayLike, P: ArrayLike, n: int, m: int
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    return (
-        _weight("Q", Q, n, definite=False, what="error weight"),
-        _weight("R", R, m, definite=True, what="input weight"),
-        _weight("P", P, n, definite=False, what="terminal weight"),
-    )
-
-
-def _stacked(
-    q: np.ndarray, r: np.ndarray, p: np.ndarray, N2: int, Nu: int
-) -> tuple[np.ndarray, np.ndarray]:
-    """Block-diagonal ``Q̄ = diag(Q, ..., Q, P)`` (N2 blocks) and ``R̄ = diag(R, ..., R)``."""
-    n = q.shape[0]
-    Qbar = np.zeros((N2 * n, N2 * n))
-    for j in range(N2):
-        Qbar[j * n : (j + 1) * n, j * n : (j + 1) * n] = p if j == N2 - 1 else q
-    return Qbar, np.kron(np.eye(Nu), r)
-
-
-class ScaledGain(NamedTuple):
-    """``Γ₀ᵀ Q̄ Γ₀``, ``Γ₀ᵀ Q̄ Φ``, ``R̄`` and the input size m, for ``B = b B₀``: the gain at
-    ``b`` is the first m rows of ``(b² GQG + Rbar)⁻¹ b GQP`` (read-only arrays)."""
-
-    GQG: np.ndarray
-    GQP: np.ndarray
-    Rbar: np.ndarray
-    m: int
-
-
-def _scaled_parts(
-    A: np.ndarray,
-    B0: np.ndarray,
-    Q: np.ndarray,
-    R: np.ndarray,
-    P: np.ndarray,
-    N2: int,
-    Nu: int,
-) -> ScaledGain:
-    """The parts of the gain at any ``b``: ``Γ(b) = b Γ₀``, so the gain is a small solve."""
-    pred = prediction_matrices(A, B0, N2, Nu)
-    Qbar, Rbar = _stacked(Q, R, P, N2, Nu)
-    G = pred.Gamma
-    return ScaledGain(ro(G.T @ Qbar @ G), ro(G.T @ Qbar @ pred.Phi), ro(Rbar), B0.shape[1])
-
-
 def _gain(parts: ScaledGain, b: np.ndarray) -> np.ndarray:
     """First-move gain ``[(b² Γ₀ᵀQ̄Γ₀ + R̄)⁻¹ b Γ₀ᵀQ̄Φ]_{:m}`` for every ``b`` of a batch."""
     b = np.asarray(b, dtype=float)

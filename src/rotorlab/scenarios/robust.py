@@ -50,7 +50,7 @@ from typing import Any
 
 import numpy as np
 
-from rotorlab.design import kalman, lqi, lqr, tracking_gains
+from rotorlab.design import hinf_attitude_design, kalman, lqi, lqr, tracking_gains
 from rotorlab.errors import CapabilityError, DomainError, InvalidOptionError
 from rotorlab.laws import (
     ESSPC,
@@ -61,7 +61,6 @@ from rotorlab.laws import (
     PositionAttitudeCascade,
     StateFeedback,
     TrackingIntegral,
-    hinf_attitude_design,
 )
 from rotorlab.linear import discretize
 from rotorlab.metrics import ise, itae, recovery_time, saturation_fraction, step_info

@@ -27,8 +27,7 @@ import numpy as np
 from rotorlab.codegen.registry import ControllerEmitter, register_emitter
 from rotorlab.codegen.unit import Unit
 from rotorlab.errors import InvalidOptionError
-from rotorlab.laws import ESSPC, NonlinearHinfAttitude, PositionAttitudeCascade
-from rotorlab.laws.sspc import ESSPC_REFERENCES
+from rotorlab.laws import ESSPC, ESSPC_REFERENCES, NonlinearHinfAttitude, PositionAttitudeCascade
 
 __all__ = ["RobustCascadeEmitter"]
 
