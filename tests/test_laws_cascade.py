@@ -42,9 +42,14 @@ def test_sizes_and_periods_are_checked():
     inner = NonlinearHinfAttitude(MODEL, hinf_attitude_design(), DT)
     with pytest.raises(ParameterError, match="whole multiple"):
         PositionAttitudeCascade(outer, inner, 3)
-    with pytest.raises(ParameterError):
+    with pytest.raises(ParameterError, match="outer_every must be an integer >= 1, got 0"):
         PositionAttitudeCascade(outer, inner, 0)
-    with pytest.raises(DimensionError):
+    with pytest.raises(DimensionError, match=r"outer must output \(thrust, phi_r"):
         PositionAttitudeCascade(inner, inner, 1)
     law = PositionAttitudeCascade(outer, inner, 5)
     assert (law.nin, law.nref, law.nout, law.dt) == (12, 10, 4, DT)
+    s = law.init()
+    with pytest.raises(DimensionError, match=r"PositionAttitudeCascade\.step: y must have 12"):
+        law.step(s, np.zeros(6), np.zeros(10))
+    with pytest.raises(DimensionError, match=r"PositionAttitudeCascade\.step: r must have 10"):
+        law.step(s, np.zeros(12), np.zeros(3))

@@ -10,7 +10,7 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from rotorlab.design import hinf_attitude_design
-from rotorlab.errors import ParameterError
+from rotorlab.errors import DimensionError, ParameterError
 from rotorlab.laws import NonlinearHinfAttitude
 from rotorlab.models import Quadrotor6DOF
 from rotorlab.sim import ConstantReference, FullStateOutput, simulate
@@ -207,9 +207,24 @@ def test_law_step_maps_generalized_to_body_torques():
 def test_bad_settings_raise():
     with pytest.raises(ParameterError, match="gamma must exceed"):
         hinf_attitude_design(gamma=1.5)
-    with pytest.raises(ParameterError):
+    with pytest.raises(ParameterError, match=r"the weights must be > 0, got omega1=0\.0"):
         hinf_attitude_design(omega1=0.0)
-    with pytest.raises(ParameterError):
+    with pytest.raises(ParameterError, match=r"needs a model with inertia_matrix\(\)"):
         NonlinearHinfAttitude(object(), hinf_attitude_design(), 0.002)
-    with pytest.raises(ParameterError):
+    with pytest.raises(ParameterError, match="dt must be a positive number of seconds"):
         NonlinearHinfAttitude(MODEL, hinf_attitude_design(), -1.0)
+    with pytest.raises(ParameterError, match=r"rotorlab\.design\.hinf_attitude_design"):
+        NonlinearHinfAttitude(MODEL, object(), 0.002)
+
+
+def test_step_refuses_wrong_sizes_naming_the_argument():
+    law = NonlinearHinfAttitude(MODEL, hinf_attitude_design(), 0.002)
+    s = law.init()
+    with pytest.raises(DimensionError, match=r"NonlinearHinfAttitude\.step: y must have 12"):
+        law.step(s, np.zeros(9), np.zeros(3))
+    with pytest.raises(
+        DimensionError, match=r"r must have 3 entries \(phi_r, theta_r, psi_r\) .* \(4,\)"
+    ):
+        law.step(s, np.zeros(12), np.zeros(4))
+    tau, _ = law.step(s, [0.0] * 12, [0.0, 0.0, 0.1])  # lists are converted
+    assert tau.shape == (3,)

@@ -127,15 +127,63 @@ def test_dare_terminal_makes_the_law_the_infinite_horizon_lqr_at_hover():
     np.testing.assert_allclose(law.gain_xy(M * G)[0, :3], Kx[0], rtol=1e-7)
 
 
-@pytest.mark.parametrize("terminal", ["dare", "stage"])
-def test_closed_error_model_is_stable_with_003_weights(terminal):
+def test_dare_terminal_closed_error_model_is_certified_stable_with_003_weights():
+    """With P the Riccati cost-to-go, ``V = xᵀ P x`` decreases along the closed error model
+    by ``xᵀ (Q + Kᵀ R K) x`` (the DARE identity), and ``Q + Kᵀ R K > 0`` (003's Q are
+    definite): a Lyapunov certificate, not a marginal eigenvalue. The slowest modes are
+    -1.21 rad/s (altitude) and -0.89 rad/s (x), as test_scenario_robust's settling says."""
     dt = 0.02
-    law = ESSPC(mass=M, dt=dt, terminal=terminal)
+    law = ESSPC(mass=M, dt=dt)
     A = axis_error_model(dt)
+    for B, K, Q, R, P in (
+        (np.array([[0.0], [dt / M], [0.0]]), law.gain_z(1.0), law.Qz, law.Rz, law.Pz),
+        (
+            np.array([[0.0], [dt * G], [0.0]]),
+            law.gain_xy(M * G)[:1, :3],
+            law.Qxy[:3, :3],
+            law.Rxy[:1, :1],
+            law.Pxy[:3, :3],
+        ),
+    ):
+        R = np.atleast_2d(R)
+        Acl = A - B @ K
+        decrease = P - Acl.T @ P @ Acl
+        # the DARE identity to the rounding of P's entries (up to ~1e4): 1e-8 relative
+        np.testing.assert_allclose(
+            decrease, Q + K.T @ R @ K, rtol=1e-8, atol=1e-8 * np.abs(P).max()
+        )
+        assert np.min(np.linalg.eigvalsh(Q + K.T @ R @ K)) > 0.0
+    slow_z = (
+        np.max(
+            np.log(
+                np.abs(np.linalg.eigvals(A - np.array([[0.0], [dt / M], [0.0]]) @ law.gain_z(1.0)))
+            )
+        )
+        / dt
+    )
+    assert slow_z == pytest.approx(-1.21, rel=0.01)
+
+
+def test_stage_terminal_with_003s_short_horizons_is_nearly_marginal():
+    """P = Q (no cost-to-go) over 003's horizons N2 = 3 (z) and 5 (x, y) of 0.02 s: the
+    optimiser sees 0.06-0.1 s ahead and barely acts on the integral states. The loop is
+    stable, but its slowest modes are -0.0104 rad/s (z) and -0.0215 rad/s (x): time
+    constants of 96 s and 46 s, a hundred times slower than with the Riccati terminal.
+    That is why robust.toml uses terminal = "dare"."""
+    dt = 0.02
+    A = axis_error_model(dt)
+    stage = ESSPC(mass=M, dt=dt, terminal="stage")
+    dare = ESSPC(mass=M, dt=dt)
     Bz = np.array([[0.0], [dt / M], [0.0]])
-    assert np.max(np.abs(np.linalg.eigvals(A - Bz @ law.gain_z(1.0)))) < 1.0
     Bx = np.array([[0.0], [dt * G], [0.0]])
-    assert np.max(np.abs(np.linalg.eigvals(A - Bx @ law.gain_xy(M * G)[:1, :3]))) < 1.0
+
+    def slowest(B, K):
+        return np.max(np.log(np.abs(np.linalg.eigvals(A - B @ K)))) / dt  # rad/s
+
+    sz, sx = slowest(Bz, stage.gain_z(1.0)), slowest(Bx, stage.gain_xy(M * G)[:1, :3])
+    assert sz == pytest.approx(-0.0104, rel=0.01) and sx == pytest.approx(-0.0215, rel=0.01)
+    assert slowest(Bz, dare.gain_z(1.0)) < 100 * sz
+    assert slowest(Bx, dare.gain_xy(M * G)[:1, :3]) < 40 * sx
 
 
 def test_reference_vehicle_inputs_are_003_eq_17():
@@ -219,24 +267,48 @@ def test_batch_measurement_with_one_reference_and_fresh_state():
 
 
 @pytest.mark.parametrize(
-    ("kwargs", "error"),
+    ("kwargs", "error", "message"),
     [
-        ({"mass": -1.0}, ParameterError),
-        ({"dt": 0.0}, ParameterError),
-        ({"N2z": 2, "Nuz": 3}, ParameterError),
-        ({"N2xy": 0}, ParameterError),
-        ({"Qz": (1.0, 2.0)}, DimensionError),
-        ({"Rz": -1.0}, InvalidWeightError),
-        ({"Qxy": (-1, 1, 1, 1, 1, 1)}, InvalidWeightError),
-        ({"terminal": "lqr"}, InvalidOptionError),
-        ({"max_tilt": 2.0}, ParameterError),
-        ({"thrust_max": -1.0}, ParameterError),
+        ({"mass": -1.0}, ParameterError, r"mass and g must be > 0, got mass=-1\.0"),
+        ({"dt": 0.0}, ParameterError, "dt must be a positive number of seconds"),
+        (
+            {"N2z": 2, "Nuz": 3},
+            ParameterError,
+            "control horizon Nuz=3 cannot exceed the prediction horizon N2z=2",
+        ),
+        ({"N2xy": 0}, ParameterError, "horizon N2xy must be an integer >= 1, got 0"),
+        ({"Qz": (1.0, 2.0)}, DimensionError, r"Qz \(altitude error weight\) must be .*\(3, 3\)"),
+        ({"Rz": -1.0}, InvalidWeightError, "Rz .* must be positive definite"),
+        ({"Qxy": (-1, 1, 1, 1, 1, 1)}, InvalidWeightError, "Qxy .* positive semidefinite"),
+        ({"terminal": "lqr"}, InvalidOptionError, "terminal must be 'dare' .* got 'lqr'"),
+        ({"max_tilt": 2.0}, ParameterError, r"max_tilt must be in \(0, pi/2\) rad, got 2\.0"),
+        ({"thrust_max": -1.0}, ParameterError, "thrust_max must be above thrust_min"),
     ],
 )
-def test_bad_settings_raise_with_the_fix(kwargs, error):
+def test_bad_settings_raise_with_the_fix(kwargs, error, message):
     args = {"mass": M, "dt": 0.02, **kwargs}
-    with pytest.raises(error):
+    with pytest.raises(error, match=message):
         ESSPC(**args)
+
+
+@pytest.mark.parametrize(
+    ("y", "r", "message"),
+    [
+        (np.zeros(11), np.zeros(10), r"ESSPC\.step: y must have 12 entries .* got shape \(11,\)"),
+        (np.zeros(12), np.zeros(3), r"ESSPC\.step: r must have 10 entries \(x_r, y_r, z_r"),
+        (np.zeros((2, 13)), np.zeros(10), r"y must have 12 entries .* shape \(2, 13\)"),
+        (np.float64(0.0), np.zeros(10), r"y must have 12 entries .* shape \(\)"),
+    ],
+)
+def test_step_refuses_wrong_sizes_naming_the_argument(y, r, message):
+    law = ESSPC(mass=M, dt=0.02)
+    with pytest.raises(DimensionError, match=message):
+        law.step(law.init(), y, r)
+    # lists of numbers are accepted (converted), strings are not
+    u, _ = law.step(law.init(), [0.0] * 12, [0.0] * 10)
+    assert u.shape == (4,)
+    with pytest.raises(ParameterError, match=r"ESSPC\.step: y must be a number"):
+        law.step(law.init(), "state", np.zeros(10))
 
 
 def _cvxpy_first_move(A, B, Q, R, P, N2, Nu, x0, lo, hi):

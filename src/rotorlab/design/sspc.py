@@ -157,12 +157,16 @@ def _horizon(name: str, v: object) -> int:
     return int(v)
 
 
-def esspc_horizons(N2: object, Nu: object) -> tuple[int, int]:
-    """``(N2, Nu)`` checked: integers >= 1 with ``Nu <= N2`` (ParameterError otherwise)."""
-    n2, nu = _horizon("N2", N2), _horizon("Nu", Nu)
+def esspc_horizons(
+    N2: object, Nu: object, names: tuple[str, str] = ("N2", "Nu")
+) -> tuple[int, int]:
+    """``(N2, Nu)`` checked: integers >= 1 with ``Nu <= N2`` (ParameterError naming them by
+    ``names`` otherwise)."""
+    n2, nu = _horizon(names[0], N2), _horizon(names[1], Nu)
     if nu > n2:
         raise ParameterError(
-            f"the control horizon Nu={nu} cannot exceed the prediction horizon N2={n2}."
+            f"the control horizon {names[1]}={nu} cannot exceed the prediction horizon "
+            f"{names[0]}={n2}."
         )
     return n2, nu
 

@@ -201,6 +201,25 @@ def limits(
     return ro(lo), ro(hi), bool(np.any(np.isfinite(lo)) or np.any(np.isfinite(hi)))
 
 
+def signal(law: str, name: str, value: Any, size: int, what: str = "") -> np.ndarray:
+    """A ``step`` input: a float array with ``size`` entries in its last axis (a batch
+    ``(..., size)`` allowed); DimensionError naming ``law``, ``name`` and ``what`` (the
+    channels) otherwise, ParameterError for entries that are not real numbers.
+
+    The common case (a float64 array of the right size) costs one type and shape test.
+    """
+    if type(value) is np.ndarray and value.dtype == np.float64 and value.shape[-1:] == (size,):
+        return value
+    a = real_array(f"{law}.step: {name}", value)
+    if a.shape[-1:] != (size,):
+        channels = f" ({what})" if what else ""
+        raise DimensionError(
+            f"{law}.step: {name} must have {size} entries{channels} in its last axis, got "
+            f"shape {a.shape}."
+        )
+    return a
+
+
 def matrix(name: str, value: ArrayLike, shape: tuple[int | None, int | None]) -> np.ndarray:
     """A read-only validated matrix."""
     return ro(as_matrix(name, value, shape))

@@ -21,6 +21,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from rotorlab.errors import DimensionError, ParameterError
+from rotorlab.laws.base import signal
 
 __all__ = ["CascadeState", "PositionAttitudeCascade"]
 
@@ -112,7 +113,10 @@ class PositionAttitudeCascade:
     def step(
         self, state: CascadeState, y: np.ndarray, r: np.ndarray
     ) -> tuple[np.ndarray, CascadeState]:
-        """``(thrust, tau_x, tau_y, tau_z)`` for measurement ``y`` and reference ``r``."""
+        """``(thrust, tau_x, tau_y, tau_z)`` for measurement ``y`` (..., nin) and reference
+        ``r`` (..., nref); other sizes raise DimensionError naming the argument."""
+        y = signal("PositionAttitudeCascade", "y", y, int(self.outer.nin), "the measurement")
+        r = signal("PositionAttitudeCascade", "r", r, int(self.outer.nref), "the reference")
         so, held = state.outer, state.held
         if state.phase == 0:
             held, so = self.outer.step(so, y, r)

@@ -27,7 +27,7 @@ from numpy.typing import ArrayLike
 
 from rotorlab.design.hinf_attitude import HinfAttitudeDesign
 from rotorlab.errors import ParameterError
-from rotorlab.laws.base import positive_seconds
+from rotorlab.laws.base import positive_seconds, signal
 
 __all__ = ["HinfAttitudeState", "NonlinearHinfAttitude"]
 
@@ -125,11 +125,12 @@ class NonlinearHinfAttitude:
         self, state: HinfAttitudeState, y: np.ndarray, r: np.ndarray
     ) -> tuple[np.ndarray, HinfAttitudeState]:
         """Body torques for state ``y`` (..., 12) and attitude reference ``r`` (..., 3)."""
-        y = np.asarray(y, dtype=float)
+        y = signal("NonlinearHinfAttitude", "y", y, 12, "Quadrotor6DOF's state")
+        r = signal("NonlinearHinfAttitude", "r", r, 3, "phi_r, theta_r, psi_r")
         eta = y[..., 6:9]
         W = self.model.rate_matrix(eta)
         eta_dot = np.linalg.solve(W, y[..., 9:12, None])[..., 0]
-        e = eta - np.asarray(r, dtype=float)
+        e = eta - r
         e[..., 2] = np.remainder(e[..., 2] + np.pi, 2.0 * np.pi) - np.pi
         tau_eta = self.generalized_torque(eta, eta_dot, e, eta_dot, state.integral)
         tau = np.linalg.solve(np.swapaxes(W, -1, -2), tau_eta[..., None])[..., 0]

@@ -80,7 +80,7 @@ from rotorlab.design.sspc import (
     terminal_weight,
 )
 from rotorlab.errors import InvalidOptionError, ParameterError
-from rotorlab.laws.base import finite_number, positive_seconds
+from rotorlab.laws.base import finite_number, positive_seconds, signal
 
 __all__ = [
     "ESSPC",
@@ -195,8 +195,8 @@ class ESSPC:
         if mass <= 0.0 or g <= 0.0:
             raise ParameterError(f"mass and g must be > 0, got mass={mass}, g={g}.")
         dt = positive_seconds("dt", self.dt)
-        N2z, Nuz = esspc_horizons(self.N2z, self.Nuz)
-        N2xy, Nuxy = esspc_horizons(self.N2xy, self.Nuxy)
+        N2z, Nuz = esspc_horizons(self.N2z, self.Nuz, ("N2z", "Nuz"))
+        N2xy, Nuxy = esspc_horizons(self.N2xy, self.Nuxy, ("N2xy", "Nuxy"))
         Qz = esspc_weight("Qz", self.Qz, 3, definite=False, what="altitude error weight")
         Rz = esspc_weight("Rz", self.Rz, 1, definite=True, what="thrust move weight")
         Qxy = esspc_weight("Qxy", self.Qxy, 6, definite=False, what="x-y error weight")
@@ -305,8 +305,8 @@ class ESSPC:
         self, state: ESSPCState, y: np.ndarray, r: np.ndarray
     ) -> tuple[np.ndarray, ESSPCState]:
         """Thrust and attitude references for state ``y`` (..., 12), reference ``r`` (..., 10)."""
-        y = np.asarray(y, dtype=float)
-        r = np.asarray(r, dtype=float)
+        y = signal("ESSPC", "y", y, 12, "Quadrotor6DOF's state x, y, z, vx, ..., r")
+        r = signal("ESSPC", "r", r, 10, ", ".join(ESSPC_REFERENCES))
         shape = np.broadcast_shapes(y.shape[:-1], r.shape[:-1], state.integral.shape[:-1])
         y = np.broadcast_to(y, (*shape, 12))
         r = np.broadcast_to(r, (*shape, 10))
