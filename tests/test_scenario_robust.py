@@ -126,6 +126,9 @@ def test_track_attitude_tracking_transients_are_slower_than_003s(track):
     assert rep["attitude_tracking_transient_theta_s"] == pytest.approx(0.66, rel=0.03)
     for a in ("phi", "theta", "psi"):
         assert rep[f"attitude_tracking_transient_{a}_s"] > rep["angle_transient_003_s"]
+    # 003: "no overshoot". The yaw error swings 0.30 rad past zero (60 % of its 0.5 rad
+    # start) after the 0.48 s of clipped yaw torque
+    assert rep["overshoot_psi_rad"] == pytest.approx(0.297, rel=0.02)
     # with a step the position reference jumps: the tracking error starts at the step
     assert rep["peak_position_tracking_error_m"] == pytest.approx(0.3)
 

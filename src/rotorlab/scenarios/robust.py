@@ -456,6 +456,9 @@ def _metrics(
             out[f"transient_{a}_s"] = _num(recovery_time(t, eta[:, i] - target, ab))
         for i, a in enumerate(ANGLES):
             out[f"attitude_tracking_transient_{a}_s"] = _num(recovery_time(t, att_err[:, i], ab))
+        # the yaw starts 0.5 rad off (eta0): how far its error swings past zero (rad)
+        e_psi = att_err[:, 2]
+        out["overshoot_psi_rad"] = float(max(0.0, np.max(-np.sign(e_psi[0]) * e_psi)))
         out["angle_transient_003_s"] = float(tr["angle_transient_003"])
         pos_err = x[:, 0:3] - np.asarray(result.r, dtype=float)[:, 0:3]
         out["peak_position_tracking_error_m"] = float(np.max(np.abs(pos_err)))
