@@ -304,7 +304,8 @@ def _x0(model: Quadrotor6DOF, cfg: Mapping[str, Any]) -> np.ndarray:
 # ============================================================================ runs
 @dataclass(frozen=True, eq=False)
 class RobustRun:
-    """One run: the law, its result, the metrics."""
+    """One run: the law, its result, the metrics, and the held attitude references
+    ``(phi_r, theta_r, psi_r)`` at every sample (:func:`attitude_references`)."""
 
     kind: str
     controller: str
@@ -313,6 +314,7 @@ class RobustRun:
     result: SimResult
     metrics: dict[str, Any]
     baseline: SimResult | None = None
+    attitude_reference: np.ndarray | None = None
 
 
 def _loop(
@@ -393,8 +395,12 @@ def run_robust(
             disturbances=[steps_003(float(c["disturbance"]["magnitude"]))],
             **loop,
         )
-    metrics = {"reference": reference, **_metrics(kind, python_law, result, c, baseline)}
-    return RobustRun(kind, "esspc-hinf", estimator, python_law, result, metrics, baseline)
+    eta_r = attitude_references(python_law, result)
+    metrics = {
+        "reference": reference,
+        **_metrics(kind, python_law, result, c, baseline, eta_r=eta_r),
+    }
+    return RobustRun(kind, "esspc-hinf", estimator, python_law, result, metrics, baseline, eta_r)
 
 
 def attitude_references(law: Any, result: SimResult) -> np.ndarray:
@@ -420,8 +426,11 @@ def _metrics(
     result: SimResult,
     cfg: Mapping[str, Any],
     baseline: SimResult | None = None,
+    *,
+    eta_r: np.ndarray | None = None,
 ) -> dict[str, Any]:
-    """The report's numbers. track: per-axis settling (2 %, 5 %), rise time, overshoot
+    """The report's numbers (``eta_r``: the held attitude references when already
+    replayed, else replayed here). track: per-axis settling (2 %, 5 %), rise time, overshoot
     (of the position against the final target ``xr``), angle transients (of the angle
     itself and of the attitude tracking error, the angle minus the outer loop's held
     reference, into ``angle_band``), the position tracking error (the position minus the
@@ -434,7 +443,8 @@ def _metrics(
     x = np.asarray(result.x, dtype=float)
     xr = np.asarray(tr["xr"], dtype=float)
     x0 = np.asarray(tr["x0"], dtype=float)
-    eta_r = attitude_references(law, result)
+    if eta_r is None:
+        eta_r = attitude_references(law, result)
     eta = x[:, 6:9]
     att_err = eta - eta_r
     att_err[:, 2] = np.remainder(att_err[:, 2] + np.pi, 2 * np.pi) - np.pi
@@ -838,7 +848,11 @@ class RobustScenario:
                 outp / f"{self.kind}.png",
                 run.result,
                 position_reference=np.asarray(run.result.r, dtype=float)[:, 0:3],
-                attitude_reference=attitude_references(run.law, run.result),
+                attitude_reference=(
+                    attitude_references(run.law, run.result)
+                    if run.attitude_reference is None
+                    else run.attitude_reference
+                ),
                 title=f"{self.name}: E-SSPC + nonlinear H-inf (003 fig. 9-12)",
                 events=events,
             )
