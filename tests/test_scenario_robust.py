@@ -222,6 +222,27 @@ def test_seastates_integral_action_beats_lqr_and_rough_is_worse_than_calm():
         seastate_study(controllers=("pid",), cfg=cfg)
 
 
+@pytest.mark.parametrize("dt", [0.002, 0.004])
+def test_lqi_integrator_weight_is_per_second_squared(dt):
+    """[lqi] Q_int weighs the integrated position error in (m s)^2; the law's integrators
+    count samples (z = integral / dt), so their weight is Q_int dt^2. Then the design does
+    not depend on the law period: the integrators' closed-loop modes (the slowest three,
+    Bryson's 0.2 m s on the LQR's weights) sit at -0.507 rad/s for both periods."""
+    from rotorlab.linear import with_integral_action
+    from rotorlab.scenarios.robust import _hover_plant, _model, lqi_law
+
+    model, cfg = _model(), load_config()
+    law = lqi_law(model, cfg, dt)
+    plant = _hover_plant(model, dt)
+    aug = with_integral_action(plant, ["x", "y", "z"])
+    K = np.hstack([law.inner.Kx[:, :12], law.inner.Kz])
+    poles = np.log(np.linalg.eigvals(aug.A - aug.B[:, :4] @ K).astype(complex)) / dt
+    slow = np.sort(poles.real)[-3:]
+    # ZOH at 2 or 4 ms moves modes of 0.5 rad/s by well under 0.1 %
+    assert slow == pytest.approx([-0.507] * 3, rel=2e-3)
+    assert np.all(poles.real < 0)
+
+
 def test_seastates_options_and_campaign_choose_the_controller():
     sc = get_scenario("robust-seastates")
     opts = {o.name: o for o in sc.options}
