@@ -198,7 +198,7 @@ def test_seastates_integral_action_beats_lqr_and_rough_is_worse_than_calm():
     LQR's ITAE (at 2 s the step transient still does, and the LQR's is the shortest)."""
     cfg = copy.deepcopy(load_config())
     cfg["seastates"]["t_final"] = 4.0
-    cfg["track"]["bound_after"] = 2.0
+    cfg["seastates"]["bound_after"] = 2.0
     cfg["seastates"]["names"] = ["calm", "rough"]
     rep = seastate_study(seeds=2, cfg=cfg)
     table = rep["table"]

@@ -522,14 +522,15 @@ def _metrics(
 def _seastate_metrics(cfg: Mapping[str, Any], result: SimResult) -> dict[str, float]:
     """ITAE and ISE of the position error (sums over x, y, z; the whole flight), the max
     position error (m, Euclidean) and attitude deviation from (0, 0, psi_r) (rad) from
-    ``track.bound_after`` on (after the move, so they measure the wind, not the start)."""
+    ``seastates.bound_after`` on (after the move has settled, so they measure the wind,
+    not the step)."""
     tr = cfg["track"]
     xr = np.asarray(tr["xr"], dtype=float)
     t = np.asarray(result.t, dtype=float)
     x = np.asarray(result.x, dtype=float)
     e = x[:, 0:3] - xr
     att = x[:, 6:9] - np.array([0.0, 0.0, float(tr["psi_r"])])
-    keep = t >= float(tr["bound_after"])
+    keep = t >= float(cfg["seastates"]["bound_after"])
     e_late, att_late = e[keep], att[keep]
     return {
         "itae": float(sum(itae(t, e[:, i]) for i in range(3))),
