@@ -20,10 +20,12 @@ from rotorlab.scenarios import flight_law, get_scenario, scenario_names
 from rotorlab.scenarios.robust import (
     attitude_references,
     load_config,
+    quintic_transfer,
     rough_flight,
     run_robust,
     seastate_study,
 )
+from rotorlab.sim import SimResult
 
 
 @pytest.fixture(scope="module")
@@ -37,18 +39,31 @@ def disturbance():
     return run_robust("disturbance").metrics
 
 
+@pytest.fixture(scope="module")
+def quintic():
+    """robust-track with the minimum-jerk reference; 4 s (the move ends at 2 s)."""
+    return run_robust("track", reference="quintic", t_final=4.0)
+
+
 def test_registered_with_their_options():
     assert {"robust-track", "robust-disturbance", "robust-seastates"} <= set(scenario_names())
-    opts = {o.name: o for o in get_scenario("robust-track").options}
-    assert opts["estimator"].choices == ("none", "kalman") and opts["dt_law"].default is None
+    for name in ("robust-track", "robust-disturbance"):
+        opts = {o.name: o for o in get_scenario(name).options}
+        assert opts["estimator"].choices == ("none", "kalman") and opts["dt_law"].default is None
+        assert opts["reference"].choices == ("step", "quintic")
+        assert opts["reference"].default == "step"
     with pytest.raises(InvalidOptionError):
         get_scenario("robust-track").run(estimator="ekf")
+    with pytest.raises(InvalidOptionError, match="unknown reference 'ramp'"):
+        run_robust("track", reference="ramp")
+    plan = get_scenario("robust-track").campaign(reference="quintic")
+    assert plan.campaign_id == "robust-track-none-10-quintic"
 
 
 def test_flight_laws():
     """track / disturbance generate the cascade (tests/test_codegen_scenarios.py flies it
     in the loop); seastates compares two controllers and says so."""
-    with pytest.raises(CapabilityError, match="compares two controllers"):
+    with pytest.raises(CapabilityError, match="compares controllers"):
         flight_law(get_scenario("robust-seastates"))
     with pytest.raises(InvalidOptionError):
         flight_law(get_scenario("robust-track"), estimator="ekf")
@@ -98,6 +113,52 @@ def test_track_attitude_error_meets_003_but_position_error_does_not(track):
     assert rep["max_position_error_m"] > 10 * rep["position_error_bound_003_m"]
 
 
+def test_track_attitude_tracking_transients_are_slower_than_003s(track):
+    """003: angle transients < 0.2 s. Measured on the attitude tracking error (the angle
+    minus the outer loop's held reference) into the 0.01 rad band: the yaw's 0.5 rad
+    initial error takes 0.54 s (its torque is clipped at the assumed 0.27 N m), and the
+    roll and pitch errors it couples into (the E-SSPC's references rotate with the
+    measured yaw, 003 eq. 31-32) take 0.50 s and 0.66 s."""
+    rep, _ = track
+    assert rep["reference"] == "step"
+    assert rep["attitude_tracking_transient_psi_s"] == pytest.approx(0.54, rel=0.02)
+    assert rep["attitude_tracking_transient_phi_s"] == pytest.approx(0.50, rel=0.03)
+    assert rep["attitude_tracking_transient_theta_s"] == pytest.approx(0.66, rel=0.03)
+    for a in ("phi", "theta", "psi"):
+        assert rep[f"attitude_tracking_transient_{a}_s"] > rep["angle_transient_003_s"]
+    # 003: "no overshoot". The yaw error swings 0.30 rad past zero (60 % of its 0.5 rad
+    # start) after the 0.48 s of clipped yaw torque
+    assert rep["overshoot_psi_rad"] == pytest.approx(0.297, rel=0.02)
+    # with a step the position reference jumps: the tracking error starts at the step
+    assert rep["peak_position_tracking_error_m"] == pytest.approx(0.3)
+
+
+def test_quintic_reference_meets_003s_error_bounds(quintic):
+    """003 sect. 4.4: "position tracking errors ... within ±0.005 m", "orientation
+    tracking errors ... within ±0.05 radians" while following a trajectory. With a 2 s
+    minimum-jerk move from x0 to xr (its velocity and acceleration fed to the E-SSPC's
+    virtual reference vehicle, 003 eq. 17) the position error peaks at 1.76 mm over the
+    whole run: inside 003's bound (and near its "peak errors ... below 0.002 m"). The
+    yaw's initial 0.5 rad error is the attitude's transient (0.63 s into 0.01 rad); after
+    it the attitude tracking error stays below 0.0086 rad."""
+    m = quintic.metrics
+    assert m["outcome"] == "completed" and m["reference"] == "quintic"
+    assert m["peak_position_tracking_error_m"] == pytest.approx(1.76e-3, rel=0.03)
+    assert m["peak_position_tracking_error_m"] < m["position_error_bound_003_m"]
+    assert m["max_attitude_tracking_error_rad"] < 0.2 * m["attitude_error_bound_003_rad"]
+    assert m["attitude_tracking_transient_psi_s"] == pytest.approx(0.63, rel=0.03)
+    # no overshoot of the target worth the name (003: "no overshoot"); 0.3 % in z
+    for a in "xyz":
+        assert m[f"overshoot_{a}_pct"] < 0.5
+    # the reference the E-SSPC saw is the transfer with its derivatives (p, v, a, psi_r)
+    tr = quintic_transfer(load_config())
+    t = np.asarray(quintic.result.t)
+    r = np.asarray(quintic.result.r)
+    k = int(np.argmin(np.abs(t - 1.0)))
+    assert np.allclose(r[k, 0:9], tr.stacked(t[k])) and r[k, 9] == 0.0
+    assert np.linalg.norm(r[k, 3:6]) == pytest.approx(tr.peak_speed, rel=1e-9)
+
+
 def test_disturbance_deviations(disturbance):
     """003's steps of 0.1 N. Measured against the undisturbed flight (same seed): a few mm
     (the integral states reject them, slowly: 003 claims recovery within 0.2 s to 0.001 m;
@@ -115,47 +176,96 @@ def test_disturbance_deviations(disturbance):
         assert m[f"recovery_angles_after_A{a}_s"] == 0.0
 
 
-def test_kalman_estimate_flies_like_the_true_state():
-    """003 sect. 4.3: the six measured states filtered; 3 s of the track with noise."""
+def test_kalman_estimate_flies_like_the_true_state(track):
+    """003 sect. 4.3: the six measured states filtered; 3 s of the track with noise,
+    against the first 3 s of the noise-free track (its trajectory CSV: the loop is
+    deterministic and the CSV round-trips floats exactly)."""
     est = run_robust("track", estimator="kalman", t_final=3.0)
-    true = run_robust("track", estimator="none", t_final=3.0)
     assert est.result.outcome.status == "completed"
     assert "OutputFeedback" in est.result.backend_note
-    dx = np.asarray(est.result.x)[:, 0:3] - np.asarray(true.result.x)[:, 0:3]
+    true = SimResult.load(track[1] / "track_trajectory.csv")
+    k = np.asarray(est.result.t).shape[0]
+    assert np.array_equal(np.asarray(true.t)[:k], np.asarray(est.result.t))
+    dx = np.asarray(est.result.x)[:, 0:3] - np.asarray(true.x)[:k, 0:3]
     # noise of 5 mm (std) filtered: the flights differ by less than 5 mm
     assert np.max(np.abs(dx)) < 5e-3
 
 
-def test_seastates_cascade_beats_lqr_and_rough_is_worse_than_calm():
+def test_seastates_integral_action_beats_lqr_and_rough_is_worse_than_calm():
+    """003 sect. 4.5's comparison with the LQR, plus the LQI (the library's
+    rotorlab.design.lqi on the same plant and weights, integrators on x, y, z). 4 s of
+    flight (the default is 8 s): long enough for the mean wind's offset to dominate the
+    LQR's ITAE (at 2 s the step transient still does, and the LQR's is the shortest)."""
     cfg = copy.deepcopy(load_config())
-    cfg["seastates"]["t_final"] = 2.0
-    cfg["track"]["bound_after"] = 1.0
+    cfg["seastates"]["t_final"] = 4.0
+    cfg["seastates"]["bound_after"] = 2.0
     cfg["seastates"]["names"] = ["calm", "rough"]
     rep = seastate_study(seeds=2, cfg=cfg)
     table = rep["table"]
-    assert set(table) == {f"{c}/{s}" for c in ("esspc-hinf", "lqr") for s in ("calm", "rough")}
+    assert rep["controllers"] == ["esspc-hinf", "lqr", "lqi"]
+    assert set(table) == {f"{c}/{s}" for c in rep["controllers"] for s in ("calm", "rough")}
     for key, entry in table.items():
         assert entry["completed"] == 2, key
-        m = entry["itae"]
-        assert m["ci_low"] <= m["mean"] <= m["ci_high"]
+        for metric in ("itae", "ise", "max_position_error_m", "max_attitude_deviation_rad"):
+            m = entry[metric]
+            assert m["ci_low"] <= m["mean"] <= m["ci_high"], (key, metric)
     for s in ("calm", "rough"):
         # the LQR has no integral action: the 6.7 m/s mean wind leaves it off the reference
-        assert table[f"esspc-hinf/{s}"]["itae"]["mean"] < table[f"lqr/{s}"]["itae"]["mean"]
-    for c in ("esspc-hinf", "lqr"):
+        lqr = table[f"lqr/{s}"]["itae"]["mean"]
+        assert table[f"esspc-hinf/{s}"]["itae"]["mean"] < lqr
+        assert table[f"lqi/{s}"]["itae"]["mean"] < lqr
+    for c in rep["controllers"]:
         calm, rough = table[f"{c}/calm"], table[f"{c}/rough"]
         key = "max_attitude_deviation_rad"
         assert rough[key]["mean"] > calm[key]["mean"]
+    with pytest.raises(InvalidOptionError, match="controllers must be some of"):
+        seastate_study(controllers=("pid",), cfg=cfg)
 
 
-def test_rough_flight_of_the_lqr_and_its_controls_figure(tmp_path):
-    """003 fig. 14's input: run 0 of the rough sea state (the wind force acts)."""
-    res = rough_flight("lqr", 0, None, load_config())
-    assert res.outcome.status == "completed"
+@pytest.mark.parametrize("dt", [0.002, 0.004])
+def test_lqi_integrator_weight_is_per_second_squared(dt):
+    """[lqi] Q_int weighs the integrated position error in (m s)^2; the law's integrators
+    count samples (z = integral / dt), so their weight is Q_int dt^2. Then the design does
+    not depend on the law period: the integrators' closed-loop modes (the slowest three,
+    Bryson's 0.2 m s on the LQR's weights) sit at -0.507 rad/s for both periods."""
+    from rotorlab.linear import with_integral_action
+    from rotorlab.scenarios.robust import _hover_plant, _model, lqi_law
+
+    model, cfg = _model(), load_config()
+    law = lqi_law(model, cfg, dt)
+    plant = _hover_plant(model, dt)
+    aug = with_integral_action(plant, ["x", "y", "z"])
+    K = np.hstack([law.inner.Kx[:, :12], law.inner.Kz])
+    poles = np.log(np.linalg.eigvals(aug.A - aug.B[:, :4] @ K).astype(complex)) / dt
+    slow = np.sort(poles.real)[-3:]
+    # ZOH at 2 or 4 ms moves modes of 0.5 rad/s by well under 0.1 %
+    assert slow == pytest.approx([-0.507] * 3, rel=2e-3)
+    assert np.all(poles.real < 0)
+
+
+def test_seastates_options_and_campaign_choose_the_controller():
+    sc = get_scenario("robust-seastates")
+    opts = {o.name: o for o in sc.options}
+    assert opts["controller"].choices == ("all", "esspc-hinf", "lqr", "lqi")
+    assert sc.campaign().campaign_id == "robust-seastates-esspc-hinf"
+    plan = sc.campaign(controller="lqi")
+    assert plan.campaign_id == "robust-seastates-lqi" and plan.varies.startswith("controller lqi")
+    assert type(plan.scenario_fn().law).__name__ == "TrackingIntegral"
+    with pytest.raises(InvalidOptionError):
+        sc.campaign(controller="pid")
+
+
+def test_rough_flight_of_the_lqi_and_its_controls_figure(tmp_path):
+    """003 fig. 14's input: run 0 of the rough sea state (the wind force acts); 2 s."""
+    cfg = copy.deepcopy(load_config())
+    cfg["seastates"]["t_final"] = 2.0
+    res = rough_flight("lqi", 0, None, cfg)
+    assert res.outcome.status == "completed" and float(np.asarray(res.t)[-1]) == 2.0
     d = np.asarray(res.d)
     ax = list(res.disturbances).index("A_x")
     # the 6.7 m/s mean wind through C_d A = 0.05 m^2: about 1.4 N along +x on average
     assert 0.8 < float(np.mean(d[:, ax])) < 2.0
-    written = controls_figure(tmp_path / "c.png", {"lqr": res})
+    written = controls_figure(tmp_path / "c.png", {"lqi": res})
     assert written == [str(tmp_path / "c.png")]
 
 

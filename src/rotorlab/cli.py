@@ -89,7 +89,11 @@ _COURSE_SEED_HELP = (
     "quad-course: fly the course planning.varied_course draws from this seed (0..2**52-1) "
     "in the course's volume"
 )
-_CONTROLLER_HELP = "quad-course: lqr, lqi or lqg; pendulum-swingup: lqr or mpc"
+_CONTROLLER_HELP = (
+    "quad-course: lqr, lqi or lqg; pendulum-swingup: lqr or mpc; robust-seastates: all, "
+    "esspc-hinf, lqr or lqi"
+)
+_REFERENCE_HELP = "quad-course: steps or planned; robust-track, -disturbance: step or quintic"
 _ESTIMATOR_HELP = (
     "quad-course: auto, none or kalman; pendulum-lqr, -mpc, -compare: luenberger, kalman or none"
 )
@@ -230,7 +234,7 @@ def run(
     ] = None,
     controller: Annotated[str | None, typer.Option(help=_CONTROLLER_HELP)] = None,
     estimator: Annotated[str | None, typer.Option(help=_ESTIMATOR_HELP)] = None,
-    reference: Annotated[str | None, typer.Option(help="quad-course: steps or planned")] = None,
+    reference: Annotated[str | None, typer.Option(help=_REFERENCE_HELP)] = None,
     course: Annotated[Path | None, typer.Option(help=_COURSE_HELP)] = None,
     equilibrium: Annotated[str | None, typer.Option(help=_EQUILIBRIUM_HELP)] = None,
     task: Annotated[str | None, typer.Option(help=_TASK_HELP)] = None,
@@ -341,7 +345,7 @@ def montecarlo(
     ] = None,
     controller: Annotated[str | None, typer.Option(help=_CONTROLLER_HELP)] = None,
     estimator: Annotated[str | None, typer.Option(help=_ESTIMATOR_HELP)] = None,
-    reference: Annotated[str | None, typer.Option(help="quad-course: steps or planned")] = None,
+    reference: Annotated[str | None, typer.Option(help=_REFERENCE_HELP)] = None,
     course: Annotated[Path | None, typer.Option(help=_COURSE_HELP)] = None,
     equilibrium: Annotated[str | None, typer.Option(help=_EQUILIBRIUM_HELP)] = None,
     task: Annotated[str | None, typer.Option(help=_TASK_HELP)] = None,
@@ -498,7 +502,7 @@ def codegen(
     payload: Annotated[float | None, typer.Option(help="quad-course: payload in kg")] = None,
     controller: Annotated[str | None, typer.Option(help=_CONTROLLER_HELP)] = None,
     estimator: Annotated[str | None, typer.Option(help=_ESTIMATOR_HELP)] = None,
-    reference: Annotated[str | None, typer.Option(help="quad-course: steps or planned")] = None,
+    reference: Annotated[str | None, typer.Option(help=_REFERENCE_HELP)] = None,
     course: Annotated[Path | None, typer.Option(help=_COURSE_HELP)] = None,
     equilibrium: Annotated[str | None, typer.Option(help=_EQUILIBRIUM_HELP)] = None,
     task: Annotated[str | None, typer.Option(help=_TASK_HELP)] = None,

@@ -6,12 +6,7 @@ from rotorlab.laws.base import Controller, Estimator
 from rotorlab.laws.cascade import CascadeState, PositionAttitudeCascade
 from rotorlab.laws.differentiator import DifferentiatorState, EncoderDifferentiator
 from rotorlab.laws.ekf import ExtendedKalmanFilter
-from rotorlab.laws.hinf_attitude import (
-    HinfAttitudeDesign,
-    HinfAttitudeState,
-    NonlinearHinfAttitude,
-    hinf_attitude_design,
-)
+from rotorlab.laws.hinf_attitude import HinfAttitudeState, NonlinearHinfAttitude
 from rotorlab.laws.kalman import KalmanFilter, KalmanState, SteadyStateKalman
 from rotorlab.laws.median_filter import MedianFilter, MedianState
 from rotorlab.laws.mpc import MPC, MPCInfo, MPCState
@@ -21,7 +16,7 @@ from rotorlab.laws.output_feedback import OutputFeedback, OutputFeedbackState
 from rotorlab.laws.pid import PID, PIDState
 from rotorlab.laws.qp_solvers import DAQPSolver, OSQPSolver, QPResult
 from rotorlab.laws.scheduled import ScheduledStateFeedback
-from rotorlab.laws.sspc import ESSPC, ESSPCState
+from rotorlab.laws.sspc import ESSPC, ESSPC_REFERENCES, ESSPCState
 from rotorlab.laws.state_feedback import (
     ANTI_WINDUP,
     IntegralState,
@@ -36,6 +31,7 @@ from rotorlab.laws.ukf import UnscentedKalmanFilter
 __all__ = [
     "ANTI_WINDUP",
     "ESSPC",
+    "ESSPC_REFERENCES",
     "MPC",
     "PID",
     "Allocated",
@@ -49,7 +45,6 @@ __all__ = [
     "EstimatorState",
     "ExtendedKalmanFilter",
     "HandoverRule",
-    "HinfAttitudeDesign",
     "HinfAttitudeState",
     "IntegralState",
     "IntegralStateFeedback",
@@ -79,5 +74,4 @@ __all__ = [
     "TiltCorrection",
     "TrackingIntegral",
     "UnscentedKalmanFilter",
-    "hinf_attitude_design",
 ]

@@ -31,19 +31,24 @@ reproduces.
 
 from __future__ import annotations
 
-import math
 from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from rotorlab._arrays import as_matrix, as_vector, frozen, real_array
+from rotorlab._arrays import (  # noqa: F401  (the laws' checks)
+    as_matrix,
+    as_vector,
+    finite_number,
+    frozen,
+    positive_seconds,
+    real_array,
+)
 from rotorlab.errors import (
     DimensionError,
     DomainError,
     InvalidOptionError,
     InvalidWeightError,
-    ParameterError,
 )
 from rotorlab.linear.statespace import StateSpace
 
@@ -163,28 +168,6 @@ def ro(a: np.ndarray) -> np.ndarray:
     return frozen(np.ascontiguousarray(a, dtype=float).copy())
 
 
-def finite_number(name: str, value: object) -> float:
-    """``value`` as a finite float; ParameterError naming ``name`` otherwise (bools,
-    non-numbers and integers too large for a float included)."""
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.number)):
-        raise ParameterError(f"{name} must be a real number, got {value!r}.")
-    try:
-        v = float(value)
-    except OverflowError:
-        v = math.inf
-    if not math.isfinite(v):
-        raise ParameterError(f"{name} must be finite, got {value!r}.")
-    return v
-
-
-def positive_seconds(name: str, value: object) -> float:
-    """A positive finite time in seconds (a law period ``dt``, a time constant)."""
-    v = finite_number(name, value)
-    if v <= 0.0:
-        raise ParameterError(f"{name} must be a positive number of seconds, got {v:g}.")
-    return v
-
-
 def vec_or_default(name: str, value: ArrayLike | None, size: int, fill: float = 0.0) -> np.ndarray:
     """A read-only vector of ``size`` entries (a scalar is broadcast; None gives ``fill``)."""
     if value is None:
@@ -216,6 +199,25 @@ def limits(
             f"u_min must be below u_max in every channel, got u_min={lo}, u_max={hi}."
         )
     return ro(lo), ro(hi), bool(np.any(np.isfinite(lo)) or np.any(np.isfinite(hi)))
+
+
+def signal(law: str, name: str, value: Any, size: int, what: str = "") -> np.ndarray:
+    """A ``step`` input: a float array with ``size`` entries in its last axis (a batch
+    ``(..., size)`` allowed); DimensionError naming ``law``, ``name`` and ``what`` (the
+    channels) otherwise, ParameterError for entries that are not real numbers.
+
+    The common case (a float64 array of the right size) costs one type and shape test.
+    """
+    if type(value) is np.ndarray and value.dtype == np.float64 and value.shape[-1:] == (size,):
+        return value
+    a = real_array(f"{law}.step: {name}", value)
+    if a.shape[-1:] != (size,):
+        channels = f" ({what})" if what else ""
+        raise DimensionError(
+            f"{law}.step: {name} must have {size} entries{channels} in its last axis, got "
+            f"shape {a.shape}."
+        )
+    return a
 
 
 def matrix(name: str, value: ArrayLike, shape: tuple[int | None, int | None]) -> np.ndarray:

@@ -24,7 +24,11 @@ Wiring only; the parts are library ones:
   (:class:`~rotorlab.sim.WindForce`);
 - the comparison LQR of ``robust-seastates``: :func:`rotorlab.design.lqr` on the hover
   linearization (zero-order hold at the law period), Bryson weights (``[lqr]``), with the
-  position feedforward of :func:`rotorlab.design.tracking_gains`.
+  position feedforward of :func:`rotorlab.design.tracking_gains`; it has no integral
+  action, so the sea states' mean wind leaves it off the reference. The LQI
+  (:func:`rotorlab.design.lqi` on the same plant with the same Q and R plus integrator
+  weights ``[lqi]``, flown as :class:`~rotorlab.laws.TrackingIntegral` with clamping
+  anti-windup, as in quad-course) is the fair comparison: integral action on both sides.
 
 003's undefined parts and what is assumed (also in the TOML): no sample time (0.002 s
 inner, 0.02 s outer), no terminal weight P (the Riccati cost-to-go at hover), no γ (2; the
@@ -46,21 +50,23 @@ from typing import Any
 
 import numpy as np
 
-from rotorlab.design import kalman, lqr, tracking_gains
-from rotorlab.errors import CapabilityError, DomainError
+from rotorlab.design import hinf_attitude_design, kalman, lqi, lqr, tracking_gains
+from rotorlab.errors import CapabilityError, DomainError, InvalidOptionError
 from rotorlab.laws import (
     ESSPC,
+    ESSPC_REFERENCES,
     NonlinearHinfAttitude,
     NonlinearPredictionKalman,
     OutputFeedback,
     PositionAttitudeCascade,
     StateFeedback,
-    hinf_attitude_design,
+    TrackingIntegral,
 )
 from rotorlab.linear import discretize
 from rotorlab.metrics import ise, itae, recovery_time, saturation_fraction, step_info
 from rotorlab.modeling import linearize, operating_point
 from rotorlab.models import Quadrotor6DOF
+from rotorlab.planning import QuinticTransfer
 from rotorlab.scenarios.registry import (
     CampaignPlan,
     FlightLaw,
@@ -76,6 +82,7 @@ from rotorlab.sim import (
     ConstantReference,
     DrydenWind,
     FullStateOutput,
+    FunctionReference,
     QuadraticDrag,
     Saturation,
     Sensor,
@@ -88,19 +95,23 @@ from rotorlab.sim import (
 __all__ = [
     "CONTROLLERS",
     "MEASURED",
+    "REFERENCES",
     "RobustScenario",
     "attitude_references",
     "cascade_law",
+    "esspc_reference",
     "kalman_estimator",
     "load_config",
+    "lqi_law",
     "lqr_law",
+    "quintic_transfer",
     "robust_law",
     "run_robust",
     "seastate_study",
 ]
 
 MEASURED = ("x", "y", "z", "phi", "theta", "psi")
-CONTROLLERS = ("esspc-hinf", "lqr")
+CONTROLLERS = ("esspc-hinf", "lqr", "lqi")
 AXES = ("x", "y", "z")
 ANGLES = ("phi", "theta", "psi")
 
@@ -202,11 +213,84 @@ def lqr_law(model: Quadrotor6DOF, cfg: Mapping[str, Any], dt_law: float) -> Stat
     )
 
 
-def _reference(controller: str, cfg: Mapping[str, Any]) -> ConstantReference:
+def lqi_law(model: Quadrotor6DOF, cfg: Mapping[str, Any], dt_law: float) -> TrackingIntegral:
+    """The comparison LQI: :func:`rotorlab.design.lqi` on the LQR's plant (hover
+    linearization, ZOH at ``dt_law``) with the LQR's Q and R and integrators of x, y, z
+    weighted by ``[lqi] Q_int`` (per (m s)^2, converted to the per-sample integrators
+    ``z[k+1] = z[k] + r - y`` of :func:`rotorlab.linear.with_integral_action`:
+    ``z = ∫e dt / dt``, so the weight on z is ``Q_int dt^2``), flown as quad-course's
+    :class:`~rotorlab.laws.TrackingIntegral` about the hover at the reference with
+    ``[lqi] anti_windup`` at the model's input box."""
+    plant = _hover_plant(model, dt_law)
+    w = cfg["lqi"]
+    q_int = dt_law**2 * np.asarray(w["Q_int"], dtype=float)
+    Q = np.diag(np.concatenate([np.asarray(cfg["lqr"]["Q"], dtype=float), q_int]))
+    d = lqi(plant, Q, np.diag(cfg["lqr"]["R"]), list(AXES))
+    lo, hi = model.input_bounds
+    return TrackingIntegral.from_gains(
+        d.Kx,
+        d.Kz,
+        plant.C[plant.output_index(list(AXES)), :],
+        u_eq=model.hover_input(),
+        u_min=lo,
+        u_max=hi,
+        anti_windup=str(w["anti_windup"]),
+        measured_index=(0, 1, 2),
+    )
+
+
+def _comparison_law(
+    controller: str, model: Quadrotor6DOF, cfg: Mapping[str, Any], dt_law: float
+) -> Any:
+    """One of :data:`CONTROLLERS` built for the sea-state study."""
+    if controller == "esspc-hinf":
+        return cascade_law(model, cfg, dt_law)
+    if controller == "lqr":
+        return lqr_law(model, cfg, dt_law)
+    if controller == "lqi":
+        return lqi_law(model, cfg, dt_law)
+    raise InvalidOptionError(
+        f"unknown controller {controller!r}; choose one of {', '.join(CONTROLLERS)}."
+    )
+
+
+#: The position references of robust-track and robust-disturbance (option ``reference``).
+REFERENCES = ("step", "quintic")
+
+
+def quintic_transfer(cfg: Mapping[str, Any]) -> QuinticTransfer:
+    """The minimum-jerk move ``track.x0 -> track.xr`` over ``track.quintic_duration`` s
+    from t = 0 (:class:`rotorlab.planning.QuinticTransfer`)."""
+    tr = cfg["track"]
+    return QuinticTransfer(tr["x0"], tr["xr"], float(tr["quintic_duration"]))
+
+
+def esspc_reference(transfer: QuinticTransfer, psi_r: float, t: float) -> np.ndarray:
+    """:data:`~rotorlab.laws.ESSPC_REFERENCES` at ``t``: the transfer's position, velocity
+    and acceleration (the virtual reference vehicle's inputs, 003 eq. 17, come from the
+    acceleration) and the yaw reference ``psi_r`` (rad)."""
+    return np.concatenate([transfer.stacked(t), [psi_r]])
+
+
+def _reference(
+    controller: str, cfg: Mapping[str, Any], reference: str = "step"
+) -> ConstantReference | FunctionReference:
     tr = cfg["track"]
     xr = [float(v) for v in tr["xr"]]
+    if reference == "quintic":
+        if controller != "esspc-hinf":
+            raise CapabilityError(
+                f"the quintic reference is wired for the E-SSPC + H-inf cascade, not {controller}."
+            )
+        fn = partial(esspc_reference, quintic_transfer(cfg), float(tr["psi_r"]))
+        return FunctionReference(fn, len(ESSPC_REFERENCES))
     if controller == "lqr":
         return ConstantReference(xr)
+    if controller == "lqi":
+        # TrackingIntegral's r = (x_ref, u_ref): the hover at the reference
+        model = _model()
+        hover = model.hover_state(xr, yaw=float(tr["psi_r"]))
+        return ConstantReference([*hover, *model.hover_input()])
     return ConstantReference([*xr, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, float(tr["psi_r"])])
 
 
@@ -220,7 +304,8 @@ def _x0(model: Quadrotor6DOF, cfg: Mapping[str, Any]) -> np.ndarray:
 # ============================================================================ runs
 @dataclass(frozen=True, eq=False)
 class RobustRun:
-    """One run: the law, its result, the metrics."""
+    """One run: the law, its result, the metrics, and the held attitude references
+    ``(phi_r, theta_r, psi_r)`` at every sample (:func:`attitude_references`)."""
 
     kind: str
     controller: str
@@ -229,6 +314,7 @@ class RobustRun:
     result: SimResult
     metrics: dict[str, Any]
     baseline: SimResult | None = None
+    attitude_reference: np.ndarray | None = None
 
 
 def _loop(
@@ -238,6 +324,7 @@ def _loop(
     estimator: str,
     t_final: float,
     controller: str = "esspc-hinf",
+    reference: str = "step",
 ) -> dict[str, Any]:
     """simulate's keyword arguments but the model, the law and the rng."""
     k = cfg["kalman"]
@@ -253,7 +340,7 @@ def _loop(
         "u0": model.hover_input(),
         "sensors": sensors,
         "actuators": None,
-        "reference": _reference(controller, cfg),
+        "reference": _reference(controller, cfg, reference),
     }
 
 
@@ -270,8 +357,13 @@ def run_robust(
     cfg: Mapping[str, Any] | None = None,
     t_final: float | None = None,
     law: Any = None,
+    reference: str = "step",
 ) -> RobustRun:
     """``kind`` "track" (no disturbance) or "disturbance" (003's force steps).
+
+    ``reference`` "step" (003's: the position reference jumps to ``track.xr`` at t = 0) or
+    "quintic" (:func:`quintic_transfer`: a minimum-jerk move over
+    ``track.quintic_duration`` s, its velocity and acceleration fed to the E-SSPC).
 
     ``law`` flies instead of the Python law (e.g. the generated C through
     :class:`rotorlab.codegen.CompiledLaw`); the metrics replay the Python law for the
@@ -282,7 +374,11 @@ def run_robust(
     h = _dt(c, dt_law)
     section = c["track"] if kind == "track" else c["disturbance"]
     T = float(section["t_final"]) if t_final is None else float(t_final)
-    loop = _loop(model, c, h, estimator, T)
+    if reference not in REFERENCES:
+        raise InvalidOptionError(
+            f"unknown reference {reference!r}; choose one of {', '.join(REFERENCES)}."
+        )
+    loop = _loop(model, c, h, estimator, T, reference=reference)
     python_law = robust_law(model, c, h, estimator, loop["x0"])
     flown = python_law if law is None else law
     plant = _plant(model, estimator)
@@ -299,8 +395,12 @@ def run_robust(
             disturbances=[steps_003(float(c["disturbance"]["magnitude"]))],
             **loop,
         )
-    metrics = _metrics(kind, python_law, result, c, baseline)
-    return RobustRun(kind, "esspc-hinf", estimator, python_law, result, metrics, baseline)
+    eta_r = attitude_references(python_law, result)
+    metrics = {
+        "reference": reference,
+        **_metrics(kind, python_law, result, c, baseline, eta_r=eta_r),
+    }
+    return RobustRun(kind, "esspc-hinf", estimator, python_law, result, metrics, baseline, eta_r)
 
 
 def attitude_references(law: Any, result: SimResult) -> np.ndarray:
@@ -326,9 +426,16 @@ def _metrics(
     result: SimResult,
     cfg: Mapping[str, Any],
     baseline: SimResult | None = None,
+    *,
+    eta_r: np.ndarray | None = None,
 ) -> dict[str, Any]:
-    """The report's numbers. track: per-axis settling (2 %, 5 %), rise time, overshoot,
-    angle transients, error bounds after ``bound_after``; disturbance: after each step, the
+    """The report's numbers (``eta_r``: the held attitude references when already
+    replayed, else replayed here). track: per-axis settling (2 %, 5 %), rise time, overshoot
+    (of the position against the final target ``xr``), angle transients (of the angle
+    itself and of the attitude tracking error, the angle minus the outer loop's held
+    reference, into ``angle_band``), the position tracking error (the position minus the
+    recorded reference, a step or a quintic) over the whole run and after
+    ``bound_after``, the same of the attitude tracking error; disturbance: after each step, the
     peak deviation and the recovery time into ``recovery_tol``, of the difference from
     ``baseline`` (the undisturbed flight) when given, else of the error itself."""
     tr = cfg["track"]
@@ -336,7 +443,8 @@ def _metrics(
     x = np.asarray(result.x, dtype=float)
     xr = np.asarray(tr["xr"], dtype=float)
     x0 = np.asarray(tr["x0"], dtype=float)
-    eta_r = attitude_references(law, result)
+    if eta_r is None:
+        eta_r = attitude_references(law, result)
     eta = x[:, 6:9]
     att_err = eta - eta_r
     att_err[:, 2] = np.remainder(att_err[:, 2] + np.pi, 2 * np.pi) - np.pi
@@ -356,11 +464,18 @@ def _metrics(
         for i, a in enumerate(ANGLES):
             target = psi_r if a == "psi" else 0.0
             out[f"transient_{a}_s"] = _num(recovery_time(t, eta[:, i] - target, ab))
+        for i, a in enumerate(ANGLES):
+            out[f"attitude_tracking_transient_{a}_s"] = _num(recovery_time(t, att_err[:, i], ab))
+        # the yaw starts 0.5 rad off (eta0): how far its error swings past zero (rad)
+        e_psi = att_err[:, 2]
+        out["overshoot_psi_rad"] = float(max(0.0, np.max(-np.sign(e_psi[0]) * e_psi)))
         out["angle_transient_003_s"] = float(tr["angle_transient_003"])
+        pos_err = x[:, 0:3] - np.asarray(result.r, dtype=float)[:, 0:3]
+        out["peak_position_tracking_error_m"] = float(np.max(np.abs(pos_err)))
         keep = t >= float(tr["bound_after"])
         out["bound_after_s"] = float(tr["bound_after"])
         late = bool(np.any(keep))  # a run shorter than bound_after has no bound
-        out["max_position_error_m"] = float(np.max(np.abs(x[keep, 0:3] - xr))) if late else None
+        out["max_position_error_m"] = float(np.max(np.abs(pos_err[keep]))) if late else None
         out["max_attitude_tracking_error_rad"] = (
             float(np.max(np.abs(att_err[keep]))) if late else None
         )
@@ -407,14 +522,15 @@ def _metrics(
 def _seastate_metrics(cfg: Mapping[str, Any], result: SimResult) -> dict[str, float]:
     """ITAE and ISE of the position error (sums over x, y, z; the whole flight), the max
     position error (m, Euclidean) and attitude deviation from (0, 0, psi_r) (rad) from
-    ``track.bound_after`` on (after the move, so they measure the wind, not the start)."""
+    ``seastates.bound_after`` on (after the move has settled, so they measure the wind,
+    not the step)."""
     tr = cfg["track"]
     xr = np.asarray(tr["xr"], dtype=float)
     t = np.asarray(result.t, dtype=float)
     x = np.asarray(result.x, dtype=float)
     e = x[:, 0:3] - xr
     att = x[:, 6:9] - np.array([0.0, 0.0, float(tr["psi_r"])])
-    keep = t >= float(tr["bound_after"])
+    keep = t >= float(cfg["seastates"]["bound_after"])
     e_late, att_late = e[keep], att[keep]
     return {
         "itae": float(sum(itae(t, e[:, i]) for i in range(3))),
@@ -424,14 +540,17 @@ def _seastate_metrics(cfg: Mapping[str, Any], result: SimResult) -> dict[str, fl
     }
 
 
-def seastate_campaign_scenario(controller: str, dt_law: float | None = None) -> Any:
-    """The sea-state flight as a :class:`rotorlab.campaign.Scenario` (picklable)."""
+def seastate_campaign_scenario(
+    controller: str, dt_law: float | None = None, cfg: Mapping[str, Any] | None = None
+) -> Any:
+    """The sea-state flight of ``controller`` (one of :data:`CONTROLLERS`) as a
+    :class:`rotorlab.campaign.Scenario` (picklable); ``cfg`` defaults to robust.toml."""
     from rotorlab.campaign import Scenario as CampaignScenario
 
-    c = load_config()
+    c = load_config() if cfg is None else cfg
     model = _model()
     h = _dt(c, dt_law)
-    law = cascade_law(model, c, h) if controller == "esspc-hinf" else lqr_law(model, c, h)
+    law = _comparison_law(controller, model, c, h)
     loop = _loop(model, c, h, "none", float(c["seastates"]["t_final"]), controller)
     return CampaignScenario(
         model=FullStateOutput(model),
@@ -486,23 +605,30 @@ def seastate_study(
     dt_law: float | None = None,
     cfg: Mapping[str, Any] | None = None,
     progress: Callable[[str], None] | None = None,
+    controllers: tuple[str, ...] = CONTROLLERS,
 ) -> dict[str, Any]:
-    """Both controllers at every sea state of 003 table 2 over ``seeds`` wind draws: the
-    mean of each metric with its Student-t confidence interval (the same runs for both
-    controllers: run k of a sea state draws the same wind for both)."""
+    """The ``controllers`` (default all of :data:`CONTROLLERS`: the E-SSPC + H∞ cascade,
+    the LQR, the LQI) at every sea state of 003 table 2 over ``seeds`` wind draws: the
+    mean of each metric with its Student-t confidence interval (the same runs for every
+    controller: run k of a sea state draws the same wind for all)."""
     from rotorlab.campaign import mean_interval, run_chunk
 
+    unknown = [c for c in controllers if c not in CONTROLLERS]
+    if unknown or not controllers:
+        raise InvalidOptionError(
+            f"controllers must be some of {', '.join(CONTROLLERS)}, got {list(controllers)}."
+        )
     c = load_config() if cfg is None else cfg
     sc = c["seastates"]
     n = int(sc["seeds"]) if seeds is None else int(seeds)
     conf = float(sc["confidence"])
     table: dict[str, Any] = {}
-    for controller in CONTROLLERS:
+    for controller in controllers:
         for name in sc["names"]:
             if progress is not None:
                 progress(f"robust-seastates: {controller}, {name}, {n} wind draws")
             rows = run_chunk(
-                partial(seastate_campaign_scenario, controller, dt_law),
+                partial(seastate_campaign_scenario, controller, dt_law, c),
                 _draw(c, (name,)),
                 n,
                 root_seed,
@@ -516,7 +642,7 @@ def seastate_study(
                 mi = mean_interval([r.metrics.get(metric) for r in rows], confidence=conf)
                 entry[metric] = {"mean": mi.mean, "ci_low": mi.low, "ci_high": mi.high}
             table[f"{controller}/{name}"] = entry
-    return {"confidence": conf, "seeds": n, "table": table}
+    return {"confidence": conf, "seeds": n, "controllers": list(controllers), "table": table}
 
 
 # ============================================================================ registry
@@ -528,7 +654,8 @@ def _run_length(section: str) -> dict[str, float]:
 _DESCRIPTIONS = {
     "track": "003 sect. 4.4: E-SSPC + nonlinear H-inf from (0.3, 0.2, 0) to (0.5, 0.5, 0.2) m",
     "disturbance": "003 sect. 4.4: the same with force steps A_x, A_y, A_z = 0.1 N at 2, 4, 6 s",
-    "seastates": "003 sect. 4.5: E-SSPC + H-inf vs LQR under Dryden wind at 003's sea states",
+    "seastates": "003 sect. 4.5: E-SSPC + H-inf vs LQR and LQI under Dryden wind at 003's "
+    "sea states",
 }
 
 
@@ -553,7 +680,16 @@ class RobustScenario:
             check=law_period_dividing(partial(_run_length, self.kind)),
         )
         if self.kind == "seastates":
-            return (dt,)
+            return (
+                ScenarioOption(
+                    "controller",
+                    "all",
+                    "all: run compares esspc-hinf, lqr and lqi (montecarlo: esspc-hinf); or "
+                    "one of them alone",
+                    ("all", *CONTROLLERS),
+                ),
+                dt,
+            )
         return (
             ScenarioOption(
                 "estimator",
@@ -561,53 +697,75 @@ class RobustScenario:
                 "none: the true state; kalman: 003's filter on the six measured states",
                 ("none", "kalman"),
             ),
+            ScenarioOption(
+                "reference",
+                "step",
+                "step: 003's jump to xr at t = 0; quintic: a minimum-jerk move to xr over "
+                "track.quintic_duration s, its derivatives fed to the E-SSPC",
+                REFERENCES,
+            ),
             dt,
         )
 
     def campaign(self, **options: Any) -> CampaignPlan:
         """track / disturbance: mass and inertias within ±10 % (the law keeps the nominal
-        ones); seastates: the E-SSPC + H∞ cascade, run k at sea state k mod 3, its own wind."""
+        ones); seastates: the ``controller`` option's law (``"all"``: the E-SSPC + H∞
+        cascade), run k at sea state k mod 3, its own wind."""
         from rotorlab.campaign import ParameterSpread
 
         opts = check_options(self, options)
         c = load_config()
         if self.kind == "seastates":
             names = tuple(c["seastates"]["names"])
+            ctl = "esspc-hinf" if opts["controller"] == "all" else opts["controller"]
             return CampaignPlan(
-                scenario_fn=partial(seastate_campaign_scenario, "esspc-hinf", opts["dt_law"]),
+                scenario_fn=partial(seastate_campaign_scenario, ctl, opts["dt_law"]),
                 distribution=_draw(c, names),
-                campaign_id=f"{self.name}-esspc-hinf",
-                varies=f"sea state {', '.join(names)} (run k mod 3), Dryden wind per run",
+                campaign_id=f"{self.name}-{ctl}",
+                varies=(
+                    f"controller {ctl}: sea state {', '.join(names)} (run k mod "
+                    f"{len(names)}), Dryden wind per run"
+                ),
             )
         model = _model()
         spread = ParameterSpread.of_model(model, ["m", "Ixx", "Iyy", "Izz"], 10.0, x0=_x0(model, c))
+        ref = opts["reference"]
         return CampaignPlan(
             scenario_fn=partial(
-                _track_campaign_scenario, self.kind, opts["estimator"], opts["dt_law"]
+                _track_campaign_scenario, self.kind, opts["estimator"], opts["dt_law"], ref
             ),
             distribution=spread,
-            campaign_id=f"{self.name}-{opts['estimator']}-10",
+            campaign_id=f"{self.name}-{opts['estimator']}-10"
+            + ("" if ref == "step" else f"-{ref}"),
             varies="m, Ixx, Iyy, Izz within ±10 % (the controller keeps 003's values)",
         )
 
     def flight_law(self, *, seed: int = 0, **options: Any) -> FlightLaw:
         """track / disturbance: the cascade (with the Kalman filter for
-        ``estimator="kalman"``) and its recorded run; seastates refuses (two controllers)."""
+        ``estimator="kalman"``) and its recorded run; seastates refuses (a comparison)."""
         opts = check_options(self, options)
         seed = check_seed(seed)
         if self.kind == "seastates":
             raise CapabilityError(
-                "robust-seastates compares two controllers over many wind draws; generate "
+                "robust-seastates compares controllers over many wind draws; generate "
                 "the E-SSPC + H-infinity cascade with `rotorlab codegen robust-track`."
             )
-        run = run_robust(self.kind, estimator=opts["estimator"], dt_law=opts["dt_law"], seed=seed)
+        run = run_robust(
+            self.kind,
+            estimator=opts["estimator"],
+            dt_law=opts["dt_law"],
+            seed=seed,
+            reference=opts["reference"],
+        )
         return FlightLaw(
             law=run.law,
             name=self.name.replace("-", "_"),
             y=np.asarray(run.result.y),
             r=np.asarray(run.result.r),
             report=dict(run.metrics),
-            fly=partial(_fly, self.kind, opts["estimator"], opts["dt_law"], seed),
+            fly=partial(
+                _fly, self.kind, opts["estimator"], opts["dt_law"], seed, opts["reference"]
+            ),
         )
 
     def run(
@@ -621,8 +779,8 @@ class RobustScenario:
     ) -> dict[str, Any]:
         """Run the experiment; files only under ``out``: report.json, report.txt,
         (track, disturbance) the trajectory CSV and, with ``plots``, the figures: the
-        flight (003 fig. 9-12), or (seastates) the control signals of both controllers in
-        run 0 of the rough sea state (003 fig. 14)."""
+        flight (003 fig. 9-12), or (seastates) the control signals of every compared
+        controller in run 0 of the rough sea state (003 fig. 14)."""
         from rotorlab.report import format_report, jsonable, write_json
 
         opts = check_options(self, options)
@@ -631,12 +789,23 @@ class RobustScenario:
         report: dict[str, Any] = {"scenario": self.name, "seed": seed}
         run = None
         if self.kind == "seastates":
-            report.update(seastate_study(root_seed=seed, dt_law=opts["dt_law"], progress=progress))
+            report.update(
+                seastate_study(
+                    root_seed=seed,
+                    dt_law=opts["dt_law"],
+                    progress=progress,
+                    controllers=_study_controllers(opts["controller"]),
+                )
+            )
         else:
             if progress is not None:
                 progress(f"{self.name}: simulating")
             run = run_robust(
-                self.kind, estimator=opts["estimator"], dt_law=opts["dt_law"], seed=seed
+                self.kind,
+                estimator=opts["estimator"],
+                dt_law=opts["dt_law"],
+                seed=seed,
+                reference=opts["reference"],
             )
             report.update(
                 {
@@ -679,17 +848,27 @@ class RobustScenario:
             return flight_figure(
                 outp / f"{self.kind}.png",
                 run.result,
-                position_reference=cfg["track"]["xr"],
-                attitude_reference=attitude_references(run.law, run.result),
+                position_reference=np.asarray(run.result.r, dtype=float)[:, 0:3],
+                attitude_reference=(
+                    attitude_references(run.law, run.result)
+                    if run.attitude_reference is None
+                    else run.attitude_reference
+                ),
                 title=f"{self.name}: E-SSPC + nonlinear H-inf (003 fig. 9-12)",
                 events=events,
             )
-        runs = {c: rough_flight(c, seed, opts["dt_law"], cfg) for c in CONTROLLERS}
+        ctls = _study_controllers(opts["controller"])
+        runs = {c: rough_flight(c, seed, opts["dt_law"], cfg) for c in ctls}
         return controls_figure(
             outp / "seastates_controls.png",
             runs,
             title="rough sea state, wind draw 0: control signals (003 fig. 14)",
         )
+
+
+def _study_controllers(option: str) -> tuple[str, ...]:
+    """The controllers of the seastates ``controller`` option ("all" or one name)."""
+    return CONTROLLERS if option == "all" else (option,)
 
 
 def rough_flight(
@@ -698,7 +877,7 @@ def rough_flight(
     """Run 0 of the rough sea state for ``controller`` (the wind of the study's run 0)."""
     from rotorlab.campaign import simulate_run
 
-    sc = seastate_campaign_scenario(controller, dt_law)
+    sc = seastate_campaign_scenario(controller, dt_law, cfg)
     return simulate_run(
         sc.model,
         sc.law,
@@ -712,12 +891,19 @@ def rough_flight(
     )
 
 
-def _fly(kind: str, estimator: str, dt_law: float | None, seed: int, law: Any) -> dict[str, Any]:
+def _fly(
+    kind: str, estimator: str, dt_law: float | None, seed: int, reference: str, law: Any
+) -> dict[str, Any]:
     """The scenario's run flown with ``law`` (e.g. the compiled C): its metrics."""
-    return dict(run_robust(kind, estimator=estimator, dt_law=dt_law, seed=seed, law=law).metrics)
+    run = run_robust(
+        kind, estimator=estimator, dt_law=dt_law, seed=seed, law=law, reference=reference
+    )
+    return dict(run.metrics)
 
 
-def _track_campaign_scenario(kind: str, estimator: str, dt_law: float | None) -> Any:
+def _track_campaign_scenario(
+    kind: str, estimator: str, dt_law: float | None, reference: str = "step"
+) -> Any:
     """robust-track / -disturbance as a :class:`rotorlab.campaign.Scenario` (picklable)."""
     from rotorlab.campaign import Scenario as CampaignScenario
 
@@ -725,7 +911,7 @@ def _track_campaign_scenario(kind: str, estimator: str, dt_law: float | None) ->
     model = _model()
     h = _dt(c, dt_law)
     section = c["track"] if kind == "track" else c["disturbance"]
-    loop = _loop(model, c, h, estimator, float(section["t_final"]))
+    loop = _loop(model, c, h, estimator, float(section["t_final"]), reference=reference)
     law = robust_law(model, c, h, estimator, loop["x0"])
     metrics = partial(_campaign_metrics, kind, law, c)
     return CampaignScenario(
