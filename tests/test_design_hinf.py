@@ -370,9 +370,9 @@ def test_rank_and_structure_refusals():
     with pytest.raises(DomainError, match="D21"):
         hinf_output_feedback(P.replace(D=D), ny=1, nu=1)
     D = P.D.copy()
-    D[0, 0] = 0.3  # D11 != 0
+    D[0, 0] = 0.3  # D11 != 0: output feedback handles it, state feedback refuses it
     with pytest.raises(DimensionError, match="D11"):
-        hinf_output_feedback(P.replace(D=D), ny=1, nu=1)
+        hinf_state_feedback(P.replace(D=D).select(outputs=["y0", "y1"]), nu=1)
 
 
 def test_stabilizability_and_detectability_refusals():
@@ -391,8 +391,6 @@ def test_stabilizability_and_detectability_refusals():
 
 def test_argument_refusals():
     P = _normalized_scalar()
-    with pytest.raises(DomainError, match="continuous-time"):
-        hinf_output_feedback(P.replace(dt=0.1), ny=1, nu=1)
     with pytest.raises(DimensionError, match="nu = 3"):
         hinf_output_feedback(P, ny=1, nu=3)
     with pytest.raises(DimensionError, match="ny = 0"):
@@ -483,10 +481,12 @@ def test_mixed_sensitivity_refusals():
         mixed_sensitivity_plant(G, W2=StateSpace([[-1.0]], [[1.0, 1.0]], [[1.0]]))
     with pytest.raises(DomainError, match="same time domain"):
         mixed_sensitivity_plant(G, W1=W1.replace(A=[[0.5]], dt=0.1))
-    # a proper W1 (nonzero D) gives D11 != 0, which hinf_output_feedback refuses
+    # a proper W1 (nonzero D) gives D11 != 0, which hinf_output_feedback handles
     P = mixed_sensitivity_plant(G, W1=W1.replace(D=[[0.2]]), W2=0.1)
-    with pytest.raises(DimensionError, match="D11"):
-        hinf_output_feedback(P, ny=1, nu=1)
+    assert np.any(P.D[:1, :1])
+    r = hinf_output_feedback(P, ny=1, nu=1)
+    assert r.gamma == pytest.approx(ct.hinfsyn(_ct_ss(P), 1, 1)[2], rel=5e-4)
+    assert r.closed_loop_norm <= r.gamma
 
 
 # ----------------------------------------------------------------------------- properties

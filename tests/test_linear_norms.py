@@ -5,6 +5,7 @@ from __future__ import annotations
 import control as ct
 import numpy as np
 import pytest
+import scipy.linalg as sla
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -157,3 +158,42 @@ def test_h2_closed_form_and_feedthrough():
     assert h2_norm(StateSpace([[-2.0]], [[1.0]], [[1.0]])) == pytest.approx(0.5)
     with pytest.raises(DomainError, match="feedthrough"):
         h2_norm(StateSpace([[-2.0]], [[1.0]], [[1.0]], [[1.0]]))
+
+
+def test_discrete_near_the_unit_circle_against_linfnorm():
+    # lightly damped discrete modes anywhere on the circle, z = -1 (Nyquist) included, and
+    # several sample times: the cases where the pencil's unit-circle eigenvalues are least
+    # accurate (see the module docstring)
+    rng = np.random.default_rng(61)
+    for k in range(30):
+        n, m, p = (int(v) for v in rng.integers(1, 6, size=3))
+        dt = float(rng.choice([1e-3, 0.05, 1.0]))
+        sys = _random_stable(rng, n, m, p, dt, bool(rng.integers(0, 2)))
+        # a pole pair at radius 0.999 - 0.9999 and angle theta (theta = pi on every 5th)
+        theta = np.pi if k % 5 == 0 else rng.uniform(0.0, np.pi)
+        rho = 1.0 - 10.0 ** rng.uniform(-4, -3)
+        R = rho * np.array([[np.cos(theta), -np.sin(theta)], [np.sin(theta), np.cos(theta)]])
+        A = sla.block_diag(sys.A, R)
+        B = np.vstack([sys.B, rng.standard_normal((2, m))])
+        C = np.hstack([sys.C, rng.standard_normal((p, 2))])
+        sys = StateSpace(A, B, C, sys.D, dt)
+        g, w = hinf_norm(sys)
+        gc, _ = ct.linfnorm(ct.ss(sys.A, sys.B, sys.C, sys.D, dt))
+        assert g == pytest.approx(gc, rel=1e-8)  # both iterate to ~1e-10
+        assert 0.0 <= w <= np.pi / dt * (1 + 1e-12)
+        assert np.linalg.norm(frequency_response(sys, w), 2) == pytest.approx(g, rel=1e-12)
+
+
+def test_discrete_tight_tolerance_against_linfnorm():
+    # At rtol = 1e-12 (what the H-infinity synthesis verifies with) the iteration's level
+    # sits 2e-12 above a peak, where the pencil's two unit-circle eigenvalues nearly
+    # coincide and QZ puts them ~3e-8 off the circle: with a 1e-8 circle tolerance systems
+    # 138 and 149 of this seed stopped 0.6 % and 0.8 % below their norms (2 in 600 over
+    # seeds 61-63). Both sides iterate to ~1e-12 here.
+    rng = np.random.default_rng(61)
+    for _ in range(150):
+        n, m, p = (int(v) for v in rng.integers(1, 9, size=3))
+        sys = _random_stable(rng, n, m, p, 0.05, bool(rng.integers(0, 2)))
+        g = hinf_norm(sys, rtol=1e-12).value
+        gc = ct.linfnorm(ct.ss(sys.A, sys.B, sys.C, sys.D, 0.05), tol=1e-13)[0]
+        assert g == pytest.approx(gc, rel=1e-11)

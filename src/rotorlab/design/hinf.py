@@ -1,11 +1,12 @@
-"""Linear H-infinity synthesis: state feedback and output feedback (DGKF central controller).
+"""Linear H-infinity synthesis: state feedback and output feedback (DGKF central controller),
+continuous and discrete.
 
-The generalized plant (continuous time) is partitioned as python-control's ``hinfsyn``
-and MATLAB's ``hinfsyn`` do: the **last** ``nu`` inputs are the controls u, the others the
-exogenous inputs w; the **last** ``ny`` outputs are the measurements y, the others the
-performance outputs z::
+The generalized plant is partitioned as python-control's ``hinfsyn`` and MATLAB's
+``hinfsyn`` do: the **last** ``nu`` inputs are the controls u, the others the exogenous
+inputs w; the **last** ``ny`` outputs are the measurements y, the others the performance
+outputs z::
 
-    x' = A  x + B1  w + B2  u
+    x' = A  x + B1  w + B2  u        (discrete: x[k+1] = ...)
     z  = C1 x + D11 w + D12 u
     y  = C2 x + D21 w + D22 u
 
@@ -19,39 +20,69 @@ Sign conventions
   from y to u with **positive** feedback, ``u = K(s) y``, i.e. the closed loop is the lower
   LFT of P and K. This is the controller of python-control's and MATLAB's ``hinfsyn``.
 
-Riccati equations (``R1 = D12^T D12``, ``R2 = D21 D21^T``)
-----------------------------------------------------------
-Control (state-feedback game):
+State feedback (``R1 = D12^T D12``, D11 = 0)
+--------------------------------------------
 ``A^T X + X A + C1^T C1 - (X B2 + C1^T D12) R1^-1 (B2^T X + D12^T C1)
 + gamma^-2 X B1 B1^T X = 0``, stabilizing (``A + gamma^-2 B1 B1^T X - B2 K`` stable with
-``K = R1^-1 (B2^T X + D12^T C1)``) and ``X >= 0``. Filter: the dual equation for Y with
-(A^T, C2^T, B1^T, D21^T). It is solved as one LQ-game Riccati equation with the
-indefinite input weight ``diag(-gamma^2 I, R1)`` by the extended-pencil solver of
-:mod:`rotorlab.design.lqr`.
+``K = R1^-1 (B2^T X + D12^T C1)``) and ``X >= 0``, solved as one LQ-game Riccati equation
+with the indefinite input weight ``diag(-gamma^2 I, R1)`` by the extended-pencil solver
+of :mod:`rotorlab.design.lqr`; the discrete game is in :func:`hinf_state_feedback`.
 
-gamma is feasible for state feedback iff X exists (as above); for output feedback iff X
-and Y exist and ``rho(X Y) < gamma^2`` (Doyle, Glover, Khargonekar and Francis 1989). The
-central controller, after scaling u and y so that ``R1 = I`` and ``R2 = I``, is
-(Zhou, Doyle and Glover, *Robust and Optimal Control*, 1996, sections 16.4 and 17.1)::
+Output feedback, continuous (the general case, D11 != 0 allowed)
+----------------------------------------------------------------
+u and y are scaled and z and w rotated (orthogonal U, V: norms unchanged) so that
+``D12 = [0; I]`` and ``D21 = [0, I]``; D22 is set aside (below). With ``D1. = [D11, D12]``,
+``D.1 = [D11; D21]``, ``R = D1.^T D1. - diag(gamma^2 I, 0)``, ``Rt = D.1 D.1^T -
+diag(gamma^2 I, 0)``, X and Y are the stabilizing solutions of (Zhou, Doyle and Glover,
+*Robust and Optimal Control*, 1996, chapter 17, after Glover and Doyle 1988)::
 
-    F = -(B2^T X + D12^T C1),   L = -(Y C2^T + B1 D21^T),   Z = (I - gamma^-2 Y X)^-1
-    xk' = (A + gamma^-2 B1 B1^T X + B2 F + Z L (C2 + gamma^-2 D21 B1^T X)) xk - Z L y
-    u   = F xk
+    A^T X + X A + C1^T C1 - (X B + C1^T D1.) R^-1 (B^T X + D1.^T C1) = 0,   B = [B1, B2]
+    A Y + Y A^T + B1 B1^T - (Y C^T + B1 D.1^T) Rt^-1 (C Y + D.1 B1^T) = 0,   C = [C1; C2]
 
-Supported generalizations: D12 of full column rank with any ``D12^T D12`` (scaled) and
-``D12^T C1 != 0`` (cross term); D21 of full row rank with any ``D21 D21^T`` and
-``B1 D21^T != 0``; any D22 (the controller is designed for D22 = 0 and then fed
-``y - D22 u``; it is strictly proper, so the loop is always well posed). Not supported:
-``D11 != 0`` (refused with DimensionError; absorb it by loop shifting or take a weight
-that rolls off), and discrete-time plants in output feedback (refused with DomainError;
-design on the continuous plant and discretize the controller). State feedback also
-accepts discrete plants (``x[k+1] = A x + B1 w + B2 u``): see :func:`hinf_state_feedback`.
+and gamma is achievable iff gamma > max(sigma_max([D1111, D1112]), sigma_max([D1111;
+D1121])) (the part of D11 no controller feedthrough reaches), X >= 0, Y >= 0 and
+``rho(X Y) < gamma^2`` (Doyle, Glover, Khargonekar and Francis 1989). With
+``F = -R^-1 (D1.^T C1 + B^T X)``, ``L = -(B1 D.1^T + Y C^T) Rt^-1`` and
+``Z = (I - gamma^-2 Y X)^-1``, partitioned as in the reference, the central controller is::
+
+    Dk = -D1121 D1111^T (gamma^2 I - D1111 D1111^T)^-1 D1112 - D1122
+    D12h D12h^T = I - D1121 (gamma^2 I - D1111^T D1111)^-1 D1121^T   (Cholesky)
+    D21h^T D21h = I - D1112^T (gamma^2 I - D1111 D1111^T)^-1 D1112
+    B2h = Z (B2 + L12) D12h,   C2h = -D21h (C2 + F12)
+    Bk = -Z L2 + B2h D12h^-1 Dk,   Ck = F2 + Dk D21h^-1 C2h,   Ak = A + B F + Bk D21h^-1 C2h
+
+With D11 = 0 this is the DGKF controller ``xk' = (A + gamma^-2 B1 B1^T X + B2 F + Z L (C2 +
+gamma^-2 D21 B1^T X)) xk - Z L y``, ``u = F xk`` (strictly proper). The controller is
+designed for D22 = 0 and then fed ``y - D22 u``: ``u = (I + Dk D22)^-1 (Ck xk + Dk y)``
+(a level at which ``I + Dk D22`` is singular, an ill-posed loop, fails the verification
+below and gamma is raised).
+
+Output feedback, discrete: the bilinear map
+-------------------------------------------
+A discrete plant is mapped to the continuous plant ``Pc(s) = P(z)``,
+``z = (1 + s) / (1 - s)`` (Tustin with unit "sample time" T = 2, no prewarping; MATLAB's
+``hinfsyn`` documents the same route for discrete plants)::
+
+    Ac = (A + I)^-1 (A - I),   Bc = sqrt2 (A + I)^-1 B,   Cc = sqrt2 C (A + I)^-1,
+    Dc = D - C (A + I)^-1 B = P(-1)
+
+The map sends the unit circle onto the imaginary axis (``e^{j theta}`` to ``j tan(theta /
+2)``) and the open disc onto the open left half-plane; it maps proper real-rational
+controllers one to one and commutes with the LFT, so it keeps internal stability and the
+closed loop's H-infinity norm: the discrete optimum is the continuous one, exactly.
+``Pc`` generally has D11 and D22 != 0 (handled above). Its controller is mapped back by
+the inverse map (Tustin with T = 2) and given the plant's dt; the closed loop and its norm
+are then computed in discrete time. The continuous assumptions on ``Pc`` are the discrete
+ones on P: D12 and D21 of full rank at z = -1 (``D12 - C1 (A + I)^-1 B2`` and ``D21 - C2
+(A + I)^-1 B1``; the discrete D12 itself may be 0) and the regularity conditions on the
+whole unit circle. An A with an eigenvalue at z = -1 makes the map singular and is refused.
 
 Assumptions checked before solving (each raises its own error saying the fix):
 (A, B2) stabilizable and (C2, A) detectable (NotStabilizableError / NotDetectableError);
 D12 full column rank, D21 full row rank, and the regularity conditions
 ``rank [[A - jwI, B2], [C1, D12]] = n + nu`` and ``rank [[A - jwI, B1], [C2, D21]] = n + ny``
-for every real w (DomainError naming the offending invariant zeros on the axis).
+for every real w (DomainError naming the offending invariant zeros on the axis; on the
+unit circle for discrete plants).
 
 gamma-iteration
 ---------------
@@ -95,6 +126,7 @@ from rotorlab.errors import (
     RiccatiError,
 )
 from rotorlab.linear.analysis import is_stable_eigenvalue, observability
+from rotorlab.linear.discretize import discretize
 from rotorlab.linear.norms import hinf_norm
 from rotorlab.linear.statespace import StateSpace
 
@@ -168,7 +200,8 @@ class HinfOutputFeedback:
         Its n states are named ``<plant state>_hat`` (it is an observer of x).
     X, Y : (n, n) ndarray
         Stabilizing solutions (>= 0) of the control and filter Riccati equations at gamma
-        (for the plant scaled so that D12^T D12 = I, D21 D21^T = I).
+        (for the plant scaled and rotated so that D12 = [0; I], D21 = [0, I]; for a
+        discrete plant, those of its continuous bilinear equivalent).
     gamma : float
         Level at which the design was made: ``||T_zw||_inf < gamma``.
     gamma_lower : float
@@ -176,7 +209,7 @@ class HinfOutputFeedback:
     closed_loop_norm : float
         ``||T_zw||_inf`` of the actual closed loop, by :func:`rotorlab.linear.hinf_norm`.
     poles : (2 n,) complex ndarray
-        Closed-loop eigenvalues (rad/s).
+        Closed-loop eigenvalues (rad/s; z-plane if discrete).
     closed_loop : StateSpace
         ``T_zw`` with states ``[x, x_hat]``, inputs w, outputs z.
     """
@@ -227,16 +260,8 @@ def _count(name: str, value: object, total: int, what: str) -> int:
     return v
 
 
-def _partition(
-    func: str, plant: object, nu: object, ny: object | None, *, discrete_ok: bool = False
-) -> _Blocks:
+def _partition(func: str, plant: object, nu: object, ny: object | None) -> _Blocks:
     plant = check_system(func, plant)
-    if plant.dt is not None and not discrete_ok:
-        raise DomainError(
-            f"{func} is for continuous-time plants (dt=None); this one has dt = {plant.dt} s. "
-            "Design on the continuous plant and discretize the controller, or map the plant "
-            "by a bilinear (Tustin) transform."
-        )
     nu_ = _count("nu", nu, plant.ninputs, "control inputs (the last inputs)")
     p = plant.noutputs
     ny_ = 0 if ny is None else _count("ny", ny, p, "measured outputs (the last outputs)")
@@ -298,20 +323,46 @@ def _axis_zeros(
     return zeros[np.abs(zeros.real) <= thr]
 
 
-def _check_control_side(func: str, b: _Blocks, states: tuple[str, ...]) -> None:
+def _refuse_d11(func: str, b: _Blocks) -> None:
     if np.any(b.D11):
         raise DimensionError(
             f"{func} supports D11 = 0 only (the w -> z feedthrough); this plant has "
-            f"max |D11| = {float(np.max(np.abs(b.D11))):.3g}. Use weights that roll off at high "
-            "frequency (strictly proper W1), or remove the direct term by loop shifting."
+            f"max |D11| = {float(np.max(np.abs(b.D11))):.3g}. Use hinf_output_feedback with "
+            "y = x (it handles D11), weights that roll off at high frequency (strictly proper "
+            "W1), or remove the direct term by loop shifting."
         )
-    _full_column_rank(
-        "D12",
-        b.D12,
-        "column",
-        "every control input must be penalized in z directly (add a weight on u, e.g. a "
-        "row block rho * I in z), else the optimal gains are infinite (a singular problem).",
-    )
+
+
+def _circle(zeros: np.ndarray) -> np.ndarray:
+    """The z-plane points of s-plane points under the bilinear map z = (1 + s) / (1 - s)."""
+    return (1.0 + zeros) / (1.0 - zeros)
+
+
+def _check_control_side(
+    func: str, b: _Blocks, states: tuple[str, ...], c: _Blocks | None = None
+) -> None:
+    """D12's rank, (A, B2) stabilizable, the u -> z regularity condition.
+
+    ``c``: the continuous bilinear equivalent of a discrete plant ``b`` (output feedback);
+    D12's rank and the regularity condition are then checked on it (they are the discrete
+    plant's regularity conditions on the unit circle, z = -1 included).
+    """
+    via = c is not None
+    cb = b if c is None else c
+    if via:
+        fix = (
+            "the discrete plant's u -> z path loses rank at z = -1 (the Nyquist frequency): "
+            "its value there, D12 - C1 (A + I)^-1 B2 (the D12 of the bilinear equivalent), is "
+            "rank deficient, so the regularity condition fails at z = -1 and no stabilizing "
+            "Riccati solution exists. Penalize every control input in z directly (a row block "
+            "rho * I on u) or move the plant's zero away from z = -1."
+        )
+    else:
+        fix = (
+            "every control input must be penalized in z directly (add a weight on u, e.g. a "
+            "row block rho * I in z), else the optimal gains are infinite (a singular problem)."
+        )
+    _full_column_rank("D12 - C1 (A + I)^-1 B2" if via else "D12", cb.D12, "column", fix)
     modes = unstable_uncontrollable_modes(b.A, b.B2, b.dt)
     if modes.size:
         raise NotStabilizableError(
@@ -319,11 +370,15 @@ def _check_control_side(func: str, b: _Blocks, states: tuple[str, ...]) -> None:
             f"{stability_region(b.dt)} and no control input moves them, so no controller "
             "stabilizes the plant. Add an actuator that reaches them (a column of B2)."
         )
-    zeros = _axis_zeros(b.A, b.B2, b.C1, b.D12, b.dt)
+    zeros = _axis_zeros(cb.A, cb.B2, cb.C1, cb.D12, cb.dt)
+    if via:
+        zeros = _circle(zeros)
     if zeros.size:
-        where, axis = ("s", "imaginary axis") if b.dt is None else ("z", "unit circle")
+        where, axis, lam = (
+            ("s", "imaginary axis", "jw") if b.dt is None else ("z", "unit circle", "z")
+        )
         raise DomainError(
-            f"the regularity condition rank [[A - jwI, B2], [C1, D12]] = n + nu fails at "
+            f"the regularity condition rank [[A - {lam}I, B2], [C1, D12]] = n + nu fails at "
             f"{where} = {format_modes(zeros)}: the path u -> z has invariant zeros on the "
             f"{axis} (e.g. an integrator in the plant not seen by z, or a weight with a zero "
             "at s = 0), so the control Riccati equation has no stabilizing solution for any "
@@ -332,27 +387,42 @@ def _check_control_side(func: str, b: _Blocks, states: tuple[str, ...]) -> None:
         )
 
 
-def _check_filter_side(func: str, b: _Blocks) -> None:
-    _full_column_rank(
-        "D21^T",
-        b.D21.T,
-        "column (D21 full row)",
-        "every measurement must be corrupted by some exogenous input (add a sensor-noise "
-        "input eps * I to y in w), else the filter gains are infinite (a singular problem).",
-    )
-    modes = unstable_uncontrollable_modes(b.A.T, b.C2.T, None)
+def _check_filter_side(func: str, b: _Blocks, c: _Blocks | None = None) -> None:
+    """D21's rank, (C2, A) detectable, the w -> y regularity condition (``c`` as above)."""
+    via = c is not None
+    cb = b if c is None else c
+    if via:
+        fix = (
+            "the discrete plant's w -> y path loses rank at z = -1 (the Nyquist frequency): "
+            "its value there, D21 - C2 (A + I)^-1 B1 (the D21 of the bilinear equivalent), is "
+            "rank deficient, so the filter regularity condition fails at z = -1. Corrupt every "
+            "measurement by some exogenous input (a sensor-noise input eps * I to y in w)."
+        )
+    else:
+        fix = (
+            "every measurement must be corrupted by some exogenous input (add a sensor-noise "
+            "input eps * I to y in w), else the filter gains are infinite (a singular problem)."
+        )
+    name = "(D21 - C2 (A + I)^-1 B1)^T" if via else "D21^T"
+    _full_column_rank(name, cb.D21.T, "column (D21 full row)", fix)
+    modes = unstable_uncontrollable_modes(b.A.T, b.C2.T, b.dt)
     if modes.size:
         raise NotDetectableError(
             f"(C2, A) is not detectable: the eigenvalue(s) {format_modes(modes)} of A are "
-            f"{stability_region(None)} and no measurement sees them, so no controller "
+            f"{stability_region(b.dt)} and no measurement sees them, so no controller "
             "stabilizes the plant. Measure a signal that depends on them (a row of C2)."
         )
-    zeros = _axis_zeros(b.A.T, b.C2.T, b.B1.T, b.D21.T)
+    zeros = _axis_zeros(cb.A.T, cb.C2.T, cb.B1.T, cb.D21.T, cb.dt)
+    if via:
+        zeros = _circle(zeros)
     if zeros.size:
+        where, axis, lam = (
+            ("s", "imaginary axis", "jw") if b.dt is None else ("z", "unit circle", "z")
+        )
         raise DomainError(
-            f"the regularity condition rank [[A - jwI, B1], [C2, D21]] = n + ny fails at "
-            f"s = {format_modes(zeros)}: the path w -> y has invariant zeros on the imaginary "
-            "axis, so the filter Riccati equation has no stabilizing solution for any gamma. "
+            f"the regularity condition rank [[A - {lam}I, B1], [C2, D21]] = n + ny fails at "
+            f"{where} = {format_modes(zeros)}: the path w -> y has invariant zeros on the "
+            f"{axis}, so the filter Riccati equation has no stabilizing solution for any gamma. "
             "Let the disturbances w reach the modes involved (a column of B1) or move the "
             "zero off the axis."
         )
@@ -364,24 +434,16 @@ def _inv_sqrt(R: np.ndarray) -> np.ndarray:
     return (V / np.sqrt(lam)) @ V.T
 
 
-def _game_riccati(
+def _game_are(
     A: np.ndarray,
-    B1: np.ndarray,
-    B2: np.ndarray,
-    C1: np.ndarray,
-    D12: np.ndarray,
-    gamma: float,
-    dt: float | None = None,
+    B: np.ndarray,
+    Q: np.ndarray,
+    R: np.ndarray,
+    S: np.ndarray,
+    dt: float | None,
 ) -> np.ndarray | str:
-    """X of the control Riccati equation for ``D12^T D12 = I`` at gamma, or why not."""
-    n, nw = B1.shape
-    nu = B2.shape[1]
-    B = np.hstack([B1, B2])
-    R = np.zeros((nw + nu, nw + nu))
-    R[:nw, :nw] = -(gamma**2) * np.eye(nw)
-    R[nw:, nw:] = np.eye(nu)
-    S = np.hstack([np.zeros((n, nw)), C1.T @ D12])
-    Q = C1.T @ C1
+    """Stabilizing solution X >= 0 of the LQ-game Riccati equation (indefinite R), or why
+    not (the equation of :func:`rotorlab.design.lqr.riccati`)."""
     try:
         X = riccati(A, B, Q, R, S, dt, "H-infinity")[0]
     except RiccatiError:
@@ -392,6 +454,29 @@ def _game_riccati(
     floor = float(np.linalg.norm(Q, 2)) / max(float(np.linalg.norm(A, 2)), 1.0)
     if lam.size and lam[0] < -_PSD_RTOL * max(float(np.max(np.abs(lam))), floor, 1e-300):
         return f"its stabilizing solution is not >= 0 (smallest eigenvalue {lam[0]:.3g})"
+    return X
+
+
+def _game_riccati(
+    A: np.ndarray,
+    B1: np.ndarray,
+    B2: np.ndarray,
+    C1: np.ndarray,
+    D12: np.ndarray,
+    gamma: float,
+    dt: float | None = None,
+) -> np.ndarray | str:
+    """X of the state-feedback control Riccati equation for ``D12^T D12 = I``, D11 = 0 at
+    gamma, or why not."""
+    n, nw = B1.shape
+    nu = B2.shape[1]
+    R = np.zeros((nw + nu, nw + nu))
+    R[:nw, :nw] = -(gamma**2) * np.eye(nw)
+    R[nw:, nw:] = np.eye(nu)
+    S = np.hstack([np.zeros((n, nw)), C1.T @ D12])
+    X = _game_are(A, np.hstack([B1, B2]), C1.T @ C1, R, S, dt)
+    if isinstance(X, str):
+        return X
     if dt is not None:  # the disturbance's one-step problem must be concave: g^2 I > B1^T X B1
         V = gamma**2 * np.eye(nw) - B1.T @ X @ B1
         lv = np.linalg.eigvalsh(0.5 * (V + V.T))
@@ -404,32 +489,152 @@ def _game_riccati(
 
 @dataclass(frozen=True)
 class _Scaled:
-    """The plant with u and y scaled so that D12^T D12 = I and D21 D21^T = I."""
+    """The plant with u scaled so that D12^T D12 = I (state feedback)."""
 
     b: _Blocks
     Su: np.ndarray  # u = Su u_scaled  (R1^-1/2)
-    Sy: np.ndarray  # y_scaled = Sy y  (R2^-1/2)
 
 
-def _scale(b: _Blocks, output_feedback: bool) -> _Scaled:
+def _scale(b: _Blocks) -> _Scaled:
     Su = _inv_sqrt(b.D12.T @ b.D12)
-    if output_feedback:
-        Sy = _inv_sqrt(b.D21 @ b.D21.T)
-    else:
-        Sy = np.zeros((0, 0))
     sb = _Blocks(
         A=b.A,
         B1=b.B1,
         B2=b.B2 @ Su,
         C1=b.C1,
-        C2=Sy @ b.C2 if output_feedback else b.C2,
+        C2=b.C2,
         D11=b.D11,
         D12=b.D12 @ Su,
-        D21=Sy @ b.D21 if output_feedback else b.D21,
+        D21=b.D21,
         D22=np.zeros_like(b.D22),
         dt=b.dt,
     )
-    return _Scaled(sb, Su, Sy)
+    return _Scaled(sb, Su)
+
+
+@dataclass(frozen=True)
+class _Normalized:
+    """The plant in the coordinates of Zhou, Doyle and Glover's section 17.3:
+    ``D12 = [0; I]``, ``D21 = [0, I]`` (D22 left out: handled by the caller).
+
+    ``u = Su u~``, ``y~ = Sy y``, ``z~ = U^T z``, ``w = V w~`` (U, V orthogonal, so norms
+    are unchanged); A, B1 = B1 V, B2 = B2 Su, C1 = U^T C1, C2 = Sy C2, D11 = U^T D11 V.
+    """
+
+    A: np.ndarray
+    B1: np.ndarray
+    B2: np.ndarray
+    C1: np.ndarray
+    C2: np.ndarray
+    D11: np.ndarray
+    Su: np.ndarray
+    Sy: np.ndarray
+
+
+def _normalize(b: _Blocks) -> _Normalized:
+    Su = _inv_sqrt(b.D12.T @ b.D12)
+    Sy = _inv_sqrt(b.D21 @ b.D21.T)
+    D12s, D21s = b.D12 @ Su, Sy @ b.D21
+    U = np.hstack([_orthonormal_complement(D12s), D12s])  # U^T D12s = [0; I]
+    V = np.hstack([_orthonormal_complement(D21s.T), D21s.T])  # D21s V = [0, I]
+    return _Normalized(
+        A=b.A,
+        B1=b.B1 @ V,
+        B2=b.B2 @ Su,
+        C1=U.T @ b.C1,
+        C2=Sy @ b.C2,
+        D11=U.T @ b.D11 @ V,
+        Su=Su,
+        Sy=Sy,
+    )
+
+
+def _smax(M: np.ndarray) -> float:
+    return float(np.linalg.norm(M, 2)) if M.size else 0.0
+
+
+class _OutputFeedbackGame:
+    """The two Riccati equations and the central controller of the general (D11 != 0)
+    continuous H-infinity problem, Zhou, Doyle and Glover (1996), chapter 17 (the general
+    case, after Glover and Doyle 1988), on a :class:`_Normalized` plant. Dimensions: w = [w1; w2]
+    with w2 of size ny, z = [z1; z2] with z2 of size nu, D11 = [[D1111, D1112], [D1121,
+    D1122]] accordingly."""
+
+    def __init__(self, nb: _Normalized) -> None:
+        self.nb = nb
+        n = nb.A.shape[0]
+        self.n = n
+        self.nw, self.nu = nb.B1.shape[1], nb.B2.shape[1]
+        self.nz, self.ny = nb.C1.shape[0], nb.C2.shape[0]
+        self.p1 = self.nz - self.nu  # rows of z1
+        self.m1 = self.nw - self.ny  # columns of w1
+        D12 = np.vstack([np.zeros((self.p1, self.nu)), np.eye(self.nu)])
+        D21 = np.hstack([np.zeros((self.ny, self.m1)), np.eye(self.ny)])
+        self.D1dot = np.hstack([nb.D11, D12])  # [D11, D12]
+        self.Ddot1 = np.vstack([nb.D11, D21])  # [D11; D21]
+        self.B = np.hstack([nb.B1, nb.B2])
+        self.C = np.vstack([nb.C1, nb.C2])
+        D = nb.D11
+        self.D1111, self.D1112 = D[: self.p1, : self.m1], D[: self.p1, self.m1 :]
+        self.D1121, self.D1122 = D[self.p1 :, : self.m1], D[self.p1 :, self.m1 :]
+        # gamma must exceed these for any controller (the feedthrough u cannot cancel)
+        self.bound = max(_smax(D[: self.p1]), _smax(D[:, : self.m1]))
+
+    def weights(self, g: float) -> tuple[np.ndarray, np.ndarray]:
+        """``R = D1.^T D1. - diag(g^2 I, 0)`` and ``Rt = D.1 D.1^T - diag(g^2 I, 0)``."""
+        R = self.D1dot.T @ self.D1dot
+        R[: self.nw, : self.nw] -= g * g * np.eye(self.nw)
+        Rt = self.Ddot1 @ self.Ddot1.T
+        Rt[: self.nz, : self.nz] -= g * g * np.eye(self.nz)
+        return R, Rt
+
+    def feasible(self, g: float) -> tuple[np.ndarray, np.ndarray] | str:
+        nb = self.nb
+        if not g > self.bound * (1.0 + 1e-12):
+            return (
+                f"gamma is not above max(sigma_max([D1111, D1112]), sigma_max([D1111; D1121])) "
+                f"= {self.bound:.6g}, the part of D11 no controller feedthrough can cancel"
+            )
+        R, Rt = self.weights(g)
+        X = _game_are(nb.A, self.B, nb.C1.T @ nb.C1, R, nb.C1.T @ self.D1dot, None)
+        if isinstance(X, str):
+            return f"control Riccati equation: {X}"
+        Y = _game_are(nb.A.T, self.C.T, nb.B1 @ nb.B1.T, Rt, nb.B1 @ self.Ddot1.T, None)
+        if isinstance(Y, str):
+            return f"filter Riccati equation: {Y}"
+        rho = float(np.max(np.abs(np.linalg.eigvals(X @ Y)))) if self.n else 0.0
+        if not rho < g * g * (1.0 - 1e-12):
+            return (
+                f"coupling condition fails: spectral radius of X Y = {rho:.6g} >= "
+                f"gamma^2 = {g * g:.6g}"
+            )
+        return X, Y
+
+    def central(
+        self, g: float, X: np.ndarray, Y: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(Ak, Bk, Ck, Dk) of the central controller from y~ to u~ (positive feedback)."""
+        nb, n, p1, m1, nw, nz = self.nb, self.n, self.p1, self.m1, self.nw, self.nz
+        R, Rt = self.weights(g)
+        F = -np.linalg.solve(R, self.D1dot.T @ nb.C1 + self.B.T @ X)
+        L = -np.linalg.solve(Rt, self.Ddot1 @ nb.B1.T + self.C @ Y).T  # Rt symmetric
+        F12, F2 = F[m1:nw], F[nw:]
+        L12, L2 = L[:, p1:nz], L[:, nz:]
+        D1111, D1112, D1121, D1122 = self.D1111, self.D1112, self.D1121, self.D1122
+        G1 = g * g * np.eye(p1) - D1111 @ D1111.T
+        G2 = g * g * np.eye(m1) - D1111.T @ D1111
+        Dh11 = -D1121 @ D1111.T @ np.linalg.solve(G1, D1112) - D1122
+        # positive definite when gamma > self.bound (Schur complements of R and Rt)
+        Dh12 = np.linalg.cholesky(np.eye(self.nu) - D1121 @ np.linalg.solve(G2, D1121.T))
+        Dh21 = np.linalg.cholesky(np.eye(self.ny) - D1112.T @ np.linalg.solve(G1, D1112)).T
+        Z = np.linalg.inv(np.eye(n) - (Y @ X) / (g * g))
+        Bh2 = Z @ (nb.B2 + L12) @ Dh12
+        Ch2 = -Dh21 @ (nb.C2 + F12)
+        Bh1 = -Z @ L2 + Bh2 @ np.linalg.solve(Dh12, Dh11)
+        Dh21inv_Ch2 = np.linalg.solve(Dh21, Ch2)
+        Ch1 = F2 + Dh11 @ Dh21inv_Ch2
+        Ah = nb.A + self.B @ F + Bh1 @ Dh21inv_Ch2
+        return Ah, Bh1, Ch1, Dh11
 
 
 _T = TypeVar("_T")
@@ -585,10 +790,11 @@ def hinf_state_feedback(
     RiccatiError
         Numerical failure (the message says what to rescale).
     """
-    b = _partition("hinf_state_feedback", plant, nu, None, discrete_ok=True)
+    b = _partition("hinf_state_feedback", plant, nu, None)
     g0, r = _check_gamma_options(gamma, rtol)
+    _refuse_d11("hinf_state_feedback", b)
     _check_control_side("hinf_state_feedback", b, plant.states)
-    s = _scale(b, output_feedback=False)
+    s = _scale(b)
     sb = s.b
     n = b.A.shape[0]
     nw = b.B1.shape[1]
@@ -648,16 +854,94 @@ def _verify(cl: StateSpace, g: float) -> tuple[float, bool]:
     return norm, bool(norm <= g)
 
 
+def _bilinear_equivalent(func: str, b: _Blocks) -> _Blocks:
+    """The continuous plant ``Pc(s) = P(z)`` at ``z = (1 + s) / (1 - s)`` (unit scaling).
+
+    ``Ac = (A + I)^-1 (A - I)``, ``Bc = sqrt2 (A + I)^-1 B``, ``Cc = sqrt2 C (A + I)^-1``,
+    ``Dc = D - C (A + I)^-1 B = P(-1)``. The map sends the unit circle onto the imaginary
+    axis (``z = e^{j theta}`` to ``s = j tan(theta / 2)``) and the open unit disc onto the
+    open left half-plane, so it keeps H-infinity norms, stability and LFTs.
+    """
+    n = b.A.shape[0]
+    lam = np.linalg.eigvals(b.A)
+    near = lam[np.abs(lam + 1.0) <= _AXIS_RTOL * max(1.0, float(np.linalg.norm(b.A, 2)))]
+    if near.size:
+        raise DomainError(
+            f"{func}: A has the eigenvalue(s) {format_modes(near)}, at z = -1 (a mode "
+            "oscillating at the Nyquist frequency), where the bilinear map to continuous time "
+            "used for discrete plants is singular. Close a static output loop u = K0 y that "
+            "moves the mode first (then add K0 to the controller), or resample the plant."
+        )
+    M = b.A + np.eye(n)
+    B = np.hstack([b.B1, b.B2])
+    C = np.vstack([b.C1, b.C2])
+    MiB = np.linalg.solve(M, B)
+    CMi = np.linalg.solve(M.T, C.T).T
+    r2 = np.sqrt(2.0)
+    Ac = np.linalg.solve(M, b.A - np.eye(n))
+    Bc, Cc = r2 * MiB, r2 * CMi
+    D = np.block([[b.D11, b.D12], [b.D21, b.D22]])
+    Dc = D - C @ MiB
+    nw, nz = b.B1.shape[1], b.C1.shape[0]
+    return _Blocks(
+        A=Ac,
+        B1=Bc[:, :nw],
+        B2=Bc[:, nw:],
+        C1=Cc[:nz],
+        C2=Cc[nz:],
+        D11=Dc[:nz, :nw],
+        D12=Dc[:nz, nw:],
+        D21=Dc[nz:, :nw],
+        D22=Dc[nz:, nw:],
+        dt=None,
+    )
+
+
+def _close_lower(
+    b: _Blocks, K: StateSpace, plant: StateSpace, nw: int, nz: int
+) -> StateSpace | None:
+    """The lower LFT of the plant and ``u = K y`` (positive feedback), or None when the
+    loop is not well posed (``I - Dk D22`` singular)."""
+    Ak, Bk, Ck, Dk = K.A, K.B, K.C, K.D
+    W = np.eye(Dk.shape[0]) - Dk @ b.D22
+    if np.linalg.cond(W) > 1e12:
+        return None
+    E = np.linalg.inv(W)  # u = E (Dk C2 x + Ck xk + Dk D21 w)
+    EDk = E @ Dk
+    # y = C2 x + D21 w + D22 u = (I + D22 E Dk) (C2 x + D21 w) + D22 E Ck xk
+    Fy = np.eye(b.D22.shape[0]) + b.D22 @ EDk
+    A = np.block(
+        [
+            [b.A + b.B2 @ EDk @ b.C2, b.B2 @ E @ Ck],
+            [Bk @ Fy @ b.C2, Ak + Bk @ b.D22 @ E @ Ck],
+        ]
+    )
+    B = np.vstack([b.B1 + b.B2 @ EDk @ b.D21, Bk @ Fy @ b.D21])
+    C = np.hstack([b.C1 + b.D12 @ EDk @ b.C2, b.D12 @ E @ Ck])
+    D = b.D11 + b.D12 @ EDk @ b.D21
+    return StateSpace(
+        A,
+        B,
+        C,
+        D,
+        b.dt,
+        states=list(plant.states) + list(K.states),
+        inputs=plant.inputs[:nw],
+        outputs=plant.outputs[:nz],
+    )
+
+
 def hinf_output_feedback(
     plant: StateSpace, *, ny: int, nu: int, gamma: float | None = None, rtol: float = 1e-4
 ) -> HinfOutputFeedback:
-    """H-infinity output feedback: the DGKF central controller ``u = K(s) y``.
+    """H-infinity output feedback: the central controller ``u = K y`` (continuous or discrete).
 
     Parameters
     ----------
     plant : StateSpace
-        Continuous generalized plant with inputs ``[w, u]`` and outputs ``[z, y]``
-        (partitioning and equations in the module docstring).
+        Generalized plant with inputs ``[w, u]`` and outputs ``[z, y]`` (partitioning and
+        equations in the module docstring), continuous (``dt=None``) or discrete
+        (``x[k+1] = A x + B1 w + B2 u``, ``dt > 0``).
     ny : int, keyword-only
         Number of measurements y: the last ``ny`` outputs (python-control's ``nmeas``).
     nu : int, keyword-only
@@ -670,94 +954,79 @@ def hinf_output_feedback(
     Returns
     -------
     HinfOutputFeedback
-        The central controller (n states, strictly proper) from y to u with positive
+        The central controller (n states, the plant's dt) from y to u with positive
         feedback, gamma, the closed loop (states ``[x, x_hat]``) and its norm (``<= gamma``).
+        The controller is strictly proper when the plant is continuous with D11 = 0; it has
+        a feedthrough otherwise. A discrete plant is designed through its bilinear
+        equivalent (module docstring): X and Y are then that continuous problem's.
 
     Raises
     ------
     InfeasibleGammaError
-        ``gamma`` below the optimum (X or Y fails, or ``rho(X Y) >= gamma^2``); the message
-        gives the optimum.
+        ``gamma`` below the optimum (X or Y fails, ``rho(X Y) >= gamma^2``, or gamma is not
+        above the part of D11 no controller can cancel); the message gives the optimum.
     DimensionError
-        Wrong ``nu`` / ``ny``, or D11 != 0.
+        Wrong ``nu`` / ``ny``.
     DomainError
-        Discrete plant; D12 not of full column rank or D21 not of full row rank; a
-        regularity condition fails (invariant zeros on the imaginary axis).
+        D12 not of full column rank or D21 not of full row rank (discrete: at z = -1, i.e.
+        ``D12 - C1 (A + I)^-1 B2`` and ``D21 - C2 (A + I)^-1 B1``); a regularity condition
+        fails (invariant zeros on the imaginary axis, or the unit circle); a discrete A
+        with an eigenvalue at z = -1.
     NotStabilizableError, NotDetectableError
         (A, B2) not stabilizable, (C2, A) not detectable.
     RiccatiError
         Numerical failure.
     """
-    b = _partition("hinf_output_feedback", plant, nu, ny)
+    func = "hinf_output_feedback"
+    b = _partition(func, plant, nu, ny)
     g0, r = _check_gamma_options(gamma, rtol)
-    _check_control_side("hinf_output_feedback", b, plant.states)
-    _check_filter_side("hinf_output_feedback", b)
-    s = _scale(b, output_feedback=True)
-    sb = s.b
+    c = None if b.dt is None else _bilinear_equivalent(func, b)
+    _check_control_side(func, b, plant.states, c)
+    _check_filter_side(func, b, c)
+    cb = b if c is None else c  # the continuous problem solved
+    nb = _normalize(cb)
+    game = _OutputFeedbackGame(nb)
     n = b.A.shape[0]
     nw, nz = b.B1.shape[1], b.C1.shape[0]
+    k_states = [f"{x}_hat" for x in plant.states]
+    k_inputs, k_outputs = plant.outputs[nz:], plant.inputs[nw:]
 
-    def feasible(g: float) -> tuple[np.ndarray, np.ndarray] | str:
-        X = _game_riccati(sb.A, sb.B1, sb.B2, sb.C1, sb.D12, g)
-        if isinstance(X, str):
-            return f"control Riccati equation: {X}"
-        Y = _game_riccati(sb.A.T, sb.C1.T, sb.C2.T, sb.B1.T, sb.D21.T, g)
-        if isinstance(Y, str):
-            return f"filter Riccati equation: {Y}"
-        rho = float(np.max(np.abs(np.linalg.eigvals(X @ Y))))
-        if not rho < g * g * (1.0 - 1e-12):
-            return (
-                f"coupling condition fails: spectral radius of X Y = {rho:.6g} >= "
-                f"gamma^2 = {g * g:.6g}"
-            )
-        return X, Y
+    def controller(g: float, XY: tuple[np.ndarray, np.ndarray]) -> StateSpace | None:
+        Ah, Bh, Ch, Dh = game.central(g, *XY)
+        # y~ = Sy y, u = Su u~; designed for D22 = 0, i.e. fed y - D22 u:
+        # u = M (Ck xk + Dk y) with M = (I + Dk D22)^-1
+        Bk, Ck, Dk = Bh @ nb.Sy, nb.Su @ Ch, nb.Su @ Dh @ nb.Sy
+        W = np.eye(Dk.shape[0]) + Dk @ cb.D22
+        if np.linalg.cond(W) > 1e12:
+            return None
+        M = np.linalg.inv(W)
+        Ak = Ah - Bk @ cb.D22 @ M @ Ck
+        Bk, Ck, Dk = Bk @ (np.eye(Dk.shape[1]) - cb.D22 @ M @ Dk), M @ Ck, M @ Dk
+        Kc = StateSpace(Ak, Bk, Ck, Dk, states=k_states, inputs=k_inputs, outputs=k_outputs)
+        if b.dt is None:
+            return Kc
+        # back to z: s = (z - 1) / (z + 1) is Tustin with T = 2; a controller pole at
+        # s = 1 would map to z = infinity
+        lam = np.linalg.eigvals(Ak)
+        if np.any(np.abs(lam - 1.0) <= 1e-10 * max(1.0, float(np.linalg.norm(Ak, 2)))):
+            return None
+        return discretize(Kc, 2.0, "tustin").replace(dt=b.dt)
 
-    def controller(g: float, XY: tuple[np.ndarray, np.ndarray]) -> StateSpace:
-        X, Y = XY
-        F = -(sb.B2.T @ X + sb.D12.T @ sb.C1)
-        L = -(Y @ sb.C2.T + sb.B1 @ sb.D21.T)
-        ZL = np.linalg.solve(np.eye(n) - (Y @ X) / g**2, L)
-        Ah = (
-            sb.A
-            + (sb.B1 @ sb.B1.T @ X) / g**2
-            + sb.B2 @ F
-            + ZL @ (sb.C2 + (sb.D21 @ sb.B1.T @ X) / g**2)
-        )
-        Bk = -ZL @ s.Sy  # y_s = Sy y
-        Ck = s.Su @ F  # u = Su u_s
-        Ak = Ah - Bk @ b.D22 @ Ck  # fed y - D22 u (the D22 = 0 design)
-        return StateSpace(
-            Ak,
-            Bk,
-            Ck,
-            np.zeros((Ck.shape[0], Bk.shape[1])),
-            states=[f"{x}_hat" for x in plant.states],
-            inputs=plant.outputs[nz:],
-            outputs=plant.inputs[nw:],
-        )
-
-    def closed(K: StateSpace) -> StateSpace:
-        # u = Ck xk (Dk = 0), y = C2 x + D21 w + D22 u
-        Ck, Bk = K.C, K.B
-        A = np.block([[b.A, b.B2 @ Ck], [Bk @ b.C2, K.A + Bk @ b.D22 @ Ck]])
-        B = np.vstack([b.B1, Bk @ b.D21])
-        C = np.hstack([b.C1, b.D12 @ Ck])
-        return StateSpace(
-            A,
-            B,
-            C,
-            np.zeros((nz, nw)),
-            states=list(plant.states) + list(K.states),
-            inputs=plant.inputs[:nw],
-            outputs=plant.outputs[:nz],
-        )
+    def design(g: float, XY: tuple[np.ndarray, np.ndarray]) -> tuple[StateSpace, StateSpace] | None:
+        K = controller(g, XY)
+        if K is None:
+            return None
+        cl = _close_lower(b, K, plant, nw, nz)
+        return None if cl is None else (K, cl)
 
     def verify(g: float, XY: tuple[np.ndarray, np.ndarray]) -> tuple[float, bool]:
-        return _verify(closed(controller(g, XY)), g)
+        d = design(g, XY)
+        return (float("inf"), False) if d is None else _verify(d[1], g)
 
-    g, lo, XY, norm = _design(feasible, verify, g0, r, "output feedback")
-    K = controller(g, XY)
-    cl = closed(K)
+    g, lo, XY, norm = _design(game.feasible, verify, g0, r, "output feedback")
+    d = design(g, XY)
+    assert d is not None  # verified above
+    K, cl = d
     return HinfOutputFeedback(
         controller=K,
         X=XY[0],
@@ -765,7 +1034,7 @@ def hinf_output_feedback(
         gamma=float(g),
         gamma_lower=float(lo),
         closed_loop_norm=float(norm),
-        poles=np.linalg.eigvals(cl.A),
+        poles=np.linalg.eigvals(cl.A) if n else np.zeros(0),
         closed_loop=cl,
     )
 
@@ -829,10 +1098,11 @@ def mixed_sensitivity_plant(
     outputs of G, ``nu`` = its inputs) gives the usual negative-feedback loop
     ``u = K (r - y)``, with ``||[W1 S; W2 K S; W3 T]||_inf < gamma``.
 
-    For :func:`hinf_output_feedback` the weights must make ``D11 = 0`` (W1 strictly
-    proper) and ``D12`` of full column rank (W2 with a nonsingular D, typically), and no
-    weight may have poles on the imaginary axis (an integrating W1 = 1/s violates the
-    regularity conditions: use 1/(s + eps)).
+    For :func:`hinf_output_feedback` the weights must make ``D12`` of full column rank
+    (W2 with a nonsingular D, typically; discrete: at z = -1), and no weight may have poles
+    on the imaginary axis or the unit circle (an integrating W1 = 1/s violates the
+    regularity conditions: use 1/(s + eps)). A proper W1 (D11 != 0) is fine. G and the
+    weights may be discrete, all with the same dt.
 
     Returns
     -------

@@ -23,10 +23,14 @@ variant of Boyd, Balakrishnan and Kabamba's bisection (1989):
 
 The value returned is ``g_lo``, which G attains at the returned peak frequency, so the true
 norm lies in ``[value, (1 + 2 rtol) value]``. An eigenvalue counts as on the axis (circle)
-when ``|Re lam| <= 1e-8 max(1, |lam|, ||H||)`` (``||z| - 1| <= 1e-8``): the eigenvalues of a
-nearly double imaginary pair split by about ``sqrt(eps)`` relative under round-off. A false
-detection is harmless: the midpoint test only ever raises ``g_lo`` to a value G attains, and
-the iteration stops when it no longer rises.
+when ``|Re lam| <= 1e-8 max(1, |lam|, ||H||)`` (discrete: ``||z| - 1| <= 1e-6``): the
+eigenvalues of a nearly double imaginary pair split by about ``sqrt(eps)`` relative under
+round-off, and the QZ eigenvalues of the symplectic pencil carry more round-off still (a
+closed loop of 8 states with its peak at theta = 1.3 rad had its near-double unit-circle
+pair at ``||z| - 1| = 2.7e-8``; the tolerance 1e-8 missed it and stopped 2.5e-9 below the
+norm). A false detection is harmless: the midpoint test only ever raises ``g_lo`` to a
+value G attains (spurious frequencies only split a genuine crossing interval, whose
+midpoints still lie above ``g``), and the iteration stops when it no longer rises.
 
 Only strictly stable systems have a finite H-infinity norm; :func:`hinf_norm` raises
 :class:`~rotorlab.errors.DomainError` for any other (it never returns ``inf``), because the
@@ -56,6 +60,7 @@ from rotorlab.linear.statespace import StateSpace, require_statespace
 __all__ = ["HinfNorm", "frequency_response", "h2_norm", "hinf_norm"]
 
 _AXIS_RTOL = 1e-8
+_CIRCLE_TOL = 1e-6  # discrete: see the module docstring
 _MAX_ITERATIONS = 100
 
 
@@ -148,7 +153,7 @@ def _axis_frequencies(sys: StateSpace, g: float) -> np.ndarray:
     alpha, beta = ab[0], ab[1]
     finite = np.abs(beta) > 1e-12 * np.abs(alpha)
     z = alpha[finite] / beta[finite]
-    on = np.abs(np.abs(z) - 1.0) <= _AXIS_RTOL
+    on = np.abs(np.abs(z) - 1.0) <= _CIRCLE_TOL
     theta = np.angle(z[on])
     theta = theta[theta >= -1e-12]
     return np.sort(np.clip(theta, 0.0, np.pi)) / float(sys.dt)  # type: ignore[arg-type]
