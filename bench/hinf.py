@@ -4,7 +4,15 @@ Rows: ``hinf_norm`` vs ``control.linfnorm`` (SLICOT AB13DD) on a random stable 1
 continuous system with 3 inputs, 3 outputs and a feedthrough, and on its ZOH
 discretization; ``hinf_output_feedback`` vs ``control.hinfsyn`` (SLICOT SB10AD, gamma
 iteration from 1e100) on a random 6-state generalized plant with 2 controls and 2
-measurements and general D12, D21, D22. Both sides iterate to their default tolerances
+measurements and general D12, D21, D22. Discrete synthesis: the same plant mapped to
+discrete time by python-control's Tustin map with T = 2 (so its discrete optimum is the
+continuous one), given dt = 0.01 s; python-control has no discrete synthesis (its
+``hinfsyn`` ignores dt and returns the continuous answer), so the peers are (a) its
+``hinfsyn`` on the continuous bilinear equivalent, the route a python-control user takes,
+with ours iterating gamma on the discrete plant, and (b) at one fixed level,
+1.1 x the optimum, SLICOT's discrete SB10DD (``slycot.sb10dd``) vs ours with that gamma;
+ours includes its closed-loop verification (stability and ``hinf_norm`` at rtol 1e-12 of
+the 12-state loop), which SB10DD does not do, and the row records both loops' norms.
 (ours: norm rtol 1e-10, synthesis rtol 1e-4 plus the closed-loop verification; SB10AD's
 own tolerance), and the row also records the two results so a speed-up is never bought
 with a different answer. Medians over REPEATS of means over LOOPS calls, alternated.
@@ -29,6 +37,7 @@ from typing import Any
 
 import control
 import numpy as np
+import slycot
 
 from _common import machine, median_us
 from rotorlab.design import hinf_output_feedback
@@ -100,13 +109,61 @@ def main() -> None:
             "peer_value": float(control.hinfsyn(Pc, 2, 2)[2]),
         }
     )
+    # discrete: the plant above, mapped by z = (1 + s) / (1 - s)
+    Pdc = control.sample_system(Pc, 2.0, method="bilinear")
+    Pd = StateSpace(Pdc.A, Pdc.B, Pdc.C, Pdc.D, dt=0.01)
+    t_o, t_p = median_us(
+        lambda: hinf_output_feedback(Pd, ny=2, nu=2),
+        lambda: control.hinfsyn(Pc, 2, 2),
+        loops=3,
+        repeats=5,
+        warmup=2,
+    )
+    rows.append(
+        {
+            "name": "hinf_output_feedback discrete (6 states, nu = ny = 2)",
+            "rotorlab_us": t_o,
+            "peer": "control.hinfsyn (bilinear equivalent)",
+            "peer_us": t_p,
+            "ratio": t_o / t_p,
+            "rotorlab_value": hinf_output_feedback(Pd, ny=2, nu=2).gamma,
+            "peer_value": float(control.hinfsyn(Pc, 2, 2)[2]),
+        }
+    )
+    g_fix = 1.1 * hinf_output_feedback(Pd, ny=2, nu=2).gamma
+    n, m, p = Pd.nstates, Pd.ninputs, Pd.noutputs
+
+    def sb10dd() -> tuple[Any, ...]:
+        return slycot.sb10dd(n, m, p, 2, 2, g_fix, Pd.A, Pd.B, Pd.C, Pd.D)
+
+    def sb10dd_norm() -> float:
+        out = sb10dd()
+        K = control.ss(out[1], out[2], out[3], out[4], 0.01)
+        return float(control.linfnorm(control.ss(Pd.A, Pd.B, Pd.C, Pd.D, 0.01).lft(K))[0])
+
+    t_o, t_p = median_us(
+        lambda: hinf_output_feedback(Pd, ny=2, nu=2, gamma=g_fix), sb10dd, loops=5, repeats=5,
+        warmup=2,
+    )  # fmt: skip
+    rows.append(
+        {
+            "name": "hinf_output_feedback discrete, fixed gamma (closed-loop norms)",
+            "rotorlab_us": t_o,
+            "peer": "slycot.sb10dd",
+            "peer_us": t_p,
+            "ratio": t_o / t_p,
+            "rotorlab_value": hinf_output_feedback(Pd, ny=2, nu=2, gamma=g_fix).closed_loop_norm,
+            "peer_value": sb10dd_norm(),
+        }
+    )
     OUT.parent.mkdir(parents=True, exist_ok=True)
     OUT.write_text(json.dumps({"area": "hinf", "machine": WHERE, "rows": rows}, indent=2))
     width = max(len(r["name"]) for r in rows)
-    print(f"{'benchmark':<{width}}  rotorlab µs  peer              peer µs  ratio  values")
+    pw = max(len(r["peer"]) for r in rows)
+    print(f"{'benchmark':<{width}}  rotorlab µs  {'peer':<{pw}}  peer µs  ratio  values")
     for r in rows:
         print(
-            f"{r['name']:<{width}}  {r['rotorlab_us']:11.1f}  {r['peer']:<16}  "
+            f"{r['name']:<{width}}  {r['rotorlab_us']:11.1f}  {r['peer']:<{pw}}  "
             f"{r['peer_us']:8.1f}  {r['ratio']:5.2f}  {r['rotorlab_value']:.8g} / "
             f"{r['peer_value']:.8g}"
         )

@@ -259,6 +259,23 @@ def test_discrete_against_lmis():
         assert r.closed_loop_norm <= r.gamma
 
 
+def test_discrete_with_d12_and_d21_zero_against_lmi():
+    # z does not see u directly, y is noise-free: singular for SB10DD (it needs D12, D21
+    # of full rank) but regular in discrete time, since u reaches z one step later and the
+    # bilinear equivalent's D12 = -C1 (A + I)^-1 B2 (and D21) have full rank
+    rng = np.random.default_rng(5)
+    for _ in range(4):
+        P = _random_plant(rng, int(rng.integers(1, 5)), 2, 1, 2, 1, dt=0.1)
+        D = P.D.copy()
+        D[:2, 2:] = 0.0  # D12
+        D[2:, :2] = 0.0  # D21
+        P = P.replace(D=D)
+        r = hinf_output_feedback(P, ny=1, nu=1)
+        assert r.gamma == pytest.approx(_lmi_gamma(P, 1, 1), rel=3e-4)
+        assert r.closed_loop_norm <= r.gamma and np.all(np.abs(r.poles) < 1.0)
+        assert not _sb10dd_achieves(P, 1, 1, 2.0 * r.gamma)
+
+
 @settings(derandomize=True, max_examples=50, deadline=None)
 @given(seed=st.integers(0, 2**31))
 def test_discrete_properties_and_sb10dd_bracket(seed):

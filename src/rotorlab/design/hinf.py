@@ -308,19 +308,24 @@ def _axis_zeros(
 
     ``[[A - s I, B], [C, D]] [x; u] = 0`` gives ``u = -D^+ C x``, ``Dperp^T C x = 0`` and
     ``(A - B D^+ C - s I) x = 0``: the zeros are the modes of ``A - B D^+ C`` unobservable
-    from ``Dperp^T C``.
+    from ``Dperp^T C``. They are eigenvalues of ``A - B D^+ C``, so one ``eig`` decides the
+    common case (no eigenvalue on the axis: no zero there); the full PBH test of
+    :func:`rotorlab.linear.observability` runs only when some eigenvalue is on it.
     """
     Dp = np.linalg.pinv(D)
     Ar = A - B @ Dp @ C
-    Cr = _orthonormal_complement(D).T @ C
-    if Cr.shape[0] == 0:
-        zeros = np.linalg.eigvals(Ar)
-    else:
-        zeros = np.asarray(observability(StateSpace(Ar, np.zeros((A.shape[0], 0)), Cr)).modes)
-    if dt is not None:
-        return zeros[np.abs(np.abs(zeros) - 1.0) <= _AXIS_RTOL]
     thr = _AXIS_RTOL * max(1.0, float(np.linalg.norm(A, 2)))
-    return zeros[np.abs(zeros.real) <= thr]
+
+    def on_axis(z: np.ndarray) -> np.ndarray:
+        if dt is not None:
+            return z[np.abs(np.abs(z) - 1.0) <= _AXIS_RTOL]
+        return z[np.abs(z.real) <= thr]
+
+    zeros = on_axis(np.linalg.eigvals(Ar))
+    Cr = _orthonormal_complement(D).T @ C
+    if zeros.size == 0 or Cr.shape[0] == 0:
+        return zeros
+    return on_axis(np.asarray(observability(StateSpace(Ar, np.zeros((A.shape[0], 0)), Cr)).modes))
 
 
 def _refuse_d11(func: str, b: _Blocks) -> None:
@@ -1019,14 +1024,17 @@ def hinf_output_feedback(
         cl = _close_lower(b, K, plant, nw, nz)
         return None if cl is None else (K, cl)
 
+    verified: dict[float, tuple[StateSpace, StateSpace]] = {}
+
     def verify(g: float, XY: tuple[np.ndarray, np.ndarray]) -> tuple[float, bool]:
         d = design(g, XY)
-        return (float("inf"), False) if d is None else _verify(d[1], g)
+        if d is None:
+            return float("inf"), False
+        verified[g] = d  # _design returns the last level verified
+        return _verify(d[1], g)
 
     g, lo, XY, norm = _design(game.feasible, verify, g0, r, "output feedback")
-    d = design(g, XY)
-    assert d is not None  # verified above
-    K, cl = d
+    K, cl = verified[g]
     return HinfOutputFeedback(
         controller=K,
         X=XY[0],
