@@ -6,8 +6,10 @@ x̂⁺ = A x̂ + B u + L (y - C x̂ - D u), so A - L C is the error dynamics.
 """
 
 from rotorlab.design.hinf import (
+    HinfLoopShaping,
     HinfOutputFeedback,
     HinfStateFeedback,
+    hinf_loop_shaping,
     hinf_output_feedback,
     hinf_state_feedback,
     mixed_sensitivity_plant,
@@ -42,6 +44,7 @@ from rotorlab.design.tracking import (
 __all__: list[str] = [
     "CondensedQP",
     "FiniteHorizonLQR",
+    "HinfLoopShaping",
     "HinfOutputFeedback",
     "HinfStateFeedback",
     "KalmanDesign",
@@ -55,6 +58,7 @@ __all__: list[str] = [
     "acker",
     "faster_poles",
     "feedforward_gain",
+    "hinf_loop_shaping",
     "hinf_output_feedback",
     "hinf_state_feedback",
     "kalman",

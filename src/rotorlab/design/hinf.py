@@ -93,8 +93,10 @@ is made at ``gamma_upper`` (a feasible level), so the returned ``gamma`` is with
 computes its norm with :func:`rotorlab.linear.hinf_norm`; that norm is always
 ``<= gamma``. Very close to the optimum the central controller is ill-conditioned
 (``I - gamma^-2 Y X`` nearly singular) and round-off can push the computed closed-loop norm
-a few 1e-8 above gamma; gamma is then raised in steps of ``(1 + rtol)`` until the check
-holds (one step in the random tests), so the returned gamma is within a few ``rtol`` of
+a few 1e-8 above gamma; gamma is then raised by ``(1 + rtol)``, ``(1 + 2 rtol)``,
+``(1 + 4 rtol)``, ... until the check holds (one step in the random tests; the four-block
+loop-shaping problem of a plant with gamma_min = 211 needed 7 at rtol = 1e-6, its central
+controller having entries of 1e7 there), so the returned gamma is within a few ``rtol`` of
 the optimum, which lies in ``(gamma_lower, gamma]``.
 """
 
@@ -131,8 +133,10 @@ from rotorlab.linear.norms import hinf_norm
 from rotorlab.linear.statespace import StateSpace
 
 __all__ = [
+    "HinfLoopShaping",
     "HinfOutputFeedback",
     "HinfStateFeedback",
+    "hinf_loop_shaping",
     "hinf_output_feedback",
     "hinf_state_feedback",
     "mixed_sensitivity_plant",
@@ -726,13 +730,14 @@ def _design(
             )
         return gamma, 0.0, d, norm
     hi, lo, d_hi = _gamma_iteration(feasible, rtol, what)
-    g = hi
-    for _ in range(20):
+    g, step = hi, rtol
+    for _ in range(40):
         norm, ok = verify(g, d_hi)
         if ok:
             return g, lo, d_hi, norm
-        for _ in range(1000):  # at most a factor (1 + rtol)^1000 more
-            g *= 1.0 + rtol
+        for _ in range(40):  # steps (1 + rtol), (1 + 2 rtol), (1 + 4 rtol), ... <= 2
+            g *= 1.0 + step
+            step = min(2.0 * step, 1.0)
             d = feasible(g)
             if not isinstance(d, str):
                 break
@@ -1169,4 +1174,268 @@ def mixed_sensitivity_plant(
         states=states,
         inputs=[f"{y}_ref" for y in G.outputs] + list(G.inputs),
         outputs=outputs,
+    )
+
+
+# --------------------------------------------------------------------------- loop shaping
+@dataclass(frozen=True, eq=False)
+class HinfLoopShaping:
+    """A Glover-McFarlane H-infinity loop-shaping design; ``u = K(s) y``, positive feedback.
+
+    Attributes
+    ----------
+    controller : StateSpace
+        ``K = W1 Ks W2`` from the plant's outputs y to its inputs u, positive feedback
+        (the closed loop is ``feedback(G, K, +1)``, as MATLAB's ``ncfsyn``).
+    shaped_plant : StateSpace
+        ``Gs = W2 G W1``.
+    shaped_controller : StateSpace
+        ``Ks``, designed for Gs (states ``<Gs state>_hat``).
+    epsilon : float
+        Achieved stability margin ``1 / ||[I; Ks] (I - Gs Ks)^-1 [I, Gs]||_inf``: the loop
+        stays stable for every perturbation of Gs's normalized coprime factors of H-infinity
+        size below epsilon. Always ``>= 1 / gamma``.
+    epsilon_max : float
+        The largest achievable margin, ``1 / gamma_min``.
+    gamma, gamma_min : float
+        Design level ``factor * gamma_min`` and its optimum ``sqrt(1 + rho(X Z))``.
+    X, Z : (n, n) ndarray
+        Stabilizing solutions of the control and filter Riccati equations of Gs's
+        normalized coprime factorizations.
+    closed_loop : StateSpace
+        The four-block map ``[w1; w2] -> [v; u]``, ``v = (I - Gs Ks)^-1 (w1 + Gs w2)``.
+    """
+
+    controller: StateSpace
+    shaped_plant: StateSpace
+    shaped_controller: StateSpace
+    epsilon: float
+    epsilon_max: float
+    gamma: float
+    gamma_min: float
+    X: np.ndarray
+    Z: np.ndarray
+    closed_loop: StateSpace
+
+    def __post_init__(self) -> None:
+        n = self.shaped_plant.nstates
+        object.__setattr__(self, "X", result_array("X", self.X, (n, n)))
+        object.__setattr__(self, "Z", result_array("Z", self.Z, (n, n)))
+
+
+def _series(first: StateSpace, second: StateSpace) -> StateSpace:
+    """``second(first(u))``: the states of first, then those of second."""
+    n1, n2 = first.nstates, second.nstates
+    A = np.block([[first.A, np.zeros((n1, n2))], [second.B @ first.C, second.A]])
+    B = np.vstack([first.B, second.B @ first.D])
+    C = np.hstack([second.D @ first.C, second.C])
+    return StateSpace(
+        A,
+        B,
+        C,
+        second.D @ first.D,
+        first.dt,
+        states=list(first.states) + list(second.states),
+        inputs=first.inputs,
+        outputs=second.outputs,
+    )
+
+
+def _shaping_weight(
+    name: str, W: object, size: int, names: tuple[str, ...]
+) -> StateSpace | float | None:
+    """A weight as a StateSpace (named after the signals it shapes) or a number (w I)."""
+    if W is None:
+        return None
+    if isinstance(W, StateSpace):
+        if W.ninputs != size or W.noutputs != size:
+            raise DimensionError(
+                f"{name} must be square with {size} inputs and outputs (one per signal it "
+                f"shapes), got {W.noutputs} x {W.ninputs}."
+            )
+        if W.dt is not None:
+            raise DomainError(
+                f"{name} must be continuous (dt=None) like the plant; got dt = {W.dt}."
+            )
+        return W.replace(
+            states=[f"{name}_{s}" for s in W.states], inputs=list(names), outputs=list(names)
+        )
+    w = as_number(name, W, "None, a number (a static weight times I) or a StateSpace")
+    if w == 0.0:
+        raise ParameterError(f"{name} = 0 removes the loop; give a nonzero weight.")
+    return w
+
+
+def _then(first: StateSpace, W: StateSpace | float | None) -> StateSpace:
+    """``W(first(u))``."""
+    if W is None:
+        return first
+    if isinstance(W, StateSpace):
+        return _series(first, W)
+    return first.replace(C=W * first.C, D=W * first.D)
+
+
+def _before(W: StateSpace | float | None, second: StateSpace) -> StateSpace:
+    """``second(W(u))``."""
+    if W is None:
+        return second
+    if isinstance(W, StateSpace):
+        return _series(W, second)
+    return second.replace(B=second.B * W, D=second.D * W)
+
+
+def hinf_loop_shaping(
+    G: StateSpace,
+    *,
+    W1: StateSpace | float | None = None,
+    W2: StateSpace | float | None = None,
+    factor: float = 1.1,
+) -> HinfLoopShaping:
+    """Glover-McFarlane H-infinity loop shaping (normalized coprime factor robust
+    stabilization) of a continuous plant.
+
+    The loop is shaped by the weights, ``Gs = W2 G W1`` (W1 at the plant input, W2 at its
+    output); Ks robustly stabilizes Gs against perturbations of its normalized left
+    coprime factors, and the controller applied to G is ``K = W1 Ks W2``. Positive
+    feedback: ``u = K y`` (MATLAB's ``ncfsyn``; for ``u = -K' y`` take ``K' = -K``).
+
+    With Gs = (A, B, C, D), ``S = I + D^T D``, ``R = I + D D^T`` (McFarlane and Glover 1990;
+    Zhou and Doyle, *Essentials of Robust Control*, 1998, section 16.1), X and Z are the
+    stabilizing solutions of::
+
+        (A - B S^-1 D^T C)^T X + X (A - B S^-1 D^T C) - X B S^-1 B^T X + C^T R^-1 C = 0
+        (A - B S^-1 D^T C) Z + Z (A - B S^-1 D^T C)^T - Z C^T R^-1 C Z + B S^-1 B^T = 0
+
+    (the LQR equation with Q = C^T C, R = S, N = C^T D, and its dual), the optimal level is
+    ``gamma_min = sqrt(1 + rho(X Z)) = 1 / epsilon_max`` (no iteration) and, at
+    ``gamma = factor * gamma_min``, with ``F = -S^-1 (D^T C + B^T X)`` and
+    ``L = (1 - gamma^2) I + X Z``, the controller is::
+
+        Ks = [[A + B F + gamma^2 L^-T Z C^T (C + D F), gamma^2 L^-T Z C^T],
+              [B^T X,                                   -D^T            ]]
+
+    which makes ``||[I; Ks] (I - Gs Ks)^-1 [I, Gs]||_inf < gamma``.
+
+    Parameters
+    ----------
+    G : StateSpace
+        Continuous plant from u to y.
+    W1, W2 : StateSpace, float or None, keyword-only
+        Pre- (input, nu x nu) and post- (output, ny x ny) compensators; a number means that
+        number times I; None means I. Typically W1 holds integral action and a crossover
+        gain, W2 a sensor roll-off.
+    factor : float, keyword-only
+        ``gamma / gamma_min``, in ``(1, 10]``; MATLAB's default 1.1. Values near 1 give a
+        controller of large gain and fast poles (at 1 exactly, L is singular).
+
+    Returns
+    -------
+    HinfLoopShaping
+        K, Ks, Gs, the achieved margin epsilon (by :func:`rotorlab.linear.hinf_norm` on the
+        actual four-block loop) and the optimum epsilon_max. A rule of thumb: epsilon > 0.25
+        to 0.3 is a robust loop; epsilon << 0.1 says the shape is incompatible with robust
+        stability (change W1, W2).
+
+    Raises
+    ------
+    DomainError
+        Discrete plant or weight.
+    RiccatiError
+        The loop at gamma could not be verified (numerically ill-conditioned shaped plant).
+    NotStabilizableError, NotDetectableError
+        Gs has an unstable mode that u does not move / y does not see.
+    ParameterError
+        factor outside ``(1, 10]``.
+    DimensionError
+        A weight of the wrong size.
+    """
+    func = "hinf_loop_shaping"
+    G = check_system(func, G)
+    if G.dt is not None:
+        raise DomainError(
+            f"{func} is for continuous plants (dt=None); this one has dt = {G.dt} s. Shape "
+            "and design the continuous plant, then discretize the controller."
+        )
+    f = as_number("factor", factor, "gamma / gamma_min, a number in (1, 10]")
+    if not 1.0 < f <= 10.0:
+        raise ParameterError(
+            f"factor must lie in (1, 10] (gamma / gamma_min; 1.1 is MATLAB's default), got {f:g}."
+        )
+    w1 = _shaping_weight("W1", W1, G.ninputs, G.inputs)
+    w2 = _shaping_weight("W2", W2, G.noutputs, G.outputs)
+    Gs = _then(_before(w1, G), w2)
+    A, B, C, D = Gs.A, Gs.B, Gs.C, Gs.D
+    n, nu, ny = Gs.nstates, Gs.ninputs, Gs.noutputs
+    modes = unstable_uncontrollable_modes(A, B, None)
+    if modes.size:
+        raise NotStabilizableError(
+            f"the shaped plant W2 G W1 is not stabilizable: its eigenvalue(s) "
+            f"{format_modes(modes)} are {stability_region(None)} and u does not move them "
+            "(an integrator in W1 that cancels a plant zero at s = 0, or a plant mode no "
+            "actuator reaches)."
+        )
+    modes = unstable_uncontrollable_modes(A.T, C.T, None)
+    if modes.size:
+        raise NotDetectableError(
+            f"the shaped plant W2 G W1 is not detectable: its eigenvalue(s) "
+            f"{format_modes(modes)} are {stability_region(None)} and y does not see them."
+        )
+    S = np.eye(nu) + D.T @ D
+    R = np.eye(ny) + D @ D.T
+    X = riccati(A, B, C.T @ C, S, C.T @ D, None, "normalized coprime factor (control)")[0]
+    Z = riccati(A.T, C.T, B @ B.T, R, B @ D.T, None, "normalized coprime factor (filter)")[0]
+    rho = float(np.max(np.abs(np.linalg.eigvals(X @ Z))))
+    gmin = float(np.sqrt(1.0 + rho))
+    g = f * gmin
+    F = -np.linalg.solve(S, D.T @ C + B.T @ X)
+    L = (1.0 - g * g) * np.eye(n) + X @ Z
+    LtZCt = np.linalg.solve(L.T, Z @ C.T)
+    Ks = StateSpace(
+        A + B @ F + g * g * LtZCt @ (C + D @ F),
+        g * g * LtZCt,
+        B.T @ X,
+        -D.T,
+        states=[f"{x}_hat" for x in Gs.states],
+        inputs=Gs.outputs,
+        outputs=Gs.inputs,
+    )
+    # the four-block loop: v = w1 + Gs (u + w2) measured, z = [v; u]
+    w_names = [f"w_{y}" for y in Gs.outputs] + [f"w_{u}" for u in Gs.inputs]
+    Pgen = StateSpace(
+        A,
+        np.hstack([np.zeros((n, ny)), B, B]),
+        np.vstack([C, np.zeros((nu, n)), C]),
+        np.block(
+            [
+                [np.eye(ny), D, D],
+                [np.zeros((nu, ny)), np.zeros((nu, nu)), np.eye(nu)],
+                [np.eye(ny), D, D],
+            ]
+        ),
+        states=Gs.states,
+        inputs=w_names + list(Gs.inputs),
+        outputs=[f"v_{y}" for y in Gs.outputs] + [f"z_{u}" for u in Gs.inputs] + list(Gs.outputs),
+    )
+    b = _partition(func, Pgen, nu, ny)
+    cl = _close_lower(b, Ks, Pgen, ny + nu, ny + nu)
+    # well posed: I - Dk D22 = I + D^T D
+    norm, ok = (float("inf"), False) if cl is None else _verify(cl, g)
+    if cl is None or not ok:
+        raise RiccatiError(
+            f"{func}: the loop of the shaped plant with the controller at gamma = {g:.6g} "
+            f"(factor {f:g}) is not stable with norm < gamma (norm {norm:.6g}); the shaped "
+            "plant is numerically ill-conditioned: take a larger factor or rescale the weights."
+        )
+    K = _then(_before(w2, Ks), w1)
+    return HinfLoopShaping(
+        controller=K,
+        shaped_plant=Gs,
+        shaped_controller=Ks,
+        epsilon=1.0 / norm,
+        epsilon_max=1.0 / gmin,
+        gamma=g,
+        gamma_min=gmin,
+        X=X,
+        Z=Z,
+        closed_loop=cl,
     )
