@@ -308,8 +308,9 @@ def test_discrete_mixed_sensitivity():
         [[0.0, 1.0], [-2.0, -0.5]], [[0.0], [1.0]], [[1.0, 0.0]], inputs=["u"], outputs=["y"]
     )
     G = discretize(Gc, dt)
-    W1 = discretize(StateSpace([[-1e-3]], [[1.0]], [[0.5]]), dt)
-    W3 = discretize(StateSpace([[-100.0]], [[1.0]], [[50.0]]), dt)
+    W1c = StateSpace([[-1e-3]], [[1.0]], [[0.5]])
+    W3c = StateSpace([[-100.0]], [[1.0]], [[50.0]])
+    W1, W3 = discretize(W1c, dt), discretize(W3c, dt)
     P = mixed_sensitivity_plant(G, W1=W1, W2=0.1, W3=W3)
     assert P.dt == dt
     r = hinf_output_feedback(P, ny=1, nu=1)
@@ -327,6 +328,15 @@ def test_discrete_mixed_sensitivity():
         S = 1.0 / (1.0 + g * k)
         stack = np.array([ev(W1) * S, 0.1 * k * S, ev(W3) * g * k * S])
         assert np.linalg.norm(stack) <= r.gamma * (1 + 1e-9)  # the norm bounds the peak
+    # sampled faster, the design tends to the continuous one (gamma 0.593607): measured
+    # relative gaps 8.5e-3 at 20 Hz, 1.6e-3 at 100 Hz, 6.9e-5 at 1 kHz (about 0.1 dt)
+    Pc = mixed_sensitivity_plant(Gc, W1=W1c, W2=0.1, W3=W3c)
+    gc = hinf_output_feedback(Pc, ny=1, nu=1).gamma
+    P3 = mixed_sensitivity_plant(
+        discretize(Gc, 1e-3), W1=discretize(W1c, 1e-3), W2=0.1, W3=discretize(W3c, 1e-3)
+    )
+    assert hinf_output_feedback(P3, ny=1, nu=1).gamma == pytest.approx(gc, rel=3e-4)
+    assert r.gamma == pytest.approx(gc, rel=2e-2)
     assert np.all(np.abs(r.poles) < 1.0) and r.closed_loop_norm <= r.gamma
 
 

@@ -77,6 +77,13 @@ ones on P: D12 and D21 of full rank at z = -1 (``D12 - C1 (A + I)^-1 B2`` and ``
 (A + I)^-1 B1``; the discrete D12 itself may be 0) and the regularity conditions on the
 whole unit circle. An A with an eigenvalue at z = -1 makes the map singular and is refused.
 
+Loop shaping
+------------
+:func:`hinf_loop_shaping` is Glover and McFarlane's normalized coprime factor robust
+stabilization of a shaped plant ``W2 G W1``: its optimal level is known in closed form from
+two Riccati equations (no gamma-iteration) and its controller is explicit; its achieved
+margin is checked on the actual four-block loop, as the designs above.
+
 Assumptions checked before solving (each raises its own error saying the fix):
 (A, B2) stabilizable and (C2, A) detectable (NotStabilizableError / NotDetectableError);
 D12 full column rank, D21 full row rank, and the regularity conditions
@@ -336,9 +343,9 @@ def _refuse_d11(func: str, b: _Blocks) -> None:
     if np.any(b.D11):
         raise DimensionError(
             f"{func} supports D11 = 0 only (the w -> z feedthrough); this plant has "
-            f"max |D11| = {float(np.max(np.abs(b.D11))):.3g}. Use hinf_output_feedback with "
-            "y = x (it handles D11), weights that roll off at high frequency (strictly proper "
-            "W1), or remove the direct term by loop shifting."
+            f"max |D11| = {float(np.max(np.abs(b.D11))):.3g}. Use weights that roll off at "
+            "high frequency (strictly proper W1), or hinf_output_feedback (it handles D11) "
+            "with y = x plus a small measurement noise eps * I in w."
         )
 
 
