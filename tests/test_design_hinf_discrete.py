@@ -165,6 +165,27 @@ def test_continuous_d11_against_lmi_and_sb10ad_controller():
         assert ct.linfnorm(_ct(P).lft(Ks))[0] >= r.gamma_lower
 
 
+@pytest.mark.parametrize("dt", [None, 0.1])
+def test_d11_edge_shapes_against_lmi(dt):
+    # the partition's empty blocks: nz = nu (no z1: D1111, D1112 empty) or nw = ny (no w1).
+    # Seed 47: Clarabel solves all 8 LMIs (on seeds 44-46 it gave up on 8 of 24; ours
+    # matched the other 16 to <= 8.3e-5)
+    rng = np.random.default_rng(47)
+    checked = 0
+    for nw, nu, nz, ny in [(2, 1, 1, 1), (1, 1, 2, 1), (2, 2, 2, 1), (2, 1, 3, 2)]:
+        P = _random_plant(rng, int(rng.integers(1, 4)), nw, nu, nz, ny, dt=dt)
+        r = hinf_output_feedback(P, ny=ny, nu=nu)
+        assert r.closed_loop_norm <= r.gamma
+        ref = _lmi_gamma(P, nu, ny)
+        if ref is None:  # Clarabel gives up on some of these shapes
+            continue
+        # Clarabel's optimum is itself off by up to ~1e-4 on these (once below ours, which
+        # a verified closed loop attains)
+        assert r.gamma == pytest.approx(ref, rel=3e-4)
+        checked += 1
+    assert checked >= 3
+
+
 # ----------------------------------------------------------------------------- discrete
 def _scalar_continuous(a: float) -> StateSpace:
     # x' = a x + w1 + u, z = [x; u], y = x + w2 (the DGKF textbook scalar problem)
