@@ -362,22 +362,48 @@ def test_discrete_mixed_sensitivity():
 
 
 # ----------------------------------------------------------------------------- refusals
+def test_discrete_poles_near_z_minus_1():
+    # The map z = (1 + s) / (1 - s) sends z = -1 to s = infinity: a pole at -1 + 1e-5 gave
+    # a continuous equivalent 1e5 times stiffer and an optimum 11 % too high. Such plants
+    # are mapped through P(-z) instead (z = +1 to infinity); a pole exactly at -1 too.
+    for a in [-0.9, -0.99999, -1.0, -1.001]:
+        P = StateSpace(
+            [[a, 0.3], [0.0, 0.5]],
+            [[1.0, 0.0, 1.0], [0.5, 0.0, 1.0]],
+            [[1.0, 0.0], [0.0, 0.0], [1.0, 1.0]],
+            [[0.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, 1.0, 0.0]],
+            dt=0.1,
+        )
+        r = hinf_output_feedback(P, ny=1, nu=1)
+        assert r.gamma == pytest.approx(_lmi_gamma(P, 1, 1), rel=3e-4)  # measured <= 6e-5
+        assert _sb10dd_achieves(P, 1, 1, r.gamma * 1.001)
+        assert not _sb10dd_achieves(P, 1, 1, r.gamma_lower * 0.999)
+        assert r.closed_loop_norm <= r.gamma and np.all(np.abs(r.poles) < 1.0)
+
+
 def test_discrete_refusals():
-    # A with an eigenvalue at z = -1: the bilinear map is singular
+    # A with eigenvalues at both z = 1 and z = -1: both bilinear maps are singular
     P = StateSpace(
-        [[-1.0]],
-        [[1.0, 0.0, 1.0]],
-        [[1.0], [0.0], [1.0]],
+        [[1.0, 0.0], [0.0, -1.0]],
+        [[1.0, 0.0, 1.0], [1.0, 0.0, 1.0]],
+        [[1.0, 1.0], [0.0, 0.0], [1.0, 1.0]],
         [[0.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, 1.0, 0.0]],
         dt=0.1,
     )
-    with pytest.raises(DomainError, match="z = -1"):
+    with pytest.raises(DomainError, match="both z = 1 and z = -1"):
         hinf_output_feedback(P, ny=1, nu=1)
     # z = x + u with x+ = u + w: G_zu = (z + 1) / z vanishes at z = -1 although D12 = 1
     P = StateSpace(
         [[0.0]], [[1.0, 0.0, 1.0]], [[1.0], [1.0]], [[0.0, 0.0, 1.0], [0.0, 1.0, 0.0]], 0.1
     )
-    with pytest.raises(DomainError, match=r"D12 - C1 \(A \+ I\)\^-1 B2.*z = -1"):
+    with pytest.raises(DomainError, match=r"z = -1 \(the Nyquist.*D12 - C1 \(A \+ I\)\^-1 B2"):
+        hinf_output_feedback(P, ny=1, nu=1)
+    # the flipped map (pole at -0.9) checks the rank at z = +1 instead: z = x - u / 1.9
+    # with x+ = -0.9 x + w + u has G_zu = 1 / (z + 0.9) - 1 / 1.9, zero at z = 1
+    P = StateSpace(
+        [[-0.9]], [[1.0, 0.0, 1.0]], [[1.0], [1.0]], [[0.0, 0.0, -1 / 1.9], [0.0, 1.0, 0.0]], 0.1
+    )
+    with pytest.raises(DomainError, match=r"z = 1 \(zero frequency.*D12 \+ C1 \(I - A\)\^-1 B2"):
         hinf_output_feedback(P, ny=1, nu=1)
     # z = x + u with x+ = 2 x + w + u: an invariant zero at z = 1, on the unit circle
     P = StateSpace(

@@ -75,7 +75,11 @@ the inverse map (Tustin with T = 2) and given the plant's dt; the closed loop an
 are then computed in discrete time. The continuous assumptions on ``Pc`` are the discrete
 ones on P: D12 and D21 of full rank at z = -1 (``D12 - C1 (A + I)^-1 B2`` and ``D21 - C2
 (A + I)^-1 B1``; the discrete D12 itself may be 0) and the regularity conditions on the
-whole unit circle. An A with an eigenvalue at z = -1 makes the map singular and is refused.
+whole unit circle. When A's eigenvalues lie closer to z = -1 than to z = +1, the plant
+``P(-z)`` (realization ``(-A, -B, C, D)``) is mapped instead, so that z = +1 goes to
+s = infinity, and the controller found is flipped back (``K(z) = K'(-z)``): the map's
+conditioning depends on the distance of the poles to the point sent to infinity. An A
+with eigenvalues at both z = 1 and z = -1 is refused.
 
 Loop shaping
 ------------
@@ -349,36 +353,52 @@ def _refuse_d11(func: str, b: _Blocks) -> None:
         )
 
 
-def _circle(zeros: np.ndarray) -> np.ndarray:
-    """The z-plane points of s-plane points under the bilinear map z = (1 + s) / (1 - s)."""
-    return (1.0 + zeros) / (1.0 - zeros)
+@dataclass(frozen=True)
+class _Bilinear:
+    """The continuous equivalent ``c`` of a discrete plant and the point ``z0`` (-1 or +1)
+    of the unit circle that the map sends to s = infinity (module docstring)."""
+
+    c: _Blocks
+    z0: float
+
+    def to_z(self, s: np.ndarray) -> np.ndarray:
+        """z of s: ``z = -z0 (1 + s) / (1 - s)``."""
+        return -self.z0 * (1.0 + s) / (1.0 - s)
+
+    def value_at_z0(self, D: str, C: str, B: str) -> str:
+        """How ``P(z0) = D + C (z0 I - A)^-1 B`` is written in messages."""
+        return f"{D} - {C} (A + I)^-1 {B}" if self.z0 < 0 else f"{D} + {C} (I - A)^-1 {B}"
+
+    @property
+    def where(self) -> str:
+        return "z = -1 (the Nyquist frequency)" if self.z0 < 0 else "z = 1 (zero frequency)"
 
 
 def _check_control_side(
-    func: str, b: _Blocks, states: tuple[str, ...], c: _Blocks | None = None
+    func: str, b: _Blocks, states: tuple[str, ...], via: _Bilinear | None = None
 ) -> None:
     """D12's rank, (A, B2) stabilizable, the u -> z regularity condition.
 
-    ``c``: the continuous bilinear equivalent of a discrete plant ``b`` (output feedback);
+    ``via``: the continuous bilinear equivalent of a discrete plant ``b`` (output feedback);
     D12's rank and the regularity condition are then checked on it (they are the discrete
-    plant's regularity conditions on the unit circle, z = -1 included).
+    plant's regularity conditions on the unit circle, z0 included).
     """
-    via = c is not None
-    cb = b if c is None else c
-    if via:
+    cb = b if via is None else via.c
+    name = "D12" if via is None else via.value_at_z0("D12", "C1", "B2")
+    if via is not None:
         fix = (
-            "the discrete plant's u -> z path loses rank at z = -1 (the Nyquist frequency): "
-            "its value there, D12 - C1 (A + I)^-1 B2 (the D12 of the bilinear equivalent), is "
-            "rank deficient, so the regularity condition fails at z = -1 and no stabilizing "
-            "Riccati solution exists. Penalize every control input in z directly (a row block "
-            "rho * I on u) or move the plant's zero away from z = -1."
+            f"the discrete plant's u -> z path loses rank at {via.where}: its value there, "
+            f"{name} (the D12 of the bilinear equivalent), is rank deficient, so the "
+            "regularity condition fails there and no stabilizing Riccati solution exists. "
+            "Penalize every control input in z directly (a row block rho * I on u) or move "
+            "the plant's zero away from that point."
         )
     else:
         fix = (
             "every control input must be penalized in z directly (add a weight on u, e.g. a "
             "row block rho * I in z), else the optimal gains are infinite (a singular problem)."
         )
-    _full_column_rank("D12 - C1 (A + I)^-1 B2" if via else "D12", cb.D12, "column", fix)
+    _full_column_rank(name, cb.D12, "column", fix)
     modes = unstable_uncontrollable_modes(b.A, b.B2, b.dt)
     if modes.size:
         raise NotStabilizableError(
@@ -387,8 +407,8 @@ def _check_control_side(
             "stabilizes the plant. Add an actuator that reaches them (a column of B2)."
         )
     zeros = _axis_zeros(cb.A, cb.B2, cb.C1, cb.D12, cb.dt)
-    if via:
-        zeros = _circle(zeros)
+    if via is not None:
+        zeros = via.to_z(zeros)
     if zeros.size:
         where, axis, lam = (
             ("s", "imaginary axis", "jw") if b.dt is None else ("z", "unit circle", "z")
@@ -403,24 +423,23 @@ def _check_control_side(
         )
 
 
-def _check_filter_side(func: str, b: _Blocks, c: _Blocks | None = None) -> None:
-    """D21's rank, (C2, A) detectable, the w -> y regularity condition (``c`` as above)."""
-    via = c is not None
-    cb = b if c is None else c
-    if via:
+def _check_filter_side(func: str, b: _Blocks, via: _Bilinear | None = None) -> None:
+    """D21's rank, (C2, A) detectable, the w -> y regularity condition (``via`` as above)."""
+    cb = b if via is None else via.c
+    name = "D21" if via is None else via.value_at_z0("D21", "C2", "B1")
+    if via is not None:
         fix = (
-            "the discrete plant's w -> y path loses rank at z = -1 (the Nyquist frequency): "
-            "its value there, D21 - C2 (A + I)^-1 B1 (the D21 of the bilinear equivalent), is "
-            "rank deficient, so the filter regularity condition fails at z = -1. Corrupt every "
-            "measurement by some exogenous input (a sensor-noise input eps * I to y in w)."
+            f"the discrete plant's w -> y path loses rank at {via.where}: its value there, "
+            f"{name} (the D21 of the bilinear equivalent), is rank deficient, so the filter "
+            "regularity condition fails there. Corrupt every measurement by some exogenous "
+            "input (a sensor-noise input eps * I to y in w)."
         )
     else:
         fix = (
             "every measurement must be corrupted by some exogenous input (add a sensor-noise "
             "input eps * I to y in w), else the filter gains are infinite (a singular problem)."
         )
-    name = "(D21 - C2 (A + I)^-1 B1)^T" if via else "D21^T"
-    _full_column_rank(name, cb.D21.T, "column (D21 full row)", fix)
+    _full_column_rank(f"({name})^T", cb.D21.T, "column (D21 full row)", fix)
     modes = unstable_uncontrollable_modes(b.A.T, b.C2.T, b.dt)
     if modes.size:
         raise NotDetectableError(
@@ -429,8 +448,8 @@ def _check_filter_side(func: str, b: _Blocks, c: _Blocks | None = None) -> None:
             "stabilizes the plant. Measure a signal that depends on them (a row of C2)."
         )
     zeros = _axis_zeros(cb.A.T, cb.C2.T, cb.B1.T, cb.D21.T, cb.dt)
-    if via:
-        zeros = _circle(zeros)
+    if via is not None:
+        zeros = via.to_z(zeros)
     if zeros.size:
         where, axis, lam = (
             ("s", "imaginary axis", "jw") if b.dt is None else ("z", "unit circle", "z")
@@ -871,36 +890,43 @@ def _verify(cl: StateSpace, g: float) -> tuple[float, bool]:
     return norm, bool(norm <= g)
 
 
-def _bilinear_equivalent(func: str, b: _Blocks) -> _Blocks:
-    """The continuous plant ``Pc(s) = P(z)`` at ``z = (1 + s) / (1 - s)`` (unit scaling).
+def _bilinear_equivalent(func: str, b: _Blocks) -> _Bilinear:
+    """The continuous plant ``Pc(s) = P(z)`` at ``z = -z0 (1 + s) / (1 - s)``.
 
-    ``Ac = (A + I)^-1 (A - I)``, ``Bc = sqrt2 (A + I)^-1 B``, ``Cc = sqrt2 C (A + I)^-1``,
-    ``Dc = D - C (A + I)^-1 B = P(-1)``. The map sends the unit circle onto the imaginary
-    axis (``z = e^{j theta}`` to ``s = j tan(theta / 2)``) and the open unit disc onto the
-    open left half-plane, so it keeps H-infinity norms, stability and LFTs.
+    ``z0 = -1`` (the default): ``Ac = (A + I)^-1 (A - I)``, ``Bc = sqrt2 (A + I)^-1 B``,
+    ``Cc = sqrt2 C (A + I)^-1``, ``Dc = D - C (A + I)^-1 B = P(-1)``. ``z0 = +1`` when A's
+    eigenvalues are closer to -1 than to +1: the same map applied to ``P(-z)``, whose
+    realization is ``(-A, -B, C, D)``. Either sends the unit circle onto the imaginary axis
+    and the open disc onto the open left half-plane, so it keeps H-infinity norms,
+    stability and LFTs; choosing z0 away from the poles keeps ``Pc`` well conditioned (a pole
+    at z = -1 + 1e-5 mapped through z0 = -1 cost 11 % of the optimal gamma).
     """
     n = b.A.shape[0]
     lam = np.linalg.eigvals(b.A)
-    near = lam[np.abs(lam + 1.0) <= _AXIS_RTOL * max(1.0, float(np.linalg.norm(b.A, 2)))]
-    if near.size:
+    d_minus = float(np.min(np.abs(lam + 1.0)))
+    d_plus = float(np.min(np.abs(lam - 1.0)))
+    tol = _AXIS_RTOL * max(1.0, float(np.linalg.norm(b.A, 2)))
+    if max(d_minus, d_plus) <= tol:
         raise DomainError(
-            f"{func}: A has the eigenvalue(s) {format_modes(near)}, at z = -1 (a mode "
-            "oscillating at the Nyquist frequency), where the bilinear map to continuous time "
-            "used for discrete plants is singular. Close a static output loop u = K0 y that "
-            "moves the mode first (then add K0 to the controller), or resample the plant."
+            f"{func}: A has eigenvalues at both z = 1 and z = -1 (a mode oscillating at the "
+            "Nyquist frequency beside an integrator), where the bilinear maps to continuous "
+            "time used for discrete plants are singular. Close a static output loop u = K0 y "
+            "that moves one of them first (then add K0 to the controller), or resample."
         )
-    M = b.A + np.eye(n)
-    B = np.hstack([b.B1, b.B2])
+    z0 = -1.0 if d_minus >= d_plus else 1.0
+    A = b.A if z0 < 0 else -b.A
+    B = np.hstack([b.B1, b.B2]) if z0 < 0 else -np.hstack([b.B1, b.B2])
     C = np.vstack([b.C1, b.C2])
+    M = A + np.eye(n)
     MiB = np.linalg.solve(M, B)
     CMi = np.linalg.solve(M.T, C.T).T
     r2 = np.sqrt(2.0)
-    Ac = np.linalg.solve(M, b.A - np.eye(n))
+    Ac = np.linalg.solve(M, A - np.eye(n))
     Bc, Cc = r2 * MiB, r2 * CMi
     D = np.block([[b.D11, b.D12], [b.D21, b.D22]])
     Dc = D - C @ MiB
     nw, nz = b.B1.shape[1], b.C1.shape[0]
-    return _Blocks(
+    c = _Blocks(
         A=Ac,
         B1=Bc[:, :nw],
         B2=Bc[:, nw:],
@@ -912,6 +938,7 @@ def _bilinear_equivalent(func: str, b: _Blocks) -> _Blocks:
         D22=Dc[nz:, nw:],
         dt=None,
     )
+    return _Bilinear(c, z0)
 
 
 def _close_lower(
@@ -986,9 +1013,10 @@ def hinf_output_feedback(
         Wrong ``nu`` / ``ny``.
     DomainError
         D12 not of full column rank or D21 not of full row rank (discrete: at z = -1, i.e.
-        ``D12 - C1 (A + I)^-1 B2`` and ``D21 - C2 (A + I)^-1 B1``); a regularity condition
+        ``D12 - C1 (A + I)^-1 B2`` and ``D21 - C2 (A + I)^-1 B1``, or at z = 1 when A's poles
+        lie closer to -1, see the module docstring); a regularity condition
         fails (invariant zeros on the imaginary axis, or the unit circle); a discrete A
-        with an eigenvalue at z = -1.
+        with eigenvalues at both z = 1 and z = -1.
     NotStabilizableError, NotDetectableError
         (A, B2) not stabilizable, (C2, A) not detectable.
     RiccatiError
@@ -997,10 +1025,10 @@ def hinf_output_feedback(
     func = "hinf_output_feedback"
     b = _partition(func, plant, nu, ny)
     g0, r = _check_gamma_options(gamma, rtol)
-    c = None if b.dt is None else _bilinear_equivalent(func, b)
-    _check_control_side(func, b, plant.states, c)
-    _check_filter_side(func, b, c)
-    cb = b if c is None else c  # the continuous problem solved
+    via = None if b.dt is None else _bilinear_equivalent(func, b)
+    _check_control_side(func, b, plant.states, via)
+    _check_filter_side(func, b, via)
+    cb = b if via is None else via.c  # the continuous problem solved
     nb = _normalize(cb)
     game = _OutputFeedbackGame(nb)
     n = b.A.shape[0]
@@ -1020,14 +1048,17 @@ def hinf_output_feedback(
         Ak = Ah - Bk @ cb.D22 @ M @ Ck
         Bk, Ck, Dk = Bk @ (np.eye(Dk.shape[1]) - cb.D22 @ M @ Dk), M @ Ck, M @ Dk
         Kc = StateSpace(Ak, Bk, Ck, Dk, states=k_states, inputs=k_inputs, outputs=k_outputs)
-        if b.dt is None:
+        if via is None:
             return Kc
-        # back to z: s = (z - 1) / (z + 1) is Tustin with T = 2; a controller pole at
-        # s = 1 would map to z = infinity
+        # back to z: s = (z' - 1) / (z' + 1) is Tustin with T = 2 (z' = -z0 z); a
+        # controller pole at s = 1 would map to z' = infinity
         lam = np.linalg.eigvals(Ak)
         if np.any(np.abs(lam - 1.0) <= 1e-10 * max(1.0, float(np.linalg.norm(Ak, 2)))):
             return None
-        return discretize(Kc, 2.0, "tustin").replace(dt=b.dt)
+        Kd = discretize(Kc, 2.0, "tustin")
+        if via.z0 < 0:
+            return Kd.replace(dt=b.dt)
+        return Kd.replace(A=-Kd.A, B=-Kd.B, dt=b.dt)  # K(z) = K'(-z)
 
     def design(g: float, XY: tuple[np.ndarray, np.ndarray]) -> tuple[StateSpace, StateSpace] | None:
         K = controller(g, XY)
