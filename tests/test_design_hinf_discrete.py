@@ -158,9 +158,11 @@ def test_continuous_d11_against_lmi_and_sb10ad_controller():
         cl = _ct(P).lft(ct.ss(K.A, K.B, K.C, K.D))
         assert np.all(np.linalg.eigvals(cl.A).real < 0)
         assert ct.linfnorm(cl)[0] == pytest.approx(r.closed_loop_norm, rel=1e-6)
-        # SB10AD's controller does no better than the optimum (its *reported* gamma is not a
-        # reference with D11 != 0: on this seed it is below its own closed loop's norm by
-        # 1.1 to 4.2 on half the plants, below even the D11 bound no controller can beat)
+        # SB10AD (python-control 0.10.2, slycot 0.7.1) is no reference with D11 != 0: on
+        # plants 1 and 2 of this seed it reports gamma 0.487 and 0.069, below the D11 bounds
+        # 1.58 and 2.13 that no controller beats (ours: 1.808, 2.169), and its controllers'
+        # loops have norms up to 5.6 times its gamma (638 for 113 on plant 6). Its loop can
+        # still be no better than the optimum:
         Ks = ct.hinfsyn(_ct(P), ny, nu)[0]
         assert ct.linfnorm(_ct(P).lft(Ks))[0] >= r.gamma_lower
 
@@ -232,12 +234,13 @@ def test_discrete_first_order_closed_form(a):
 
 
 def test_discrete_against_hinfsyn_on_the_bilinear_equivalent():
-    # Random continuous plants with D11 = 0 (where SB10AD's gamma is reliable), mapped to
-    # discrete by python-control's own Tustin map with T = 2 (s = (z - 1) / (z + 1)); the
-    # discrete optimum is the continuous one. The discrete plant has D11 != 0.
+    # Random continuous plants with D11 = 0, mapped to discrete by python-control's own
+    # Tustin map with T = 2 (s = (z - 1) / (z + 1)); the discrete optimum is the continuous
+    # one, SB10AD's gamma on the continuous plant. The discrete plant has D11 != 0.
     # (Seed 9: on seed 8 SB10AD takes 7 s on one plant; on seed 10 it reports gamma 3.32
     # for a plant whose optimum is 27.02 by the LMI above and ours, its own controller's
-    # closed loop having norm 73.9; SB10AD's reported gamma is no reference on such plants.)
+    # closed loop having norm 73.9: SB10AD's reported gamma is not always a reference,
+    # even with D11 = 0. On seed 9 its gammas agree with ours.)
     rng = np.random.default_rng(9)
     done = 0
     for _ in range(8):

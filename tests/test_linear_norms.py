@@ -189,11 +189,12 @@ def test_discrete_tight_tolerance_against_linfnorm():
     # sits 2e-12 above a peak, where the pencil's two unit-circle eigenvalues nearly
     # coincide and QZ puts them ~3e-8 off the circle: with a 1e-8 circle tolerance systems
     # 138 and 149 of this seed stopped 0.6 % and 0.8 % below their norms (2 in 600 over
-    # seeds 61-63). Both sides iterate to ~1e-12 here.
+    # seeds 61-63). linfnorm at its default tolerance (~1e-10): with tol=1e-13 AB13DD
+    # itself can stop at a local peak (0.5 % low on a continuous system of seed 7).
     rng = np.random.default_rng(61)
     for _ in range(150):
         n, m, p = (int(v) for v in rng.integers(1, 9, size=3))
         sys = _random_stable(rng, n, m, p, 0.05, bool(rng.integers(0, 2)))
         g = hinf_norm(sys, rtol=1e-12).value
-        gc = ct.linfnorm(ct.ss(sys.A, sys.B, sys.C, sys.D, 0.05), tol=1e-13)[0]
-        assert g == pytest.approx(gc, rel=1e-11)
+        gc = ct.linfnorm(ct.ss(sys.A, sys.B, sys.C, sys.D, 0.05))[0]
+        assert g == pytest.approx(gc, rel=1e-9)

@@ -30,7 +30,11 @@ closed loop of 8 states with its peak at theta = 1.3 rad had its near-double uni
 pair at ``||z| - 1| = 2.7e-8``; the tolerance 1e-8 missed it and stopped 2.5e-9 below the
 norm). A false detection is harmless: the midpoint test only ever raises ``g_lo`` to a
 value G attains (spurious frequencies only split a genuine crossing interval, whose
-midpoints still lie above ``g``), and the iteration stops when it no longer rises.
+midpoints still lie above ``g``), and the iteration stops when it no longer rises, or
+rises by less than ``rtol`` relative: the midpoints between two genuine crossings of
+sigma_max lie above ``g = (1 + 2 rtol) g_lo`` (the intervals at 0 and at the top frequency
+cannot hold the peak, as those were tested in step 1), so such a rise comes from
+frequencies detected by round-off only.
 
 Only strictly stable systems have a finite H-infinity norm; :func:`hinf_norm` raises
 :class:`~rotorlab.errors.DomainError` for any other (it never returns ``inf``), because the
@@ -237,7 +241,10 @@ def hinf_norm(sys: StateSpace, *, rtol: float = 1e-10) -> HinfNorm:
         i = int(np.argmax(sig))
         if not sig[i] > best:
             break
+        rise = float(sig[i]) - best
         best, w_best = float(sig[i]), float(cand[i])
+        if rise < rtol * best:  # a genuine crossing pair lifts best by >= 2 rtol: round-off
+            break
     return HinfNorm(float(best), float(w_best))
 
 
