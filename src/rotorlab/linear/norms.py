@@ -28,7 +28,8 @@ eigenvalues of a nearly double imaginary pair split by about ``sqrt(eps)`` relat
 round-off, and the QZ eigenvalues of the symplectic pencil carry more round-off still (a
 closed loop of 8 states with its peak at theta = 1.3 rad had its near-double unit-circle
 pair at ``||z| - 1| = 2.7e-8``; the tolerance 1e-8 missed it and stopped 2.5e-9 below the
-norm). A false detection is harmless: the midpoint test only ever raises ``g_lo`` to a
+norm, and at rtol = 1e-12 it stopped 0.6 % and 0.8 % low on 2 of 600 random 8-state
+systems). A false detection is harmless: the midpoint test only ever raises ``g_lo`` to a
 value G attains (spurious frequencies only split a genuine crossing interval, whose
 midpoints still lie above ``g``), and the iteration stops when it no longer rises, or
 rises by less than ``rtol`` relative: the midpoints between two genuine crossings of
