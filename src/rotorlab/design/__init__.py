@@ -6,8 +6,10 @@ x̂⁺ = A x̂ + B u + L (y - C x̂ - D u), so A - L C is the error dynamics.
 """
 
 from rotorlab.design.hinf import (
+    HinfLoopShaping,
     HinfOutputFeedback,
     HinfStateFeedback,
+    hinf_loop_shaping,
     hinf_output_feedback,
     hinf_state_feedback,
     mixed_sensitivity_plant,
@@ -53,6 +55,7 @@ __all__: list[str] = [
     "CondensedQP",
     "FiniteHorizonLQR",
     "HinfAttitudeDesign",
+    "HinfLoopShaping",
     "HinfOutputFeedback",
     "HinfStateFeedback",
     "KalmanDesign",
@@ -70,6 +73,7 @@ __all__: list[str] = [
     "faster_poles",
     "feedforward_gain",
     "hinf_attitude_design",
+    "hinf_loop_shaping",
     "hinf_output_feedback",
     "hinf_state_feedback",
     "kalman",
