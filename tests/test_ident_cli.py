@@ -88,6 +88,9 @@ def test_identify_user_errors_are_one_line(logs, tmp_path) -> None:
     )
     _one_line_error(runner.invoke(app, [*base, "--free", ","]), "--free needs")
     _one_line_error(runner.invoke(app, [*base, "--free", "L1", "--x0", "warm"]), "--x0 must be")
+    _one_line_error(
+        runner.invoke(app, [*base, "--free", "L1", "--free-x0", "gamma"]), "no state(s) ['gamma']"
+    )
     bad = tmp_path / "bad.csv"
     bad.write_text("t [s],u [N m],alpha [rad]\n0,0,0\n0.01,0,0\n")
     _one_line_error(

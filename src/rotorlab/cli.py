@@ -527,6 +527,13 @@ def identify(
     x0: Annotated[
         str, typer.Option(help="initial state: zero (from rest) or measured (drop test)")
     ] = "zero",
+    free_x0: Annotated[
+        str,
+        typer.Option(
+            help="comma-separated states whose initial values are estimated per log "
+            "(starting from --x0), e.g. alpha_dot,beta_dot"
+        ),
+    ] = "",
     no_highpass: Annotated[
         bool, typer.Option("--no-highpass", help="do not apply 002's high-pass filter")
     ] = False,
@@ -555,7 +562,14 @@ def identify(
         train = read_rig_logs(rig, logs)
         val = read_rig_logs(rig, validate or [])
         result = run_identify(
-            rig, train, names, validate=val, initial=start, highpass=not no_highpass, x0=x0
+            rig,
+            train,
+            names,
+            validate=val,
+            initial=start,
+            highpass=not no_highpass,
+            x0=x0,
+            free_x0=[n.strip() for n in free_x0.split(",") if n.strip()],
         )
         files = write_identification(result, out, plots=not no_plots, logs=[str(p) for p in logs])
     except RotorlabError as exc:

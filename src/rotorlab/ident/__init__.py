@@ -38,7 +38,7 @@ from rotorlab.ident.noise import (
     kalman_from_log,
     measurement_covariance,
 )
-from rotorlab.ident.pem import Estimate, estimate
+from rotorlab.ident.pem import Estimate, estimate, initial_state_fit
 from rotorlab.ident.preprocess import (
     TAU_002,
     DiscreteFilter,
@@ -83,6 +83,7 @@ __all__ = [
     "first_arm_model_002",
     "highpass",
     "highpass_002",
+    "initial_state_fit",
     "innovations",
     "input_experiment",
     "kalman_from_log",

@@ -182,6 +182,8 @@ class RigGreyBox:
         self.inputs = tuple(model.inputs)
         self.states = tuple(model.states)
         self.units = {n: ptype.info(n).unit for n in self.names}
+        known_units = dict(getattr(model, "units", {}) or {})
+        self.state_units = {s: known_units.get(s, "?") for s in self.states}
         if isinstance(substeps, bool) or int(substeps) != substeps or substeps < 1:
             raise ParameterError(f"substeps must be an integer >= 1, got {substeps!r}.")
         self.substeps = int(substeps)
@@ -237,6 +239,8 @@ class LinearGreyBox:
         ``x̂[k+1] = Phi x̂ + Gamma u + L (y - C x̂ - D u)``, ``y_hat = C x̂ + D u``, gain
         ``L(theta)`` recomputed for every ``theta``): the prediction-error method proper;
         without it, the simulation (output error, ``L = 0``).
+    state_units : mapping, optional
+        Unit of each state (reports of estimated initial states).
     """
 
     def __init__(
@@ -247,6 +251,7 @@ class LinearGreyBox:
         units: Mapping[str, str] | None = None,
         bounds: Mapping[str, tuple[float, float]] | None = None,
         noise: Sequence[Any] | None = None,
+        state_units: Mapping[str, str] | None = None,
     ) -> None:
         self.build = build
         if noise is not None and len(noise) not in (2, 3):
@@ -277,6 +282,7 @@ class LinearGreyBox:
         self.inputs = tuple(sys.inputs)
         self.states = tuple(sys.states)
         self.units = {n: (units or {}).get(n, "?") for n in self.names}
+        self.state_units = {s: (state_units or {}).get(s, "?") for s in self.states}
 
     def values(self, theta: Sequence[float]) -> dict[str, float]:
         return dict(zip(self.names, (float(v) for v in np.asarray(theta).reshape(-1)), strict=True))
@@ -348,7 +354,10 @@ def drop_test_model_002(
         )
 
     return LinearGreyBox(
-        build, {"L2": L2, "c2_over_m2": c2_over_m2}, units={"L2": "m", "c2_over_m2": "m^2/s"}
+        build,
+        {"L2": L2, "c2_over_m2": c2_over_m2},
+        units={"L2": "m", "c2_over_m2": "m^2/s"},
+        state_units={"beta": "rad", "beta_dot": "rad/s"},
     )
 
 
@@ -377,5 +386,8 @@ def first_arm_model_002(
         )
 
     return LinearGreyBox(
-        build, {"L1": L1, "m1": m1, "c1": c1}, units={"L1": "m", "m1": "kg", "c1": "N m s"}
+        build,
+        {"L1": L1, "m1": m1, "c1": c1},
+        units={"L1": "m", "m1": "kg", "c1": "N m s"},
+        state_units={"alpha": "rad", "alpha_dot": "rad/s"},
     )

@@ -24,7 +24,7 @@ from typing import Any
 from rotorlab.errors import ParameterError
 from rotorlab.ident.greybox import RigGreyBox
 from rotorlab.ident.logs import ExperimentLog, read_log
-from rotorlab.ident.pem import Estimate, estimate
+from rotorlab.ident.pem import Estimate, estimate, initial_state_fit
 from rotorlab.ident.preprocess import highpass_002
 from rotorlab.ident.rigs import params_toml, rig
 from rotorlab.ident.validation import Comparison, compare
@@ -44,6 +44,8 @@ class Identification:
     x0: str
     units: dict[str, str]
     tied: tuple[str, ...] = ()
+    free_x0: tuple[str, ...] = ()
+    predictor: str = "simulation"
 
     def report(self) -> dict[str, Any]:
         """JSON-serializable report."""
@@ -51,6 +53,8 @@ class Identification:
             "rig": self.rig,
             "prefilter": self.prefilter,
             "initial_state": self.x0,
+            "free_initial_states": list(self.free_x0),
+            "predictor": self.predictor,
             **self.estimate.to_dict(),
             "validation": [c.to_dict() for c in self.validation],
         }
@@ -59,10 +63,11 @@ class Identification:
         """The report as text: parameter table, then fit % per log and output."""
         est = self.estimate
         lo, hi = est.interval(0.95)
+        x0 = self.x0 + (f", free {','.join(self.free_x0)}" if self.free_x0 else "")
         lines = [
-            f"identification of the {self.rig} (simulation-error PEM, prefilter {self.prefilter},"
-            f" x0 {self.x0}): {'converged' if est.success else 'NOT converged'} after "
-            f"{est.nfev} evaluations",
+            f"identification of the {self.rig} ({self.predictor}-error PEM, prefilter "
+            f"{self.prefilter}, x0 {x0}): {'converged' if est.success else 'NOT converged'} "
+            f"after {est.nfev} evaluations",
             f"{'parameter':<10} {'initial':>12} {'estimate':>12} {'std error':>10}  95 % interval",
         ]
         for i, n in enumerate(est.names):
@@ -79,6 +84,14 @@ class Identification:
         ]
         for a, b, r in big:
             lines.append(f"strongly correlated: {a} and {b} (r = {r:+.3f})")
+        if est.x0_names:
+            xlo, xhi = est.x0_interval(0.95)
+            lines.append(f"{'initial state':<24} {'estimate':>12} {'std error':>10}  95 % interval")
+            for i, n in enumerate(est.x0_names):
+                lines.append(
+                    f"{n:<24} {est.x0_values[i]:>12.6g} {est.x0_std_errors[i]:>10.3g}"
+                    f"  {xlo[i]:.6g} .. {xhi[i]:.6g} {est.x0_units.get(n, '?')}"
+                )
         for label, comps in (("training", self.training), ("validation", self.validation)):
             for c in comps:
                 fits = ", ".join(f"{o} {f:.1f} %" for o, f in zip(c.outputs, c.fit, strict=True))
@@ -105,15 +118,19 @@ def identify(
     initial: Any = None,
     highpass: bool = True,
     x0: str = "zero",
+    free_x0: Sequence[str] = (),
     outputs: Sequence[str] | None = None,
 ) -> Identification:
     """Fit ``free`` parameters of rig ``rig_name`` to ``logs``; compare on ``validate``.
 
     ``initial`` is the rig's Params to start from (default its defaults); ``highpass``
     applies 002's filter at the logs' period to measured and simulated outputs; ``x0``
-    is ``"zero"`` (experiments from rest) or ``"measured"`` (e.g. a drop test). The
-    rig's ties (the pendulum's J1 = m1 L1^2) hold unless the tied parameter is itself
-    free (``free`` J1: J1 is identified on its own).
+    is ``"zero"`` (experiments from rest) or ``"measured"`` (e.g. a drop test), the
+    starting value of the states named in ``free_x0``, which are estimated per training
+    log (:func:`rotorlab.ident.estimate`; validation logs then use their own estimated
+    initial state, the parameters fixed, as MATLAB's ``compare`` does). The rig's ties
+    (the pendulum's J1 = m1 L1^2) hold unless the tied parameter is itself free
+    (``free`` J1: J1 is identified on its own).
     """
     spec = rig(rig_name)
     model = spec.factory(initial)
@@ -129,8 +146,16 @@ def identify(
             "(rotorlab.ident.resample)."
         )
     filt = highpass_002(logs[0].dt) if highpass else None
-    est = estimate(gb, logs, prefilter=filt, x0=x0)
-    val = compare(gb, est.theta, list(validate), prefilter=filt, x0=x0) if validate else []
+    free = tuple(free_x0)
+    est = estimate(gb, logs, prefilter=filt, x0=x0, free_x0=free or None)
+    val: list[Comparison] = []
+    if validate and free:
+        starts = [
+            initial_state_fit(gb, est.theta, log, free, prefilter=filt, x0=x0) for log in validate
+        ]
+        val = compare(gb, est.theta, list(validate), prefilter=filt, x0=starts)
+    elif validate:
+        val = compare(gb, est.theta, list(validate), prefilter=filt, x0=x0)
     units = {**dict(getattr(model, "units", {}) or {})}
     return Identification(
         rig=rig_name,
@@ -141,6 +166,7 @@ def identify(
         x0=x0,
         units=units,
         tied=tuple(ties),
+        free_x0=free,
     )
 
 

@@ -21,6 +21,20 @@ formula the 95 % intervals then covered the truth in only 69 % of 12 seeded tria
 (against 94 % with the sandwich; bench/ident.py measures 100). Standard errors are the
 root diagonal and the correlations the normalized covariance. Outputs
 with different noise levels can be balanced with ``output_weights`` (1/sigma per output).
+
+Initial states as free parameters (``free_x0``): an experiment that does not start at
+rest (a drop test released by hand, a log cut from a longer record) has an unknown
+initial state; fixing it at zero or at the first measurement biases the physical
+parameters, which then absorb the free response. With ``free_x0`` the chosen states of
+every experiment's initial state are estimated with the parameters (MATLAB's
+``InitialState = 'estimate'``): the vector minimized over is ``(theta, x0_e[free] for
+each experiment e)``, the starting values of the free entries are those ``x0`` gives
+(zero, measured or given), their bounds ``x0_bounds`` (default unbounded). The
+covariance is that of the whole vector; the physical parameters' block is what
+:attr:`Estimate.covariance` reports (their uncertainty *with* the initial states
+unknown), the initial states are reported separately (:attr:`Estimate.x0_names`, named
+``"x0[<state>]@<experiment>"``, values, standard errors and units), never mixed into
+the parameter table or the parameter TOML.
 """
 
 from __future__ import annotations
@@ -38,7 +52,14 @@ from rotorlab.errors import DimensionError, InvalidNamesError, ParameterError
 from rotorlab.ident.logs import ExperimentLog
 from rotorlab.ident.validation import Comparison, compare
 
-__all__ = ["Estimate", "estimate", "initial_states", "measured_outputs"]
+__all__ = [
+    "Estimate",
+    "estimate",
+    "free_initial_states",
+    "initial_state_fit",
+    "initial_states",
+    "measured_outputs",
+]
 
 
 def initial_states(greybox: Any, logs: Sequence[ExperimentLog], x0: Any) -> list[np.ndarray]:
@@ -92,6 +113,15 @@ class Estimate:
     message: str
     fits: tuple[Comparison, ...]
     params: Any  # the rig's Params (RigGreyBox) or a dict (LinearGreyBox)
+    #: The initial state used for every log (estimated entries included), by log.
+    initial_states: tuple[np.ndarray, ...] = ()
+    #: Estimated initial-state entries ``"x0[<state>]@<log>"`` (empty: none free).
+    x0_names: tuple[str, ...] = ()
+    x0_values: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0))
+    x0_std_errors: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0))
+    x0_units: Mapping[str, str] = dataclasses.field(default_factory=dict)
+    #: Covariance of the whole estimated vector (parameters, then the x0 entries).
+    joint_covariance: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros((0, 0)))
 
     def value(self, name: str) -> float:
         return float(self.theta[self._index(name)])
@@ -106,12 +136,29 @@ class Estimate:
             )
         return self.names.index(name)
 
-    def interval(self, level: float = 0.95) -> tuple[np.ndarray, np.ndarray]:
-        """Two-sided ``level`` confidence intervals ``theta -+ t_q se`` (Student t, N - p dof)."""
+    def initial_state_value(self, name: str) -> float:
+        """An estimated initial-state entry by its name ``"x0[<state>]@<log>"``."""
+        if name not in self.x0_names:
+            raise InvalidNamesError(
+                f"no estimated initial state {name!r}; estimated: {list(self.x0_names)}."
+            )
+        return float(self.x0_values[self.x0_names.index(name)])
+
+    def _quantile(self, level: float) -> float:
         if not 0 < level < 1:
             raise ParameterError(f"level must be in (0, 1), got {level}.")
-        q = float(stats.t.ppf(0.5 + level / 2, max(self.n_residuals - len(self.names), 1)))
+        dof = max(self.n_residuals - len(self.names) - len(self.x0_names), 1)
+        return float(stats.t.ppf(0.5 + level / 2, dof))
+
+    def interval(self, level: float = 0.95) -> tuple[np.ndarray, np.ndarray]:
+        """Two-sided ``level`` confidence intervals ``theta -+ t_q se`` (Student t, N - p dof)."""
+        q = self._quantile(level)
         return self.theta - q * self.std_errors, self.theta + q * self.std_errors
+
+    def x0_interval(self, level: float = 0.95) -> tuple[np.ndarray, np.ndarray]:
+        """The same intervals for the estimated initial-state entries."""
+        q = self._quantile(level)
+        return self.x0_values - q * self.x0_std_errors, self.x0_values + q * self.x0_std_errors
 
     def to_dict(self) -> dict[str, Any]:
         lo, hi = self.interval()
@@ -134,7 +181,59 @@ class Estimate:
             "success": self.success,
             "message": self.message,
             "fits": [c.to_dict() for c in self.fits],
+            "initial_states": self._x0_dict(),
         }
+
+    def _x0_dict(self) -> dict[str, Any]:
+        lo, hi = self.x0_interval()
+        return {
+            n: {
+                "value": float(self.x0_values[i]),
+                "std_error": float(self.x0_std_errors[i]),
+                "ci95": [float(lo[i]), float(hi[i])],
+                "unit": self.x0_units.get(n, "?"),
+            }
+            for i, n in enumerate(self.x0_names)
+        }
+
+
+def free_initial_states(
+    greybox: Any, logs: Sequence[ExperimentLog], free_x0: Any
+) -> list[tuple[int, ...]]:
+    """Per log, the indices of the initial-state entries estimated (module docstring).
+
+    ``free_x0``: None (none), a sequence of state names (the same for every log) or a
+    mapping ``log name -> state names`` (logs not in it: none).
+    """
+    states = tuple(greybox.states)
+    if free_x0 is None:
+        return [() for _ in logs]
+    if isinstance(free_x0, str):
+        raise InvalidNamesError(
+            f"free_x0 must be a sequence of state names, got the string {free_x0!r}; "
+            f"write [{free_x0!r}]."
+        )
+    if isinstance(free_x0, Mapping):
+        names = [log.name for log in logs]
+        if len(set(names)) != len(names):
+            raise InvalidNamesError(f"free_x0 by log name needs distinct log names, got {names}.")
+        unknown = sorted(set(free_x0) - set(names))
+        if unknown:
+            raise InvalidNamesError(f"free_x0 names logs {unknown} that are not given: {names}.")
+        per = [tuple(free_x0.get(n, ())) for n in names]
+    else:
+        per = [tuple(free_x0) for _ in logs]
+    out = []
+    for chosen in per:
+        bad = [c for c in chosen if c not in states]
+        if bad:
+            raise InvalidNamesError(
+                f"free_x0: the model has no state(s) {bad}; its states are {list(states)}."
+            )
+        if len(set(chosen)) != len(chosen):
+            raise InvalidNamesError(f"free_x0 repeats a state: {list(chosen)}.")
+        out.append(tuple(states.index(c) for c in chosen))
+    return out
 
 
 def estimate(
@@ -143,6 +242,8 @@ def estimate(
     *,
     prefilter: Any = None,
     x0: str | Sequence[ArrayLike] = "measured",
+    free_x0: Sequence[str] | Mapping[str, Sequence[str]] | None = None,
+    x0_bounds: Mapping[str, tuple[float, float]] | None = None,
     output_weights: ArrayLike | None = None,
     tol: float = 1e-10,
     max_nfev: int | None = None,
@@ -163,7 +264,13 @@ def estimate(
         Initial state per log: ``"measured"`` (default) the first sample of the outputs
         that are states, the other states zero (a drop test); ``"zero"`` the rest state
         (an excitation from rest, 002 sect. 2.3.1: a noisy first sample would start a
-        spurious free oscillation); or one state per log.
+        spurious free oscillation); or one state per log. With ``free_x0`` these are
+        the starting values of the estimated entries.
+    free_x0 : sequence of str or mapping, optional
+        States whose initial values are estimated (module docstring): the same names
+        for every log, or ``{log name: names}``.
+    x0_bounds : mapping, optional
+        ``state -> (lower, upper)`` for the estimated initial values (default none).
     output_weights : (p,) array_like, optional
         Residual weight per output (default 1).
     tol : float
@@ -184,7 +291,7 @@ def estimate(
     Raises
     ------
     InvalidNamesError
-        A log lacks a column the model needs.
+        A log lacks a column the model needs; ``free_x0`` names an unknown state.
     ParameterError
         Non-uniform sampling, fewer residuals than parameters.
     """
@@ -205,6 +312,13 @@ def estimate(
     x0s = initial_states(greybox, logs, x0)
     if len(x0s) != len(logs):
         raise DimensionError(f"x0 has {len(x0s)} entries for {len(logs)} logs.")
+    free = free_initial_states(greybox, logs, free_x0)
+    states = tuple(greybox.states)
+    x0_names = tuple(
+        f"x0[{states[i]}]@{log.name}" for log, idx in zip(logs, free, strict=True) for i in idx
+    )
+    x0_start = np.array([x0s[e][i] for e, idx in enumerate(free) for i in idx], dtype=float)
+    x0_lo, x0_hi = _x0_bounds(states, free, x0_start, x0_bounds)
     p = len(greybox.outputs)
     w = (
         np.ones(p)
@@ -215,15 +329,31 @@ def estimate(
         raise ParameterError(f"output_weights must be {p} positive numbers, got {w}.")
     n_res = sum(y.size for y in ys)
     npar = len(greybox.names)
-    if n_res <= npar:
-        raise ParameterError(f"{n_res} residuals cannot determine {npar} parameters.")
-    scale = np.where(greybox.initial != 0, np.abs(greybox.initial), 1.0)
+    nz = npar + x0_start.size
+    if n_res <= nz:
+        raise ParameterError(
+            f"{n_res} residuals cannot determine {npar} parameters and {x0_start.size} "
+            "initial-state entries."
+        )
+    start = np.concatenate([greybox.initial, x0_start])
+    scale = np.where(start != 0, np.abs(start), 1.0)
     big = 1e3 * max(float(np.max(np.abs(np.concatenate([y.ravel() for y in ys])))), 1.0)
 
+    def states_of(v: np.ndarray) -> list[np.ndarray]:
+        out, j = [], npar
+        for e, idx in enumerate(free):
+            x = x0s[e].copy()
+            for i in idx:
+                x[i] = v[j]
+                j += 1
+            out.append(x)
+        return out
+
     def residual(z: np.ndarray) -> np.ndarray:
-        theta = z * scale
+        v = z * scale
+        theta = v[:npar]
         parts = []
-        for log, y, x in zip(logs, ys, x0s, strict=True):
+        for log, y, x in zip(logs, ys, states_of(v), strict=True):
             try:
                 yh = greybox.simulate(theta, log, x)
             except (ParameterError, ValueError):
@@ -234,11 +364,12 @@ def estimate(
         r = np.concatenate(parts)
         return np.clip(np.where(np.isfinite(r), r, big), -big, big)
 
-    z0 = greybox.initial / scale
+    lower = np.concatenate([greybox.lower, x0_lo]) / scale
+    upper = np.concatenate([greybox.upper, x0_hi]) / scale
     res = optimize.least_squares(
         residual,
-        z0,
-        bounds=(greybox.lower / scale, greybox.upper / scale),
+        start / scale,
+        bounds=(lower, upper),
         method="trf",
         x_scale=1.0,
         ftol=tol,
@@ -246,33 +377,36 @@ def estimate(
         gtol=tol,
         max_nfev=max_nfev,
     )
-    theta = res.x * scale
-    J = res.jac / scale  # d r / d theta = (d r / d z) / scale
+    v = res.x * scale
+    theta = v[:npar]
+    J = res.jac / scale  # d r / d v = (d r / d z) / scale
     ssr = float(res.fun @ res.fun)
-    s2 = ssr / (n_res - npar)
+    s2 = ssr / (n_res - nz)
     jtj_inv = np.linalg.pinv(J.T @ J)
     if covariance == "white":
         cov = s2 * jtj_inv
-    elif covariance == "colored":
+    else:
         lengths = [y.size for y in ys]
         lag = max_lag if max_lag is not None else round(2.0 / logs[0].dt)
         meat = _long_run_covariance(J, res.fun, lengths, [y.shape[1] for y in ys], lag)
         cov = jtj_inv @ meat @ jtj_inv
-    else:
-        raise ParameterError(f"covariance must be 'white' or 'colored', got {covariance!r}.")
-    se = np.sqrt(np.clip(np.diag(cov), 0.0, None))
+    se_all = np.sqrt(np.clip(np.diag(cov), 0.0, None))
+    cov_p = cov[:npar, :npar]
+    se = se_all[:npar]
     with np.errstate(divide="ignore", invalid="ignore"):
-        corr = cov / np.outer(se, se)
+        corr = cov_p / np.outer(se, se)
     corr = np.where(np.isfinite(corr), corr, 0.0)
-    fits = compare(greybox, theta, logs, prefilter=prefilter, x0=x0s)
+    used = states_of(v)
+    fits = compare(greybox, theta, logs, prefilter=prefilter, x0=used)
     resid = np.concatenate([c.residual for c in fits], axis=0)
+    units = dict(getattr(greybox, "state_units", {}) or {})
     return Estimate(
         names=tuple(greybox.names),
         units=dict(greybox.units),
         theta=theta,
         initial=greybox.initial.copy(),
         std_errors=se,
-        covariance=cov,
+        covariance=cov_p,
         correlation=corr,
         noise_std=np.sqrt(np.mean(resid**2, axis=0)),
         outputs=tuple(greybox.outputs),
@@ -283,7 +417,87 @@ def estimate(
         message=str(res.message),
         fits=tuple(fits),
         params=greybox.params(theta),
+        initial_states=tuple(used),
+        x0_names=x0_names,
+        x0_values=v[npar:].copy(),
+        x0_std_errors=se_all[npar:].copy(),
+        x0_units={
+            n: units.get(states[i], "?")
+            for n, i in zip(x0_names, [i for idx in free for i in idx], strict=True)
+        },
+        joint_covariance=cov,
     )
+
+
+def initial_state_fit(
+    greybox: Any,
+    theta: ArrayLike,
+    log: ExperimentLog,
+    free_x0: Sequence[str],
+    *,
+    prefilter: Any = None,
+    x0: str | ArrayLike = "zero",
+    tol: float = 1e-10,
+) -> np.ndarray:
+    """The initial state of one log that best fits it with the parameters fixed at ``theta``.
+
+    The entries named in ``free_x0`` are fitted by least squares on the (prefiltered)
+    simulation error, starting from ``x0`` (``"zero"``, ``"measured"`` or a state); the
+    others keep ``x0``'s values. This is MATLAB ``compare``'s estimated initial
+    condition, used on validation logs when the training estimated the initial states.
+    """
+    start = initial_states(greybox, [log], x0 if isinstance(x0, str) else [x0])[0]
+    (idx,) = free_initial_states(greybox, [log], tuple(free_x0))
+    if not idx:
+        return start
+    th = np.asarray(theta, dtype=float).reshape(-1)
+    y = measured_outputs(greybox, log)
+    if prefilter is not None:
+        y = prefilter(y)
+    sel = list(idx)
+    big = 1e3 * max(float(np.max(np.abs(y))), 1.0)
+
+    def residual(v: np.ndarray) -> np.ndarray:
+        x = start.copy()
+        x[sel] = v
+        yh = greybox.simulate(th, log, x)
+        if prefilter is not None:
+            yh = prefilter(yh)
+        r = (y - yh).ravel()
+        return np.clip(np.where(np.isfinite(r), r, big), -big, big)
+
+    res = optimize.least_squares(residual, start[sel], ftol=tol, xtol=tol, gtol=tol)
+    out = start.copy()
+    out[sel] = res.x
+    return out
+
+
+def _x0_bounds(
+    states: tuple[str, ...],
+    free: list[tuple[int, ...]],
+    start: np.ndarray,
+    given: Mapping[str, tuple[float, float]] | None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Bounds of the estimated initial-state entries (``given`` by state name)."""
+    given = dict(given or {})
+    unknown = sorted(set(given) - set(states))
+    if unknown:
+        raise InvalidNamesError(
+            f"x0_bounds: the model has no state(s) {unknown}; its states are {list(states)}."
+        )
+    chosen = {states[i] for idx in free for i in idx}
+    unused = sorted(set(given) - chosen)
+    if unused:
+        raise InvalidNamesError(f"x0_bounds for states whose initial value is not free: {unused}.")
+    lo = np.array([given.get(states[i], (-np.inf, np.inf))[0] for idx in free for i in idx])
+    hi = np.array([given.get(states[i], (-np.inf, np.inf))[1] for idx in free for i in idx])
+    lo, hi = lo.astype(float).reshape(-1), hi.astype(float).reshape(-1)
+    if np.any(lo >= hi) or np.any(start < lo) or np.any(start > hi):
+        raise ParameterError(
+            f"x0_bounds: each lower bound must be below its upper bound, with the starting "
+            f"value ({start}) inside; got lower {lo}, upper {hi}."
+        )
+    return lo, hi
 
 
 def _long_run_covariance(

@@ -113,6 +113,13 @@ def params_toml(
         "[identification.std_errors]",
     ]
     lines += [f"{n} = {float(estimate.std_errors[i])!r}" for n, i in idx.items()]
+    names = tuple(getattr(estimate, "x0_names", ()))
+    if names:  # estimated initial states: recorded, never parameters of the rig
+        lines += ["", "[identification.initial_states]"]
+        lines += [
+            f'"{n}" = {float(v)!r}  # [{estimate.x0_units.get(n, "?")}] std error {float(e):.3g}'
+            for n, v, e in zip(names, estimate.x0_values, estimate.x0_std_errors, strict=True)
+        ]
     return "\n".join(lines) + "\n"
 
 
