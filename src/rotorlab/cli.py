@@ -11,7 +11,8 @@
     rotorlab codegen quad-course --out DIR [--float]
     rotorlab identify RIG LOG.csv [LOG2.csv ...] --free L1,m1,c1 [--validate V.csv ...]
                              --out DIR [--initial PARAMS.toml] [--x0 zero|measured]
-                             [--no-highpass] [--no-plots] [--json]
+                             [--free-x0 STATE,...] [--predictor simulation|kalman
+                             --noise NOISE.toml] [--no-highpass] [--no-plots] [--json]
 
 User errors (unknown scenario, bad option, invalid course file, a payload that is negative
 or not finite, a --dt-law outside 1e-5..1 s, a seed outside 0..2**63 - 1, --runs outside
@@ -534,6 +535,17 @@ def identify(
             "(starting from --x0), e.g. alpha_dot,beta_dot"
         ),
     ] = "",
+    predictor: Annotated[
+        str,
+        typer.Option(
+            help="simulation (output error) or kalman (the rig's EKF one-step-ahead "
+            "predictions; needs --noise)"
+        ),
+    ] = "simulation",
+    noise: Annotated[
+        Path | None,
+        typer.Option(help="TOML with the Kalman predictor's Qw and Rv (matrices or diagonals)"),
+    ] = None,
     no_highpass: Annotated[
         bool, typer.Option("--no-highpass", help="do not apply 002's high-pass filter")
     ] = False,
@@ -542,9 +554,9 @@ def identify(
         bool, typer.Option("--json", help="print the machine-readable report on stdout")
     ] = False,
 ) -> None:
-    """Identify a rig's parameters from logged experiments (simulation-error PEM, 002)."""
+    """Identify a rig's parameters from logged experiments (prediction-error method, 002)."""
     from rotorlab.ident.identify import identify as run_identify
-    from rotorlab.ident.identify import read_rig_logs, write_identification
+    from rotorlab.ident.identify import read_noise, read_rig_logs, write_identification
     from rotorlab.ident.rigs import load_params
     from rotorlab.ident.rigs import rig as rig_spec
 
@@ -555,6 +567,11 @@ def identify(
             _fail("--free needs at least one parameter name, e.g. --free L1,m1,c1.")
         if x0 not in ("zero", "measured"):
             _fail(f"--x0 must be zero or measured, got {x0!r}.")
+        if predictor not in ("simulation", "kalman"):
+            _fail(f"--predictor must be simulation or kalman, got {predictor!r}.")
+        if (predictor == "kalman") != (noise is not None):
+            _fail("--predictor kalman needs --noise NOISE.toml (Qw, Rv), and --noise needs it.")
+        cov = read_noise(noise, rig) if noise is not None else None
         _check_out_dir(out)
         start = None
         if initial is not None:
@@ -570,6 +587,8 @@ def identify(
             highpass=not no_highpass,
             x0=x0,
             free_x0=[n.strip() for n in free_x0.split(",") if n.strip()],
+            predictor=predictor,
+            noise=cov,
         )
         files = write_identification(result, out, plots=not no_plots, logs=[str(p) for p in logs])
     except RotorlabError as exc:

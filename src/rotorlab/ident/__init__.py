@@ -29,6 +29,7 @@ from rotorlab.ident.greybox import (
     RigGreyBox,
     drop_test_model_002,
     first_arm_model_002,
+    process_noise_from_disturbance,
 )
 from rotorlab.ident.logs import ExperimentLog, LogFormatError, read_log, write_log
 from rotorlab.ident.noise import (
@@ -92,6 +93,7 @@ __all__ = [
     "n4sid",
     "nrmse_fit",
     "prbs",
+    "process_noise_from_disturbance",
     "read_log",
     "resample",
     "run_experiment",

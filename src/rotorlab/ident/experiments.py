@@ -235,13 +235,17 @@ def run_experiment(
     rng: np.random.Generator | None = None,
     integrator: Any = None,
     units: Mapping[str, str] | None = None,
+    disturbances: Any = (),
 ) -> ExperimentLog:
     """Run ``experiment`` open loop on ``model`` and return the log a rig would record.
 
     The simulator is :func:`rotorlab.sim.simulate` (default integrator
     ``RK4(dt = experiment.dt / 10)``) with ``sensors`` (None: exact outputs; random
-    sensors need ``rng``). The log's outputs are the measurements (named like the
-    model's outputs, or as the simulator tags them), its inputs the applied inputs.
+    sensors need ``rng``) and ``disturbances`` on the model's disturbance channels (not
+    logged: what the rig does not measure, e.g. a random torque as a
+    :class:`rotorlab.sim.StepDisturbance` table). The log's outputs are the measurements
+    (named like the model's outputs, or as the simulator tags them), its inputs the
+    applied inputs.
     """
     x0 = _rest(model, experiment.x0)
     if experiment.u.shape[1] != len(model.inputs):
@@ -261,6 +265,7 @@ def run_experiment(
         integrator=integrator if integrator is not None else RK4(dt=experiment.dt / 10),
         u0=experiment.u[0],
         sensors=list(sens) if sens else None,
+        disturbances=disturbances,
         rng=rng,
         fast=False,
     )

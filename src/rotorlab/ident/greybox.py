@@ -9,8 +9,20 @@ Two kinds, one interface (``names``, ``initial``, ``bounds``, ``outputs``,
   (002 identifies the pendulum with ``J1 = m1 L1^2``, sect. 2.5: :data:`TIES_002`; a tied
   parameter cannot be free). Bounds come from each parameter's sourced range
   (:class:`~rotorlab.models.ParamInfo`: ``positive`` gives a lower bound just above 0,
-  ``minimum``/``maximum`` as given) unless given explicitly. Simulation is
-  :func:`rotorlab.ident.simulation.simulate_outputs` (compiled RK4, input held).
+  ``minimum``/``maximum`` as given) unless given explicitly. Its ``predictor``:
+
+  * ``"simulation"`` (default): :func:`rotorlab.ident.simulation.simulate_outputs`
+    (compiled RK4, input held): the output error, right when the only noise is the
+    sensors';
+  * ``"kalman"``: the one-step-ahead predictions ``y_hat_k = h(x̂[k|k-1], u_k)`` of the
+    :class:`~rotorlab.laws.ExtendedKalmanFilter` of the rig at ``theta`` with the given
+    process and measurement covariances (``noise``), run over the log's measurements
+    (:func:`rotorlab.laws.replay.replay_estimator`, its compiled kernel): the
+    prediction-error method proper (002 eq. 2.2 with the EKF for the fixed gain). When
+    the rig is pushed by unmeasured disturbances (a random torque), the simulated
+    response drifts away from the measured one and the simulation error blames the
+    parameters; the predictor corrects the state with every measurement, so its
+    residuals are the innovations.
 - :class:`LinearGreyBox`: MATLAB's ``idgrey``: a function of the parameters returning a
   continuous :class:`~rotorlab.linear.StateSpace`, ZOH-discretized at the log's period and
   simulated from ``x0``; 002's reduced models of the drop test (sect. 2.2,
@@ -42,6 +54,7 @@ __all__ = [
     "RigGreyBox",
     "drop_test_model_002",
     "first_arm_model_002",
+    "process_noise_from_disturbance",
 ]
 
 Tie = Callable[[Mapping[str, float]], float]
@@ -133,7 +146,20 @@ class RigGreyBox:
     outputs : sequence of str, optional
         The model outputs fitted (default all); must be in the logs.
     substeps : int
-        RK4 steps per sample period of the simulation.
+        RK4 steps per sample period of the simulation (and of the EKF's prediction).
+    predictor : {"simulation", "kalman"}
+        Simulation error or EKF one-step-ahead prediction error (module docstring).
+    noise : (Qw, Rv) or (Qw, Rv, P0), optional
+        For ``"kalman"``: the EKF's process-noise covariance per sample on the states
+        (n x n, state units squared: a variance per step, not a standard deviation nor
+        a continuous intensity; :func:`process_noise_from_disturbance` converts a
+        disturbance's), the measurement covariance of ``outputs`` (p x p, output units
+        squared, positive definite), and the prior covariance of the initial state
+        (default zero: the initial state is the one given or estimated).
+    fast : bool or None
+        The EKF replay's path (:func:`rotorlab.laws.replay.replay_estimator`): None
+        (default) compiled (one numba compile per rig, 20-45 s, then cached on disk),
+        False the NumPy filter (about 4 ms per sample: for short checks only).
     """
 
     def __init__(
@@ -146,6 +172,9 @@ class RigGreyBox:
         bounds: Mapping[str, tuple[float, float]] | None = None,
         outputs: Sequence[str] | None = None,
         substeps: int = 4,
+        predictor: str = "simulation",
+        noise: Sequence[Any] | None = None,
+        fast: bool | None = None,
     ) -> None:
         self.model = model
         ptype = type(model.params)
@@ -187,6 +216,10 @@ class RigGreyBox:
         if isinstance(substeps, bool) or int(substeps) != substeps or substeps < 1:
             raise ParameterError(f"substeps must be an integer >= 1, got {substeps!r}.")
         self.substeps = int(substeps)
+        self.predictor, self.noise = _check_predictor(
+            predictor, noise, len(self.states), len(self.outputs)
+        )
+        self.fast = fast
 
     def params(self, theta: Sequence[float]) -> Any:
         """The rig's Params with ``theta`` set and the ties applied (validated)."""
@@ -206,7 +239,10 @@ class RigGreyBox:
         return measured_state(self.states, self.outputs, log)
 
     def simulate(self, theta: Sequence[float], log: ExperimentLog, x0: np.ndarray) -> np.ndarray:
-        """Simulated ``outputs`` at the log's samples (shape ``(K, len(outputs))``)."""
+        """Simulated ``outputs`` at the log's samples (shape ``(K, len(outputs))``), or the
+        EKF's one-step-ahead predictions of them (``predictor="kalman"``)."""
+        if self.predictor == "kalman":
+            return self._kalman_predictions(theta, log, x0)
         return simulate_outputs(
             self.model,
             self.params(theta),
@@ -216,6 +252,96 @@ class RigGreyBox:
             substeps=self.substeps,
             outputs=self.outputs,
         )
+
+    def _kalman_predictions(
+        self, theta: Sequence[float], log: ExperimentLog, x0: np.ndarray
+    ) -> np.ndarray:
+        from rotorlab.laws import ExtendedKalmanFilter
+        from rotorlab.laws.replay import replay_estimator
+        from rotorlab.sim import RK4
+
+        assert self.noise is not None
+        params = self.params(theta)
+        model = type(self.model)(params)
+        Qw, Rv, P0 = self.noise
+        ekf = ExtendedKalmanFilter(
+            model,
+            log.dt,
+            Qw,
+            Rv,
+            np.asarray(x0, dtype=float),
+            P0,
+            outputs=self.outputs,
+            integrator=RK4(log.dt / self.substeps),
+            form="predictor",
+        )
+        u = np.column_stack([log.input(i) for i in self.inputs])
+        y = np.column_stack([log.output(o) for o in self.outputs])
+        xhat = replay_estimator(ekf, y, u, fast=self.fast)
+        sel = [list(model.outputs).index(o) for o in self.outputs]
+        with np.errstate(all="ignore"):
+            return np.asarray(model.h(xhat, u, params))[:, sel]
+
+
+def _check_predictor(
+    predictor: str, noise: Sequence[Any] | None, n: int, p: int
+) -> tuple[str, tuple[np.ndarray, np.ndarray, np.ndarray] | None]:
+    if predictor not in ("simulation", "kalman"):
+        raise ParameterError(f"predictor must be 'simulation' or 'kalman', got {predictor!r}.")
+    if predictor == "simulation":
+        if noise is not None:
+            raise ParameterError(
+                "noise covariances are for predictor='kalman'; the simulation error has none."
+            )
+        return predictor, None
+    if noise is None or len(noise) not in (2, 3):
+        raise ParameterError(
+            "predictor='kalman' needs noise=(Qw, Rv) or (Qw, Rv, P0): the EKF's process-noise "
+            f"covariance per sample ({n} x {n}, on the states) and the measurement "
+            f"covariance ({p} x {p})."
+        )
+    Qw = np.atleast_2d(np.asarray(noise[0], dtype=float))
+    Rv = np.atleast_2d(np.asarray(noise[1], dtype=float))
+    P0 = np.zeros((n, n)) if len(noise) == 2 else np.atleast_2d(np.asarray(noise[2], float))
+    for name, M, k in (("Qw", Qw, n), ("Rv", Rv, p), ("P0", P0, n)):
+        if M.shape != (k, k):
+            raise DimensionError(f"{name} must be {k} x {k}, got shape {M.shape}.")
+    return predictor, (Qw, Rv, P0)
+
+
+def process_noise_from_disturbance(
+    model: Any, Qd: Any, dt: float, *, channels: Sequence[str] | None = None
+) -> np.ndarray:
+    """The per-sample process-noise covariance ``Qw = Gamma_d Qd Gamma_d^T`` on the states of
+    a disturbance held over each sample (zero-order hold) with covariance ``Qd``.
+
+    ``Gamma_d`` is the ZOH input matrix of the disturbance channels ``channels`` (default
+    all of ``model.disturbances``) of the model linearized at rest (``x = 0, u = 0``; for
+    the pendulum hanging down), discretized at ``dt``. ``Qd`` in the channels' units
+    squared (a random torque of standard deviation 0.02 N m: ``Qd = [[4e-4]]``).
+    """
+    from rotorlab.modeling import linearize, operating_point
+
+    names = tuple(getattr(model, "disturbances", ()))
+    chosen = names if channels is None else tuple(channels)
+    bad = [c for c in chosen if c not in names]
+    if bad or not chosen:
+        raise InvalidNamesError(
+            f"{type(model).__name__} has no disturbance channel(s) {bad}; it has {list(names)}."
+        )
+    n, m = len(model.states), len(model.inputs)
+    op = operating_point(model, np.zeros(n), np.zeros(m), np.zeros(len(names)))
+    lin = linearize(model, op, disturbances=True)
+    Bd = np.asarray(lin.B)[:, [m + names.index(c) for c in chosen]]
+    q = np.atleast_2d(np.asarray(Qd, dtype=float))
+    if q.shape != (len(chosen), len(chosen)):
+        raise DimensionError(f"Qd must be {len(chosen)} x {len(chosen)}, got {q.shape}.")
+    M = np.zeros((n + len(chosen), n + len(chosen)))
+    M[:n, :n] = lin.A * dt
+    M[:n, n:] = Bd * dt
+    E = scipy.linalg.expm(M)
+    G = E[:n, n:]
+    return G @ q @ G.T
 
 
 class LinearGreyBox:

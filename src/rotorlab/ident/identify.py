@@ -17,9 +17,12 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import tomllib
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 from rotorlab.errors import ParameterError
 from rotorlab.ident.greybox import RigGreyBox
@@ -29,7 +32,7 @@ from rotorlab.ident.preprocess import highpass_002
 from rotorlab.ident.rigs import params_toml, rig
 from rotorlab.ident.validation import Comparison, compare
 
-__all__ = ["Identification", "identify", "read_rig_logs", "write_identification"]
+__all__ = ["Identification", "identify", "read_noise", "read_rig_logs", "write_identification"]
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -99,6 +102,52 @@ class Identification:
         return "\n".join(lines) + "\n"
 
 
+def read_noise(path: str | Path, rig_name: str, outputs: Sequence[str] | None = None) -> tuple:
+    """``(Qw, Rv[, P0])`` of the Kalman predictor from a TOML file.
+
+    Keys ``Qw`` (per-sample process-noise covariance on the rig's states, n x n, state
+    units squared), ``Rv`` (measurement covariance of the fitted outputs, p x p, output
+    units squared) and optionally ``P0`` (n x n); each a matrix (list of rows) or its
+    diagonal (a list). Example for the pendulum (states alpha, beta, alpha_dot,
+    beta_dot; outputs alpha, beta)::
+
+        Qw = [1e-8, 1e-8, 5e-4, 6e-4]
+        Rv = [1.2e-6, 1.2e-6]
+    """
+    p = Path(path)
+    if not p.is_file():
+        raise ParameterError(f"noise file {str(p)!r} does not exist.")
+    try:
+        data = tomllib.loads(p.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise ParameterError(f"{p.name} is not valid TOML: {exc}") from exc
+    model = rig(rig_name).factory(None)
+    n = len(model.states)
+    npo = len(model.outputs if outputs is None else outputs)
+    unknown = sorted(set(data) - {"Qw", "Rv", "P0"})
+    if unknown or "Qw" not in data or "Rv" not in data:
+        raise ParameterError(
+            f"{p.name} must hold Qw ({n} x {n} or its diagonal) and Rv ({npo} x {npo} or its "
+            f"diagonal), optionally P0; got keys {sorted(data)}."
+        )
+    out = []
+    for key, size in (("Qw", n), ("Rv", npo), ("P0", n)):
+        if key not in data:
+            continue
+        try:
+            a = np.asarray(data[key], dtype=float)
+        except (TypeError, ValueError) as exc:
+            raise ParameterError(f"{p.name}: {key} must be numbers: {exc}") from exc
+        a = np.diag(a) if a.ndim == 1 else a
+        if a.shape != (size, size):
+            raise ParameterError(
+                f"{p.name}: {key} must be {size} x {size} or {size} diagonal entries, got "
+                f"shape {a.shape}."
+            )
+        out.append(a)
+    return tuple(out)
+
+
 def read_rig_logs(rig_name: str, paths: Sequence[str | Path]) -> list[ExperimentLog]:
     """Read CSV logs with the rig's input and output columns (units checked)."""
     model = rig(rig_name).factory(None)
@@ -120,6 +169,8 @@ def identify(
     x0: str = "zero",
     free_x0: Sequence[str] = (),
     outputs: Sequence[str] | None = None,
+    predictor: str = "simulation",
+    noise: Sequence[Any] | None = None,
 ) -> Identification:
     """Fit ``free`` parameters of rig ``rig_name`` to ``logs``; compare on ``validate``.
 
@@ -130,12 +181,15 @@ def identify(
     log (:func:`rotorlab.ident.estimate`; validation logs then use their own estimated
     initial state, the parameters fixed, as MATLAB's ``compare`` does). The rig's ties
     (the pendulum's J1 = m1 L1^2) hold unless the tied parameter is itself free
-    (``free`` J1: J1 is identified on its own).
+    (``free`` J1: J1 is identified on its own). ``predictor`` is ``"simulation"``
+    (output error) or ``"kalman"`` (the rig's EKF one-step-ahead predictions with
+    ``noise = (Qw, Rv[, P0])``, :class:`rotorlab.ident.RigGreyBox`); the validation fits
+    are then one-step-ahead fits too.
     """
     spec = rig(rig_name)
     model = spec.factory(initial)
     ties = {k: v for k, v in spec.ties.items() if k not in free}
-    gb = RigGreyBox(model, free, ties=ties, outputs=outputs)
+    gb = RigGreyBox(model, free, ties=ties, outputs=outputs, predictor=predictor, noise=noise)
     logs = list(logs)
     if not logs:
         raise ParameterError("identify needs at least one training log.")
@@ -167,6 +221,7 @@ def identify(
         units=units,
         tied=tuple(ties),
         free_x0=free,
+        predictor=predictor,
     )
 
 

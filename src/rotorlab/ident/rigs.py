@@ -89,7 +89,7 @@ def params_toml(
     params = estimate.params
     lo, hi = estimate.interval(0.95)
     idx = {n: i for i, n in enumerate(estimate.names)}
-    lines = [f"# {type(params).__name__} identified by rotorlab (simulation-error PEM)"]
+    lines = [f"# {type(params).__name__} identified by rotorlab (prediction-error method)"]
     if note:
         lines.append(f"# {note}")
     for name, value, unit, source in params.table():

@@ -55,6 +55,7 @@ __all__ = [
     "COMPILE_WORTH_S",
     "CompiledPlan",
     "cache_directory",
+    "compile_driver",
     "compiled_plan",
     "generated_source",
     "is_built",
@@ -364,6 +365,22 @@ def generated_source(bound: BoundLoop) -> str:
     if isinstance(parts, str):
         raise InvalidOptionError(f"this loop has no compiled form: {parts}")
     return _loop_source(parts, bound)
+
+
+def compile_driver(kernel: Kernel, driver: str) -> Any:
+    """A compiled function ``run_loop`` that drives one kernel outside the closed loop.
+
+    ``driver`` is the source of ``def run_loop(...)`` (no decorator) that calls the
+    kernel's role functions as ``{k.<role>}`` (e.g. ``{k.predict}(p, S, Y, U)``); the
+    kernel's functions are composed and the module cached exactly like a closed loop
+    (:func:`_load`: keyed by the text and rotorlab's sources, numba's disk cache), so the
+    kernel's parameter values, which are arguments, never trigger a compile. Used by
+    :func:`rotorlab.laws.replay.replay_estimator` (an estimator over recorded data).
+    """
+    mod = _Module()
+    names = mod.kernel(kernel)
+    loop = _DECORATOR + "\n" + driver.strip("\n").format(k=names)
+    return _load(mod.text(loop))
 
 
 # ---------------------------------------------------------------- the on-disk cache
