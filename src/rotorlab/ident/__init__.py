@@ -5,11 +5,13 @@ The pipeline of reference 002 (chapter 2) on any rig: excitation signals
 sensors, producing logs (:mod:`~rotorlab.ident.experiments`, :mod:`~rotorlab.ident.logs`),
 preprocessing (:mod:`~rotorlab.ident.preprocess`: 002's high-pass filter, detrending,
 resampling, calibration), grey-box models (:mod:`~rotorlab.ident.greybox`) fitted by
-simulation-error least squares over several experiments (:mod:`~rotorlab.ident.pem`),
-validated by MATLAB ``compare``'s NRMSE fit (:mod:`~rotorlab.ident.validation`); linear
+prediction-error least squares (simulation error, or the EKF's one-step-ahead
+predictions; initial states optionally estimated) over several experiments
+(:mod:`~rotorlab.ident.pem`), validated by MATLAB ``compare``'s NRMSE fit (:mod:`~rotorlab.ident.validation`); linear
 black-box ARX and N4SID (:mod:`~rotorlab.ident.blackbox`); noise covariances from rest
 logs and autocovariance least squares (:mod:`~rotorlab.ident.noise`); the
-``rotorlab identify`` workflow (:mod:`~rotorlab.ident.identify`, :mod:`~rotorlab.ident.rigs`).
+``rotorlab identify`` workflow (:mod:`~rotorlab.ident.identify`, :mod:`~rotorlab.ident.rigs`);
+000's navigation model from a flight log (:mod:`~rotorlab.ident.navigation`).
 """
 
 from rotorlab.ident.blackbox import ArxModel, N4sidResult, arx, n4sid, simulate_discrete
@@ -32,6 +34,13 @@ from rotorlab.ident.greybox import (
     process_noise_from_disturbance,
 )
 from rotorlab.ident.logs import ExperimentLog, LogFormatError, read_log, write_log
+from rotorlab.ident.navigation import (
+    despike,
+    navigation_log,
+    navigation_model,
+    navigation_truth,
+    thrust_coefficient,
+)
 from rotorlab.ident.noise import (
     NoiseCovariances,
     autocovariance_least_squares,
@@ -76,6 +85,7 @@ __all__ = [
     "compare",
     "cosine",
     "cosine_experiment",
+    "despike",
     "detrend",
     "drop_test",
     "drop_test_model_002",
@@ -91,6 +101,9 @@ __all__ = [
     "measure_log",
     "measurement_covariance",
     "n4sid",
+    "navigation_log",
+    "navigation_model",
+    "navigation_truth",
     "nrmse_fit",
     "prbs",
     "process_noise_from_disturbance",
@@ -100,6 +113,7 @@ __all__ = [
     "simulate_discrete",
     "simulate_outputs",
     "steps",
+    "thrust_coefficient",
     "time_grid",
     "write_log",
 ]
