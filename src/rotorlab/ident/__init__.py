@@ -7,11 +7,12 @@ preprocessing (:mod:`~rotorlab.ident.preprocess`: 002's high-pass filter, detren
 resampling, calibration), grey-box models (:mod:`~rotorlab.ident.greybox`) fitted by
 prediction-error least squares (simulation error, or the EKF's one-step-ahead
 predictions; initial states optionally estimated) over several experiments
-(:mod:`~rotorlab.ident.pem`), validated by MATLAB ``compare``'s NRMSE fit (:mod:`~rotorlab.ident.validation`); linear
-black-box ARX and N4SID (:mod:`~rotorlab.ident.blackbox`); noise covariances from rest
-logs and autocovariance least squares (:mod:`~rotorlab.ident.noise`); the
-``rotorlab identify`` workflow (:mod:`~rotorlab.ident.identify`, :mod:`~rotorlab.ident.rigs`);
-000's navigation model from a flight log (:mod:`~rotorlab.ident.navigation`).
+(:mod:`~rotorlab.ident.pem`), validated by MATLAB ``compare``'s NRMSE fit
+(:mod:`~rotorlab.ident.validation`); linear black-box ARX and N4SID
+(:mod:`~rotorlab.ident.blackbox`); noise covariances from rest logs and autocovariance
+least squares (:mod:`~rotorlab.ident.noise`); the ``rotorlab identify`` workflow
+(:mod:`~rotorlab.ident.identify`, :mod:`~rotorlab.ident.rigs`); 000's navigation model
+from a flight log (:mod:`~rotorlab.ident.navigation`).
 """
 
 from rotorlab.ident.blackbox import ArxModel, N4sidResult, arx, n4sid, simulate_discrete
