@@ -9,10 +9,9 @@ import pytest
 from typer.testing import CliRunner
 
 from rotorlab.cli import app
-from rotorlab.ident import cosine_experiment, run_experiment, write_log
+from rotorlab.ident import cosine_experiment, simulate_experiment, write_log
 from rotorlab.ident.rigs import load_params
 from rotorlab.models import WheelPendulum, WheelPendulumParams
-from rotorlab.sim import RK4
 
 runner = CliRunner()
 
@@ -40,7 +39,7 @@ def logs(tmp_path_factory):
     paths = []
     for w in (7.0, 45.0, 18.0):
         exp = cosine_experiment(plant, w, amplitude=0.1, t_final=3.0)
-        log = run_experiment(plant, exp, integrator=RK4(exp.dt / 4))
+        log = simulate_experiment(plant, exp, substeps=4)  # run_experiment's RK4(dt/4)
         paths.append(write_log(log, d / f"cos{w:g}.csv"))
     return paths
 
@@ -160,7 +159,7 @@ def test_pendulum_mpc_flies_identified_parameters(tmp_path) -> None:
     paths = []
     for w in (4.0, 7.0, 12.0, 16.0, 45.0, 70.0):
         exp = cosine_experiment(plant, w, amplitude=0.1, t_final=5.0)
-        exact = run_experiment(plant, exp, integrator=RK4(exp.dt / 4))
+        exact = simulate_experiment(plant, exp, substeps=4)
         paths.append(
             str(write_log(measure_log(exact, encoders_002(), rng), tmp_path / f"c{w:g}.csv"))
         )

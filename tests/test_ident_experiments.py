@@ -21,6 +21,7 @@ from rotorlab.ident import (
     prbs,
     read_log,
     run_experiment,
+    simulate_experiment,
     steps,
     time_grid,
     write_log,
@@ -195,3 +196,21 @@ def test_log_object_checks() -> None:
     u = np.zeros((3, 1))
     ExperimentLog(t, u, np.zeros((3, 1)), ("u",), ("alpha",))
     assert u.flags.writeable  # the caller's arrays are copied, not frozen
+
+
+def test_simulate_experiment_is_run_experiment_compiled() -> None:
+    """The compiled fixed-step log equals run_experiment with RK4(dt / substeps), bit for
+    bit (the same RK4 arithmetic in the same order), a drop test and a cosine."""
+    model = WheelPendulum()
+    for exp in (
+        drop_test(model, [0.0, 0.5, 0.0, 0.0], t_final=1.0),
+        cosine_experiment(model, 12.0, amplitude=0.1, t_final=1.0),
+    ):
+        a = run_experiment(model, exp, integrator=RK4(exp.dt / 4))
+        b = simulate_experiment(model, exp, substeps=4)
+        np.testing.assert_array_equal(a.y, b.y)
+        np.testing.assert_array_equal(a.u, b.u)
+        np.testing.assert_array_equal(a.t, b.t)
+        assert (a.inputs, a.outputs, dict(a.units), dict(a.meta)) == (
+            b.inputs, b.outputs, dict(b.units), dict(b.meta)
+        )  # fmt: skip

@@ -25,6 +25,7 @@ from rotorlab.ident.experiments import (
     input_experiment,
     measure_log,
     run_experiment,
+    simulate_experiment,
 )
 from rotorlab.ident.greybox import (
     TIES_002,
@@ -112,6 +113,7 @@ __all__ = [
     "resample",
     "run_experiment",
     "simulate_discrete",
+    "simulate_experiment",
     "simulate_outputs",
     "steps",
     "thrust_coefficient",

@@ -201,10 +201,8 @@ def simulate_discrete(
     """Outputs of the discrete ``sys`` on ``log``'s inputs from ``x0`` (default zero)."""
     if sys.dt is None:
         raise ParameterError("simulate_discrete needs a discrete system.")
+    from rotorlab.ident.simulation import simulate_lti
+
     u = np.column_stack([log.input(nm) for nm in sys.inputs])
     x = np.zeros(sys.A.shape[0]) if x0 is None else np.asarray(x0, dtype=float)
-    y = np.empty((u.shape[0], sys.C.shape[0]))
-    for k in range(u.shape[0]):
-        y[k] = sys.C @ x + sys.D @ u[k]
-        x = sys.A @ x + sys.B @ u[k]
-    return y
+    return simulate_lti(sys.A, sys.B, sys.C, sys.D, u, x)

@@ -41,6 +41,7 @@ __all__ = [
     "input_experiment",
     "measure_log",
     "run_experiment",
+    "simulate_experiment",
 ]
 
 
@@ -282,6 +283,49 @@ def run_experiment(
         inputs=tuple(res.inputs),
         outputs=tuple(res.measurements),
         units={n: all_units.get(n, "?") for n in (*res.inputs, *res.measurements)},
+        name=experiment.name,
+        meta={"excitation": experiment.description, "rig": type(model).__name__},
+    )
+
+
+def simulate_experiment(
+    model: Any,
+    experiment: Experiment,
+    *,
+    substeps: int = 4,
+    units: Mapping[str, str] | None = None,
+) -> ExperimentLog:
+    """The noise-free log of ``experiment`` by the compiled fixed-step simulation.
+
+    :func:`rotorlab.ident.simulate_outputs` (RK4 with ``substeps`` equal steps per
+    sample, input held): the same arithmetic as :func:`run_experiment` with
+    ``integrator=RK4(experiment.dt / substeps)`` and no sensors, to round-off, in a
+    compiled loop (about 20x faster for the pendulum). Measure it with
+    :func:`measure_log` (the same draws as sensors in the loop, for an open-loop
+    experiment).
+    """
+    from rotorlab.ident.simulation import simulate_outputs
+
+    x0 = _rest(model, experiment.x0)
+    if experiment.u.shape[1] != len(model.inputs):
+        raise DimensionError(
+            f"experiment {experiment.name!r} has {experiment.u.shape[1]} input columns; "
+            f"{type(model).__name__} has inputs {list(model.inputs)}."
+        )
+    y = simulate_outputs(model, model.params, experiment.u, x0, experiment.dt, substeps=substeps)
+    if not np.all(np.isfinite(y)):
+        raise ParameterError(
+            f"experiment {experiment.name!r} diverged; lower the excitation amplitude."
+        )
+    all_units = {**dict(getattr(model, "units", {}) or {}), **dict(units or {})}
+    names = (*model.inputs, *model.outputs)
+    return ExperimentLog(
+        t=experiment.t,
+        u=experiment.u,
+        y=y,
+        inputs=tuple(model.inputs),
+        outputs=tuple(model.outputs),
+        units={n: all_units.get(n, "?") for n in names},
         name=experiment.name,
         meta={"excitation": experiment.description, "rig": type(model).__name__},
     )

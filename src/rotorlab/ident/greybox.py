@@ -45,7 +45,7 @@ import scipy.linalg
 
 from rotorlab.errors import DimensionError, InvalidNamesError, ParameterError
 from rotorlab.ident.logs import ExperimentLog
-from rotorlab.ident.simulation import simulate_outputs
+from rotorlab.ident.simulation import simulate_lti, simulate_outputs
 from rotorlab.linear import StateSpace
 
 __all__ = [
@@ -436,12 +436,10 @@ class LinearGreyBox:
         phi, gam = E[:n, :n], E[:n, n:]
         u = np.array([log.input(i) for i in self.inputs]).T if m else np.zeros((log.t.size, 0))
         K = log.t.size
+        if self.noise is None:
+            return simulate_lti(phi, gam, sys.C, sys.D, u, np.asarray(x0, dtype=float))
         x = np.empty((K, n))
         x[0] = x0
-        if self.noise is None:
-            for k in range(K - 1):
-                x[k + 1] = phi @ x[k] + gam @ u[k]
-            return x @ sys.C.T + u @ sys.D.T
         from rotorlab.design import kalman
 
         dsys = StateSpace(phi, gam, sys.C, sys.D, dt=log.dt)

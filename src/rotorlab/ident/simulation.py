@@ -24,7 +24,55 @@ from numba import njit
 from rotorlab.errors import DimensionError
 from rotorlab.sim.compiled import NUMBA_CACHE
 
-__all__ = ["simulate_outputs"]
+__all__ = ["simulate_lti", "simulate_outputs"]
+
+
+@njit(cache=NUMBA_CACHE, error_model="numpy")
+def _lti_loop(A, B, C, D, u, x0, y):  # type: ignore[no-untyped-def]
+    """``y[k] = C x_k + D u_k``, ``x_{k+1} = A x_k + B u_k`` (compiled, in place)."""
+    n, m, p = A.shape[0], B.shape[1], C.shape[0]
+    x = x0.copy()
+    xn = np.empty(n)
+    for k in range(u.shape[0]):
+        for i in range(p):
+            acc = 0.0
+            for j in range(n):
+                acc += C[i, j] * x[j]
+            for j in range(m):
+                acc += D[i, j] * u[k, j]
+            y[k, i] = acc
+        for i in range(n):
+            acc = 0.0
+            for j in range(n):
+                acc += A[i, j] * x[j]
+            for j in range(m):
+                acc += B[i, j] * u[k, j]
+            xn[i] = acc
+        for i in range(n):
+            x[i] = xn[i]
+
+
+def simulate_lti(
+    A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray, u: np.ndarray, x0: np.ndarray
+) -> np.ndarray:
+    """Outputs ``y_k = C x_k + D u_k`` of ``x_{k+1} = A x_k + B u_k`` from ``x0``, shape
+    ``(K, p)`` for inputs ``u`` of shape ``(K, m)`` (a compiled loop; the discrete
+    simulation of :class:`~rotorlab.ident.LinearGreyBox` and
+    :func:`~rotorlab.ident.simulate_discrete`)."""
+    Aa, Ba, Ca, Da = (np.ascontiguousarray(M, dtype=float) for M in (A, B, C, D))
+    n, m, p = Aa.shape[0], Ba.shape[1], Ca.shape[0]
+    ua = np.ascontiguousarray(u, dtype=float).reshape(-1, m) if m else np.zeros((len(u), 0))
+    xa = np.ascontiguousarray(x0, dtype=float).reshape(-1)
+    if Aa.shape != (n, n) or Ba.shape[0] != n or Ca.shape[1] != n or Da.shape != (p, m):
+        raise DimensionError(
+            f"A, B, C, D must be (n, n), (n, m), (p, n), (p, m); got {Aa.shape}, {Ba.shape}, "
+            f"{Ca.shape}, {Da.shape}."
+        )
+    if xa.size != n:
+        raise DimensionError(f"x0 must have {n} entries, got {xa.size}.")
+    y = np.empty((ua.shape[0], p))
+    _lti_loop(Aa, Ba, Ca, Da, ua, xa, y)
+    return y
 
 
 @njit(cache=NUMBA_CACHE, error_model="numpy")

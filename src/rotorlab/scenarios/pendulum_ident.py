@@ -47,7 +47,7 @@ from rotorlab.ident import (
     highpass_002,
     input_experiment,
     prbs,
-    run_experiment,
+    simulate_experiment,
 )
 from rotorlab.ident.blackbox import arx, n4sid, simulate_discrete
 from rotorlab.ident.experiments import measure_log
@@ -61,7 +61,6 @@ from rotorlab.scenarios.registry import (
     check_seed,
     register,
 )
-from rotorlab.sim import RK4
 
 __all__ = ["PendulumIdentScenario", "run_pipeline_002", "true_pendulum"]
 
@@ -87,6 +86,8 @@ AMPLITUDE = 0.1  # N m; keeps beta below 0.3 rad at 12 rad/s, near its resonance
 T_EXPERIMENT = 10.0  # s
 DT = 0.01  # s, 002's h
 SUBSTEPS = 4  # RK4 steps per sample of the true plant and of the model
+# The true plant's experiments are simulated by the compiled RK4 (simulate_experiment):
+# bit-identical to run_experiment with RK4(DT / SUBSTEPS), 20x faster.
 
 
 def true_pendulum() -> WheelPendulumParams:
@@ -101,7 +102,7 @@ def _logs(plant: WheelPendulum, freqs: tuple[float, ...], rng: np.random.Generat
     out = []
     for w in freqs:
         exp = cosine_experiment(plant, w, amplitude=AMPLITUDE, t_final=T_EXPERIMENT, dt=DT)
-        exact = run_experiment(plant, exp, integrator=RK4(DT / SUBSTEPS))
+        exact = simulate_experiment(plant, exp, substeps=SUBSTEPS)
         out.append(measure_log(exact, sensor, rng))
     return out
 
@@ -163,7 +164,7 @@ def run_pipeline_002(
     say("drop test")
     drop_exp = drop_test(plant, [0.0, 0.5, 0.0, 0.0], t_final=5.0, dt=DT)
     drop_log = measure_log(
-        run_experiment(plant, drop_exp, integrator=RK4(DT / SUBSTEPS)), encoders_002(), rng
+        simulate_experiment(plant, drop_exp, substeps=SUBSTEPS), encoders_002(), rng
     )
     drop = estimate(drop_test_model_002(), [drop_log], x0="measured")
     sysd = drop_test_model_002().system(drop.theta)
@@ -217,7 +218,7 @@ def _blackbox(
         u = prbs(round(T_EXPERIMENT / DT) + 1, amplitude=0.05, order=9, hold=3)
         u = -u[::-1] if k else u
         exp = input_experiment(plant, u, dt=DT, name=f"prbs{k}")
-        exact = run_experiment(plant, exp, integrator=RK4(DT / SUBSTEPS))
+        exact = simulate_experiment(plant, exp, substeps=SUBSTEPS)
         logs.append(measure_log(exact, encoders_002(), rng))
     filt = [log.replace(u=hp(log.u), y=hp(log.y)) for log in logs]
     vfilt = [log.replace(u=hp(log.u), y=hp(log.y)) for log in valid]
