@@ -35,6 +35,12 @@ from rotorlab.ident.validation import Comparison, compare
 __all__ = ["Identification", "identify", "read_noise", "read_rig_logs", "write_identification"]
 
 
+_METHOD = {
+    "simulation": "simulation-error PEM",
+    "kalman": "EKF one-step-ahead prediction-error PEM",
+}
+
+
 @dataclasses.dataclass(frozen=True, eq=False)
 class Identification:
     """An identification: the rig, the estimate, training and validation comparisons."""
@@ -68,7 +74,7 @@ class Identification:
         lo, hi = est.interval(0.95)
         x0 = self.x0 + (f", free {','.join(self.free_x0)}" if self.free_x0 else "")
         lines = [
-            f"identification of the {self.rig} ({self.predictor}-error PEM, prefilter "
+            f"identification of the {self.rig} ({_METHOD[self.predictor]}, prefilter "
             f"{self.prefilter}, x0 {x0}): {'converged' if est.success else 'NOT converged'} "
             f"after {est.nfev} evaluations",
             f"{'parameter':<10} {'initial':>12} {'estimate':>12} {'std error':>10}  95 % interval",
@@ -95,10 +101,11 @@ class Identification:
                     f"{n:<24} {est.x0_values[i]:>12.6g} {est.x0_std_errors[i]:>10.3g}"
                     f"  {xlo[i]:.6g} .. {xhi[i]:.6g} {est.x0_units.get(n, '?')}"
                 )
+        ahead = ", one step ahead" if self.predictor == "kalman" else ""
         for label, comps in (("training", self.training), ("validation", self.validation)):
             for c in comps:
                 fits = ", ".join(f"{o} {f:.1f} %" for o, f in zip(c.outputs, c.fit, strict=True))
-                lines.append(f"fit ({label}) {c.name}: {fits}")
+                lines.append(f"fit ({label}{ahead}) {c.name}: {fits}")
         return "\n".join(lines) + "\n"
 
 
