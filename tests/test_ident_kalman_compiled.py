@@ -3,7 +3,7 @@
 One numba compile of the wheel pendulum's EKF kernel and its replay driver (about 45 s
 on a cold cache, 20 s after a source change, then loaded from the disk cache in ~1 s):
 ``make test-compiled``. The NumPy paths are tests/test_ident_kalman_predictor.py; the
-100-trial study is bench/ident_kalman.py.
+seeded study (30 trials at two torque levels) is bench/ident_kalman.py.
 """
 
 from __future__ import annotations
