@@ -20,6 +20,7 @@ from rotorlab.ident.experiments import measure_log
 from rotorlab.ident.navigation import (
     NAV_STATES,
     despike,
+    mass_from_thrust_gain,
     navigation_log,
     navigation_model,
     navigation_truth,
@@ -155,6 +156,8 @@ def test_navigation_parameters_from_an_eagle_flight(flight) -> None:
     # 000's thrust coefficient given its mass (the kinematics see only C_T / m)
     ct, ct_se = thrust_coefficient(est, m.params)
     assert ct == pytest.approx(0.1, rel=1e-3) and 0 < ct_se < 1e-4
+    mass, mass_se = mass_from_thrust_gain(est, m.params)  # or 000's mass given its C_T
+    assert mass == pytest.approx(1.85, rel=1e-3) and 0 < mass_se < 2e-3
     # the initial state: hover at (0, 0, 10 m), at rest
     x0 = est.initial_states[0]
     np.testing.assert_allclose(x0[:3], [0.0, 0.0, 10.0], atol=0.05)

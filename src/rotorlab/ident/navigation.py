@@ -20,7 +20,13 @@ estimated (``free_x0``).
 What the kinematics can and cannot tell: ``C_T`` and ``m`` enter only through their
 ratio ``κ`` (doubling both leaves every trajectory unchanged), so the identifiable
 parameters are ``κ``, ``c_xy``, ``c_z``; ``C_T`` follows given ``m``, ``ρ``, ``D`` (or
-``m`` given ``C_T``), with the standard error scaled alike (:func:`thrust_coefficient`).
+``m`` given ``C_T``), with the standard error scaled alike (:func:`thrust_coefficient`,
+:func:`mass_from_thrust_gain`).
+
+000's navigation measurements also include the accelerations ``a^(1)`` (from the
+attitude module) and ``a^(2)`` (the IMU's accelerometer); the EAGLE model
+(:class:`~rotorlab.models.EagleQuadcopter`) has no accelerometer output, so the
+identification here uses the positions alone (camera x, y; sonar z).
 
 :func:`navigation_log` builds the log from a flight: inputs ``(s_x, s_y, s_z, one)``
 (the rotor speeds squared along the thrust axis, and a constant 1 that carries gravity)
@@ -50,6 +56,7 @@ __all__ = [
     "NAV_STATES",
     "NAV_UNITS",
     "despike",
+    "mass_from_thrust_gain",
     "navigation_log",
     "navigation_model",
     "navigation_truth",
@@ -193,3 +200,11 @@ def thrust_coefficient(estimate: Any, params: Any) -> tuple[float, float]:
     ``params`` (an :class:`~rotorlab.models.EagleParams`): ``C_T = κ m / (ρ D⁴)``."""
     scale = params.m / (params.rho * params.D**4)
     return estimate.value("thrust_gain") * scale, estimate.std_error("thrust_gain") * scale
+
+
+def mass_from_thrust_gain(estimate: Any, params: Any) -> tuple[float, float]:
+    """``(m [kg], std error)`` from an estimated ``thrust_gain`` given ``C_T``, ``ρ``, ``D``
+    of ``params``: ``m = C_T ρ D⁴ / κ`` (first-order error ``m se_κ / κ``)."""
+    k, se = estimate.value("thrust_gain"), estimate.std_error("thrust_gain")
+    m = params.C_T * params.rho * params.D**4 / k
+    return m, m * se / k
