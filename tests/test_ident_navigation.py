@@ -24,6 +24,7 @@ from rotorlab.ident.navigation import (
     navigation_log,
     navigation_model,
     navigation_truth,
+    regressor_process_noise,
     thrust_coefficient,
 )
 from rotorlab.models import EagleQuadcopter
@@ -165,3 +166,33 @@ def test_navigation_parameters_from_an_eagle_flight(flight) -> None:
     assert est.x0_units["x0[vz]@eagle"] == "m/s"
     # the positions fit to the sensors' noise: camera 2 cm, sonar 1 cm
     np.testing.assert_array_less(est.noise_std, [0.03, 0.03, 0.012])
+
+
+def test_kalman_predictor_of_the_navigation_model_has_honest_intervals(flight) -> None:
+    """The IMU's attitude noise (σ_q² = 1.9e-5 per component) tilts the regressor: a random
+    horizontal acceleration, i.e. process noise, which the output-error fit's white
+    intervals ignore (bench/ident_navigation.py: its drag_xy standardized errors spread
+    8x over 10 flights). The steady-state Kalman predictor with that process noise gives
+    intervals of the right size (standardized spreads 0.8-1.0 over the same flights)."""
+    m, res, meas = flight
+    Qw = regressor_process_noise(1.9e-5, DT, g=m.params.g)
+    sa2 = (2 * m.params.g) ** 2 * 1.9e-5  # (2 g σ_q)², horizontal random acceleration
+    assert Qw[3, 3] == pytest.approx(sa2 * DT**2) and Qw[0, 0] == pytest.approx(sa2 * DT**4 / 4)
+    assert Qw[0, 3] == pytest.approx(sa2 * DT**3 / 2) and Qw[2, 2] == 0.0 and Qw[5, 5] == 0.0
+    Qw = Qw + np.diag([1e-10] * 3 + [1e-8] * 3)  # a little on every state (unmodelled)
+    Rv = np.diag([4e-4, 4e-4, 1e-4])  # eagle_camera, eagle_sonar variances (m²)
+    pos = np.column_stack([meas.output("x"), meas.output("y"), despike(meas.output("z"))])
+    pos[:-1, :2] = pos[1:, :2]
+    q = np.column_stack([meas.output(c) for c in ("q0", "q1", "q2", "q3")])
+    log = navigation_log(res.t, q, res.x[:, 13:17], pos, name="eagle")
+    truth = navigation_truth(m.params, DRAG)
+    gb = navigation_model(
+        thrust_gain=0.8 * truth["thrust_gain"], drag_xy=0.1, drag_z=0.1, g=m.params.g,
+        noise=(Qw, Rv),
+    )  # fmt: skip
+    est = estimate(gb, [log], x0="measured", free_x0=NAV_STATES, covariance="white")
+    want = np.array([truth[n] for n in est.names])
+    z = (est.theta - want) / est.std_errors
+    # this flight: relative errors (-1.6e-4, -0.22 %, -3.3 %), z = (-2.0, -0.17, -1.8)
+    assert np.all(np.abs(z) < 3.0), z
+    assert abs(est.value("thrust_gain") / truth["thrust_gain"] - 1) < 1e-3

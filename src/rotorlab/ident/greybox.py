@@ -435,23 +435,25 @@ class LinearGreyBox:
         E = scipy.linalg.expm(M)
         phi, gam = E[:n, :n], E[:n, n:]
         u = np.array([log.input(i) for i in self.inputs]).T if m else np.zeros((log.t.size, 0))
-        K = log.t.size
         if self.noise is None:
             return simulate_lti(phi, gam, sys.C, sys.D, u, np.asarray(x0, dtype=float))
-        x = np.empty((K, n))
-        x[0] = x0
         from rotorlab.design import kalman
 
         dsys = StateSpace(phi, gam, sys.C, sys.D, dt=log.dt)
         G = self.noise[2] if len(self.noise) == 3 else None
         L = kalman(dsys, self.noise[0], self.noise[1], G=G).L
         y = np.column_stack([log.output(o) for o in self.outputs])
-        yhat = np.empty((K, sys.C.shape[0]))
-        for k in range(K):
-            yhat[k] = sys.C @ x[k] + sys.D @ u[k]
-            if k < K - 1:
-                x[k + 1] = phi @ x[k] + gam @ u[k] + L @ (y[k] - yhat[k])
-        return yhat
+        # the predictor is itself linear in (u, y): x̂+ = (Phi - L C) x̂ + (Gamma - L D) u
+        # + L y, y_hat = C x̂ + D u
+        p = sys.C.shape[0]
+        return simulate_lti(
+            phi - L @ sys.C,
+            np.hstack([gam - L @ sys.D, L]),
+            sys.C,
+            np.hstack([sys.D, np.zeros((p, p))]),
+            np.hstack([u, y]),
+            np.asarray(x0, dtype=float),
+        )
 
 
 def drop_test_model_002(

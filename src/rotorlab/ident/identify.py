@@ -250,13 +250,17 @@ def write_identification(
     if plots:
         from rotorlab.report.ident_figures import comparison_figure, residual_figure
 
+        ahead = " (one step ahead)" if ident.predictor == "kalman" else ""
         comparison_figure(
-            out / "fit_training.png", ident.training, title="training", units=ident.units
+            out / "fit_training.png", ident.training, title="training" + ahead, units=ident.units
         )
         written["figure_training"] = str(out / "fit_training.png")
         if ident.validation:
             comparison_figure(
-                out / "fit_validation.png", ident.validation, title="validation", units=ident.units
+                out / "fit_validation.png",
+                ident.validation,
+                title="validation" + ahead,
+                units=ident.units,
             )
             written["figure_validation"] = str(out / "fit_validation.png")
         residual_figure(out / "residuals.png", ident.training, title="training residuals")

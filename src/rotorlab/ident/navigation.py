@@ -60,6 +60,7 @@ __all__ = [
     "navigation_log",
     "navigation_model",
     "navigation_truth",
+    "regressor_process_noise",
     "thrust_coefficient",
 ]
 
@@ -79,14 +80,23 @@ NAV_UNITS: Mapping[str, str] = {
 
 
 def navigation_model(
-    *, thrust_gain: float, drag_xy: float = 0.05, drag_z: float = 0.05, g: float = 9.81
+    *,
+    thrust_gain: float,
+    drag_xy: float = 0.05,
+    drag_z: float = 0.05,
+    g: float = 9.81,
+    noise: Any = None,
 ) -> LinearGreyBox:
     """000's navigation model as a grey box in ``(thrust_gain, drag_xy, drag_z)``.
 
     States :data:`NAV_STATES`, inputs :data:`NAV_INPUTS`, outputs :data:`NAV_OUTPUTS`
     (the measured positions); ``g`` [m/s²] is fixed. The arguments are the initial
     guesses (all parameters positive: lower bounds just above 0). Signs: ``v̇_z = κ s_z
-    - g - c_z v_z``, drag opposing the velocity.
+    - g - c_z v_z``, drag opposing the velocity. ``noise = (Qw, Rv)`` (per sample, on the
+    six states and the three positions) makes it the steady-state Kalman predictor
+    (:class:`~rotorlab.ident.LinearGreyBox`'s ``noise``), the prediction-error method
+    proper when the regressor is noisy (an IMU attitude: its noise is a random
+    acceleration, process noise on the velocities, see :func:`regressor_process_noise`).
     """
     if not (np.isfinite(g) and g > 0):
         raise ParameterError(f"g must be a positive acceleration in m/s^2, got {g!r}.")
@@ -109,7 +119,28 @@ def navigation_model(
         {"thrust_gain": thrust_gain, "drag_xy": drag_xy, "drag_z": drag_z},
         units={k: NAV_UNITS[k] for k in ("thrust_gain", "drag_xy", "drag_z")},
         state_units={s: NAV_UNITS[s] for s in NAV_STATES},
+        noise=noise,
     )
+
+
+def regressor_process_noise(
+    quaternion_variance: float, dt: float, *, g: float = 9.81
+) -> np.ndarray:
+    """Per-sample process noise (6 x 6) on ``x_nav`` of a noisy attitude in the regressor.
+
+    Near hover (thrust ``≈ m g``) a white error of variance ``σ_q²`` on each quaternion
+    component tilts the thrust axis by ``2 σ_q`` rad about x and y, a horizontal random
+    acceleration of variance ``(2 g σ_q)²`` (the vertical one is second order), held per
+    sample: velocity variance ``(2 g σ_q dt)²`` per step and the position's ``dt/2``
+    share of it (the ZOH of a double integrator: ``Γ = (dt²/2, dt)``).
+    """
+    if not (quaternion_variance >= 0 and dt > 0):
+        raise ParameterError("quaternion_variance must be >= 0 and dt > 0.")
+    sa2 = (2.0 * g) ** 2 * float(quaternion_variance)
+    G = np.zeros((6, 2))
+    G[0, 0] = G[1, 1] = 0.5 * dt**2
+    G[3, 0] = G[4, 1] = dt
+    return sa2 * G @ G.T
 
 
 def navigation_log(
