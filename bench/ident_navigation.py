@@ -9,9 +9,12 @@ noise (flight seed = trial, sensor seed = 1000 + trial). Identified: ``thrust_ga
 (C_T rho D^4 / m, m/s^2 per (rev/s)^2), ``drag_xy``, ``drag_z`` (1/s) with the initial
 state, from 0.8x the true thrust gain and drags of 0.1 1/s.
 
-Reported: per parameter the RMS and mean relative error against the truth, the spread
-of the standardized errors ``(estimate - truth) / std error`` and the share of 95 %
-intervals holding the truth; the fit's time (median).
+Two predictors: the output error (the simulation, white covariance) and the
+steady-state Kalman predictor with the IMU attitude noise as process noise
+(``regressor_process_noise``, plus 1e-10 m² / 1e-8 (m/s)² per step on every state) and
+the sensors' variances. Reported per method and parameter: the RMS and mean relative
+error against the truth, the spread of the standardized errors ``(estimate - truth) /
+std error`` and the share of 95 % intervals holding the truth; the fits' time (median).
 
 Writes bench/results/ident_navigation.json. Run alone:
 ``.venv/bin/python bench/ident_navigation.py [TRIALS]`` (about 1 minute for 20 trials).
@@ -40,6 +43,7 @@ from rotorlab.ident.navigation import (
     navigation_log,
     navigation_model,
     navigation_truth,
+    regressor_process_noise,
 )
 from rotorlab.scenarios.eagle import load_config, setup
 from rotorlab.sim import (
@@ -99,52 +103,60 @@ def flight(seed: int):  # type: ignore[no-untyped-def]
 
 def main() -> None:
     names = ("thrust_gain", "drag_xy", "drag_z")
-    rel, z, cov, times = [], [], [], []
+    Qw = regressor_process_noise(1.9e-5, DT) + np.diag([1e-10] * 3 + [1e-8] * 3)
+    Rv = np.diag([4e-4, 4e-4, 1e-4])  # eagle_camera, eagle_sonar variances (m²)
+    methods = {"output_error": None, "kalman": (Qw, Rv)}
+    rel = {k: [] for k in methods}
+    z = {k: [] for k in methods}
+    cov = {k: [] for k in methods}
+    times = {k: [] for k in methods}
     for seed in range(TRIALS):
         m, log = flight(seed)
         truth = navigation_truth(m.params, DRAG)
         want = np.array([truth[n] for n in names])
-        gb = navigation_model(thrust_gain=0.8 * want[0], drag_xy=0.1, drag_z=0.1, g=m.params.g)
-        t0 = time.perf_counter()
-        est = estimate(gb, [log], x0="measured", free_x0=NAV_STATES, covariance="white")
-        times.append(time.perf_counter() - t0)
-        lo, hi = est.interval(0.95)
-        rel.append(est.theta / want - 1)
-        z.append((est.theta - want) / est.std_errors)
-        cov.append((lo <= want) & (want <= hi))
-        print(f"trial {seed}: relative errors {np.round(rel[-1], 5)}", flush=True)
-    r, zz, c = np.array(rel), np.array(z), np.array(cov)
+        for k, noise in methods.items():
+            gb = navigation_model(
+                thrust_gain=0.8 * want[0], drag_xy=0.1, drag_z=0.1, g=m.params.g, noise=noise
+            )
+            t0 = time.perf_counter()
+            est = estimate(gb, [log], x0="measured", free_x0=NAV_STATES, covariance="white")
+            times[k].append(time.perf_counter() - t0)
+            lo, hi = est.interval(0.95)
+            rel[k].append(est.theta / want - 1)
+            z[k].append((est.theta - want) / est.std_errors)
+            cov[k].append((lo <= want) & (want <= hi))
+        print(f"trial {seed}: " + "; ".join(f"{k} {np.round(rel[k][-1], 5)}" for k in methods),
+              flush=True)  # fmt: skip
 
     def per(a: np.ndarray) -> dict:
         return dict(zip(names, map(float, a), strict=True))
 
-    summary = {
-        "trials": TRIALS,
-        "rms_relative_error": per(np.sqrt(np.mean(r**2, axis=0))),
-        "mean_relative_error": per(r.mean(axis=0)),
-        "std_of_standardized_error": per(zz.std(axis=0)),
-        "coverage_95": per(c.mean(axis=0)),
-        "fit_median_s": float(np.median(times)),
-    }
+    summary: dict = {"trials": TRIALS}
+    for k in methods:
+        r, zz, c = np.array(rel[k]), np.array(z[k]), np.array(cov[k])
+        summary[k] = {
+            "rms_relative_error": per(np.sqrt(np.mean(r**2, axis=0))),
+            "mean_relative_error": per(r.mean(axis=0)),
+            "std_of_standardized_error": per(zz.std(axis=0)),
+            "coverage_95": per(c.mean(axis=0)),
+            "fit_median_s": float(np.median(times[k])),
+        }
     print(json.dumps(summary, indent=2))
+    metrics = {}
+    for k in methods:
+        metrics[f"{k}_fit_median_s"] = summary[k]["fit_median_s"]
+        for n in names:
+            metrics[f"{k}_rms_rel_{n}"] = summary[k]["rms_relative_error"][n]
+            metrics[f"{k}_coverage_{n}"] = summary[k]["coverage_95"][n]
     OUT.parent.mkdir(exist_ok=True)
-    OUT.write_text(
-        json.dumps(
-            {
-                "area": "ident_navigation",
-                "machine": machine(),
-                "rows": [],
-                "metrics": {
-                    "fit_median_s": summary["fit_median_s"],
-                    **{f"rms_rel_{k}": v for k, v in summary["rms_relative_error"].items()},
-                    **{f"coverage_{k}": v for k, v in summary["coverage_95"].items()},
-                },
-                "summary": summary,
-            },
-            indent=2,
-        )
-        + "\n"
-    )
+    result = {
+        "area": "ident_navigation",
+        "machine": machine(),
+        "rows": [],
+        "metrics": metrics,
+        "summary": summary,
+    }
+    OUT.write_text(json.dumps(result, indent=2) + "\n")
 
 
 if __name__ == "__main__":
