@@ -159,6 +159,12 @@ def test_identify_estimates_training_and_validation_initial_states(logs) -> None
     assert "x0[beta_dot]@cos16" in text and "free alpha,beta,alpha_dot,beta_dot" in text
     toml = params_toml(res.estimate, tied=res.tied)
     assert '"x0[alpha]@cos7" = ' in toml and "[identification.initial_states]" in toml
+    import tomllib
+
+    table = tomllib.loads(toml)["identification"]
+    assert table["predictor"] == "simulation"
+    # true 0; measured -1.4e-5 rad/s: correlated with c2, which stops 1e-6 off (above)
+    assert table["initial_states"]["x0[beta_dot]@cos16"] == pytest.approx(0.0, abs=1e-4)
     assert json.dumps(res.report())  # JSON-serializable with the initial states
 
 

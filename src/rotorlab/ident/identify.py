@@ -243,7 +243,9 @@ def write_identification(
         "report_json": out / "report.json",
         "report_text": out / "report.txt",
     }
-    files["parameters"].write_text(params_toml(ident.estimate, logs=logs, tied=ident.tied))
+    files["parameters"].write_text(
+        params_toml(ident.estimate, logs=logs, tied=ident.tied, predictor=ident.predictor)
+    )
     files["report_json"].write_text(json.dumps(ident.report(), indent=2) + "\n")
     files["report_text"].write_text(ident.text())
     written = {k: str(v) for k, v in files.items()}

@@ -76,7 +76,12 @@ def rig(name: str) -> RigSpec:
 
 
 def params_toml(
-    estimate: Any, *, logs: Sequence[str] = (), tied: Sequence[str] = (), note: str = ""
+    estimate: Any,
+    *,
+    logs: Sequence[str] = (),
+    tied: Sequence[str] = (),
+    note: str = "",
+    predictor: str = "simulation",
 ) -> str:
     """The rig's parameter TOML of ``estimate.params`` with the standard errors.
 
@@ -84,7 +89,9 @@ def params_toml(
     set), commented with its unit and either its standard error and 95 % interval
     (identified), ``tied`` (computed from identified ones; the names in ``tied``) or its
     source (fixed); ``[identification]`` records the free
-    names, the logs and the standard errors machine-readably.
+    names, the logs, the predictor (``"simulation"`` or ``"kalman"``), the standard
+    errors and any estimated initial states (``[identification.initial_states]``, by
+    ``"x0[<state>]@<log>"``; never parameters of the rig) machine-readably.
     """
     params = estimate.params
     lo, hi = estimate.interval(0.95)
@@ -109,6 +116,7 @@ def params_toml(
         "[identification]",
         "free = [" + ", ".join(f'"{n}"' for n in estimate.names) + "]",
         "logs = [" + ", ".join(f'"{n}"' for n in logs) + "]",
+        f'predictor = "{predictor}"',
         "",
         "[identification.std_errors]",
     ]
