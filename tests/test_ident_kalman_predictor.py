@@ -58,6 +58,8 @@ def test_process_noise_from_a_disturbance_is_the_zoh_input_covariance() -> None:
     lin = linearize(model, model.equilibrium("down-down"), disturbances=True)
     bd = lin.B[:, [1]]  # after the input u: tau_alpha
     _, G, *_ = signal.cont2discrete((lin.A, bd, np.eye(4), np.zeros((4, 1))), DT, method="zoh")
+    # two matrix exponentials of the same block matrix (scipy's expm inside both):
+    # round-off, scaled by the 1e-8 size of the smallest entries
     np.testing.assert_allclose(Qw, 4e-4 * G @ G.T, rtol=1e-9, atol=1e-20)
     both = process_noise_from_disturbance(model, np.diag([4e-4, 1e-4]), DT)
     assert both.shape == (4, 4) and np.all(np.linalg.eigvalsh(both) > -1e-18)

@@ -105,9 +105,9 @@ def test_000_hover_and_the_thrust_gain() -> None:
     m = EagleQuadcopter()
     truth = navigation_truth(m.params)
     assert truth["thrust_gain"] == pytest.approx(0.1 * 1.225 * 0.3048**4 / 1.85, rel=1e-12)
-    assert truth["thrust_gain"] == pytest.approx(5.715e-4, abs=5e-8)
+    assert truth["thrust_gain"] == pytest.approx(5.715e-4, abs=5e-8)  # to the 4 digits shown
     n_h = m.hover_speed()
-    assert n_h == pytest.approx(65.51, abs=0.005)
+    assert n_h == pytest.approx(65.51, abs=0.005)  # to the 2 decimals shown
     # the hover log's regressor: s = 4 n_h² straight up, κ s_z = g
     K = 5
     log = navigation_log(np.arange(K) * 0.01, np.tile([1.0, 0, 0, 0], (K, 1)),
