@@ -9,10 +9,9 @@ import pytest
 from typer.testing import CliRunner
 
 from rotorlab.cli import app
-from rotorlab.ident import cosine_experiment, run_experiment, write_log
+from rotorlab.ident import cosine_experiment, simulate_experiment, write_log
 from rotorlab.ident.rigs import load_params
 from rotorlab.models import WheelPendulum, WheelPendulumParams
-from rotorlab.sim import RK4
 
 runner = CliRunner()
 
@@ -40,7 +39,7 @@ def logs(tmp_path_factory):
     paths = []
     for w in (7.0, 45.0, 18.0):
         exp = cosine_experiment(plant, w, amplitude=0.1, t_final=3.0)
-        log = run_experiment(plant, exp, integrator=RK4(exp.dt / 4))
+        log = simulate_experiment(plant, exp, substeps=4)  # run_experiment's RK4(dt/4)
         paths.append(write_log(log, d / f"cos{w:g}.csv"))
     return paths
 
@@ -88,6 +87,9 @@ def test_identify_user_errors_are_one_line(logs, tmp_path) -> None:
     )
     _one_line_error(runner.invoke(app, [*base, "--free", ","]), "--free needs")
     _one_line_error(runner.invoke(app, [*base, "--free", "L1", "--x0", "warm"]), "--x0 must be")
+    _one_line_error(
+        runner.invoke(app, [*base, "--free", "L1", "--free-x0", "gamma"]), "no state(s) ['gamma']"
+    )
     bad = tmp_path / "bad.csv"
     bad.write_text("t [s],u [N m],alpha [rad]\n0,0,0\n0.01,0,0\n")
     _one_line_error(
@@ -157,7 +159,7 @@ def test_pendulum_mpc_flies_identified_parameters(tmp_path) -> None:
     paths = []
     for w in (4.0, 7.0, 12.0, 16.0, 45.0, 70.0):
         exp = cosine_experiment(plant, w, amplitude=0.1, t_final=5.0)
-        exact = run_experiment(plant, exp, integrator=RK4(exp.dt / 4))
+        exact = simulate_experiment(plant, exp, substeps=4)
         paths.append(
             str(write_log(measure_log(exact, encoders_002(), rng), tmp_path / f"c{w:g}.csv"))
         )

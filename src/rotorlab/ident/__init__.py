@@ -5,11 +5,14 @@ The pipeline of reference 002 (chapter 2) on any rig: excitation signals
 sensors, producing logs (:mod:`~rotorlab.ident.experiments`, :mod:`~rotorlab.ident.logs`),
 preprocessing (:mod:`~rotorlab.ident.preprocess`: 002's high-pass filter, detrending,
 resampling, calibration), grey-box models (:mod:`~rotorlab.ident.greybox`) fitted by
-simulation-error least squares over several experiments (:mod:`~rotorlab.ident.pem`),
-validated by MATLAB ``compare``'s NRMSE fit (:mod:`~rotorlab.ident.validation`); linear
-black-box ARX and N4SID (:mod:`~rotorlab.ident.blackbox`); noise covariances from rest
-logs and autocovariance least squares (:mod:`~rotorlab.ident.noise`); the
-``rotorlab identify`` workflow (:mod:`~rotorlab.ident.identify`, :mod:`~rotorlab.ident.rigs`).
+prediction-error least squares (simulation error, or the EKF's one-step-ahead
+predictions; initial states optionally estimated) over several experiments
+(:mod:`~rotorlab.ident.pem`), validated by MATLAB ``compare``'s NRMSE fit
+(:mod:`~rotorlab.ident.validation`); linear black-box ARX and N4SID
+(:mod:`~rotorlab.ident.blackbox`); noise covariances from rest logs and autocovariance
+least squares (:mod:`~rotorlab.ident.noise`); the ``rotorlab identify`` workflow
+(:mod:`~rotorlab.ident.identify`, :mod:`~rotorlab.ident.rigs`); 000's navigation model
+from a flight log (:mod:`~rotorlab.ident.navigation`).
 """
 
 from rotorlab.ident.blackbox import ArxModel, N4sidResult, arx, n4sid, simulate_discrete
@@ -22,6 +25,7 @@ from rotorlab.ident.experiments import (
     input_experiment,
     measure_log,
     run_experiment,
+    simulate_experiment,
 )
 from rotorlab.ident.greybox import (
     TIES_002,
@@ -29,8 +33,16 @@ from rotorlab.ident.greybox import (
     RigGreyBox,
     drop_test_model_002,
     first_arm_model_002,
+    process_noise_from_disturbance,
 )
 from rotorlab.ident.logs import ExperimentLog, LogFormatError, read_log, write_log
+from rotorlab.ident.navigation import (
+    despike,
+    navigation_log,
+    navigation_model,
+    navigation_truth,
+    thrust_coefficient,
+)
 from rotorlab.ident.noise import (
     NoiseCovariances,
     autocovariance_least_squares,
@@ -38,7 +50,7 @@ from rotorlab.ident.noise import (
     kalman_from_log,
     measurement_covariance,
 )
-from rotorlab.ident.pem import Estimate, estimate
+from rotorlab.ident.pem import Estimate, estimate, initial_state_fit
 from rotorlab.ident.preprocess import (
     TAU_002,
     DiscreteFilter,
@@ -75,6 +87,7 @@ __all__ = [
     "compare",
     "cosine",
     "cosine_experiment",
+    "despike",
     "detrend",
     "drop_test",
     "drop_test_model_002",
@@ -83,20 +96,27 @@ __all__ = [
     "first_arm_model_002",
     "highpass",
     "highpass_002",
+    "initial_state_fit",
     "innovations",
     "input_experiment",
     "kalman_from_log",
     "measure_log",
     "measurement_covariance",
     "n4sid",
+    "navigation_log",
+    "navigation_model",
+    "navigation_truth",
     "nrmse_fit",
     "prbs",
+    "process_noise_from_disturbance",
     "read_log",
     "resample",
     "run_experiment",
     "simulate_discrete",
+    "simulate_experiment",
     "simulate_outputs",
     "steps",
+    "thrust_coefficient",
     "time_grid",
     "write_log",
 ]

@@ -76,7 +76,12 @@ def rig(name: str) -> RigSpec:
 
 
 def params_toml(
-    estimate: Any, *, logs: Sequence[str] = (), tied: Sequence[str] = (), note: str = ""
+    estimate: Any,
+    *,
+    logs: Sequence[str] = (),
+    tied: Sequence[str] = (),
+    note: str = "",
+    predictor: str = "simulation",
 ) -> str:
     """The rig's parameter TOML of ``estimate.params`` with the standard errors.
 
@@ -84,12 +89,14 @@ def params_toml(
     set), commented with its unit and either its standard error and 95 % interval
     (identified), ``tied`` (computed from identified ones; the names in ``tied``) or its
     source (fixed); ``[identification]`` records the free
-    names, the logs and the standard errors machine-readably.
+    names, the logs, the predictor (``"simulation"`` or ``"kalman"``), the standard
+    errors and any estimated initial states (``[identification.initial_states]``, by
+    ``"x0[<state>]@<log>"``; never parameters of the rig) machine-readably.
     """
     params = estimate.params
     lo, hi = estimate.interval(0.95)
     idx = {n: i for i, n in enumerate(estimate.names)}
-    lines = [f"# {type(params).__name__} identified by rotorlab (simulation-error PEM)"]
+    lines = [f"# {type(params).__name__} identified by rotorlab (prediction-error method)"]
     if note:
         lines.append(f"# {note}")
     for name, value, unit, source in params.table():
@@ -109,10 +116,18 @@ def params_toml(
         "[identification]",
         "free = [" + ", ".join(f'"{n}"' for n in estimate.names) + "]",
         "logs = [" + ", ".join(f'"{n}"' for n in logs) + "]",
+        f'predictor = "{predictor}"',
         "",
         "[identification.std_errors]",
     ]
     lines += [f"{n} = {float(estimate.std_errors[i])!r}" for n, i in idx.items()]
+    names = tuple(getattr(estimate, "x0_names", ()))
+    if names:  # estimated initial states: recorded, never parameters of the rig
+        lines += ["", "[identification.initial_states]"]
+        lines += [
+            f'"{n}" = {float(v)!r}  # [{estimate.x0_units.get(n, "?")}] std error {float(e):.3g}'
+            for n, v, e in zip(names, estimate.x0_values, estimate.x0_std_errors, strict=True)
+        ]
     return "\n".join(lines) + "\n"
 
 
