@@ -435,6 +435,9 @@ _JUNK_TEXT = {
     "choice": ["", "bogus", "LQR", "nan", "1", "lqr ", "-1", "up"],
     "--course": ["", "/nonexistent/course.toml", "@dir", "@junkfile", "@emptyfile", "a\x00b"],
     "--params": ["", "/nonexistent/params.toml", "@dir", "@junkfile", "@emptyfile", "a\x00b"],
+    "--course-seed": ["-1", str(2**52), str(10**30), "1.5", "nan", "", "abc"],
+    # a flag takes no value (the parser says so), and run / codegen refuse it
+    "--random-courses": ["bogus", "1", ""],
 }
 #: How click / typer usage errors start (rotorlab.cli.main prints them after "error: ").
 _PARSER_ERRORS = ("Invalid value", "No such option", "Missing ", "Got unexpected", "Option ")

@@ -152,8 +152,9 @@ def test_random_courses_options_are_checked_before_any_work(tmp_path):
     with pytest.raises(InvalidOptionError, match="give one of them"):
         sc.campaign(random_courses=True, course_seed=3)
     runner = CliRunner()
-    res = runner.invoke(app, ["run", "quad-course", "--random-courses"])
-    assert res.exit_code == 2 and "No such option" in res.output
+    for verb in ("run", "codegen"):
+        res = runner.invoke(app, [verb, "quad-course", "--random-courses", "--out", str(tmp_path)])
+        assert res.exit_code == 2 and "montecarlo" in res.output, res.output
     res = runner.invoke(app, ["run", "heli-lqr", "--course-seed", "3"])
     assert res.exit_code == 2 and "no option(s) --course-seed" in res.output
     plan = sc.campaign(random_courses=True, payload=0.05)

@@ -244,6 +244,14 @@ def run(
     course_seed: Annotated[
         int | None, typer.Option("--course-seed", help=_COURSE_SEED_HELP)
     ] = None,
+    random_courses: Annotated[
+        bool,
+        typer.Option(
+            "--random-courses",
+            help="quad-course, montecarlo only: each run flies a generated course of its own (its "
+            "course_seed is stored with the run)",
+        ),
+    ] = False,
     no_plots: Annotated[bool, typer.Option("--no-plots", help="do not draw figures")] = False,
     json_out: Annotated[
         bool, typer.Option("--json", help="print the machine-readable report on stdout")
@@ -255,6 +263,7 @@ def run(
     given = _given(payload, controller, estimator, reference, course, equilibrium, task, dt_law)
     given["params"] = None if params is None else str(params)
     given["course_seed"] = course_seed
+    given["random_courses"] = True if random_courses else None
     try:
         sc = get_scenario(scenario)
         options = _scenario_options(sc, given)
@@ -512,6 +521,14 @@ def codegen(
     course_seed: Annotated[
         int | None, typer.Option("--course-seed", help=_COURSE_SEED_HELP)
     ] = None,
+    random_courses: Annotated[
+        bool,
+        typer.Option(
+            "--random-courses",
+            help="quad-course, montecarlo only: each run flies a generated course of its own (its "
+            "course_seed is stored with the run)",
+        ),
+    ] = False,
 ) -> None:
     """Generate the ANSI C89 code of a scenario's flight law, with its recorded test vectors."""
     from rotorlab.codegen import generate_c
@@ -521,6 +538,7 @@ def codegen(
     given = _given(payload, controller, estimator, reference, course, equilibrium, task, dt_law)
     given["params"] = None if params is None else str(params)
     given["course_seed"] = course_seed
+    given["random_courses"] = True if random_courses else None
     try:
         sc = get_scenario(scenario)
         options = _scenario_options(sc, given)

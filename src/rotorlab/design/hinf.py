@@ -260,6 +260,32 @@ class _Blocks:
     D22: np.ndarray
     dt: float | None
 
+    @classmethod
+    def split(
+        cls,
+        A: np.ndarray,
+        B: np.ndarray,
+        C: np.ndarray,
+        D: np.ndarray,
+        nw: int,
+        nz: int,
+        dt: float | None,
+    ) -> _Blocks:
+        """The blocks of ``(A, [B1 B2], [C1; C2], [[D11 D12]; [D21 D22]])`` with ``nw``
+        exogenous inputs and ``nz`` performance outputs first."""
+        return cls(
+            A=A,
+            B1=B[:, :nw],
+            B2=B[:, nw:],
+            C1=C[:nz],
+            C2=C[nz:],
+            D11=D[:nz, :nw],
+            D12=D[:nz, nw:],
+            D21=D[nz:, :nw],
+            D22=D[nz:, nw:],
+            dt=dt,
+        )
+
 
 def _count(name: str, value: object, total: int, what: str) -> int:
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
@@ -283,19 +309,7 @@ def _partition(func: str, plant: object, nu: object, ny: object | None) -> _Bloc
     if ny is None and p == 0:
         raise DimensionError(f"{func} needs at least one performance output z.")
     nw, nz = plant.ninputs - nu_, p - ny_
-    A, B, C, D = plant.A, plant.B, plant.C, plant.D
-    return _Blocks(
-        A=A,
-        B1=B[:, :nw],
-        B2=B[:, nw:],
-        C1=C[:nz],
-        C2=C[nz:],
-        D11=D[:nz, :nw],
-        D12=D[:nz, nw:],
-        D21=D[nz:, :nw],
-        D22=D[nz:, nw:],
-        dt=plant.dt,
-    )
+    return _Blocks.split(plant.A, plant.B, plant.C, plant.D, nw, nz, plant.dt)
 
 
 def _orthonormal_complement(M: np.ndarray) -> np.ndarray:
@@ -926,18 +940,7 @@ def _bilinear_equivalent(func: str, b: _Blocks) -> _Bilinear:
     D = np.block([[b.D11, b.D12], [b.D21, b.D22]])
     Dc = D - C @ MiB
     nw, nz = b.B1.shape[1], b.C1.shape[0]
-    c = _Blocks(
-        A=Ac,
-        B1=Bc[:, :nw],
-        B2=Bc[:, nw:],
-        C1=Cc[:nz],
-        C2=Cc[nz:],
-        D11=Dc[:nz, :nw],
-        D12=Dc[:nz, nw:],
-        D21=Dc[nz:, :nw],
-        D22=Dc[nz:, nw:],
-        dt=None,
-    )
+    c = _Blocks.split(Ac, Bc, Cc, Dc, nw, nz, None)
     return _Bilinear(c, z0)
 
 

@@ -1170,6 +1170,17 @@ def write_outputs(run: CourseRun, report: dict[str, Any], out: Path, *, plots: b
     return report
 
 
+def _flag(name: str) -> Any:
+    """The check of a boolean option (True or False; InvalidOptionError otherwise)."""
+
+    def check(value: object) -> bool:
+        if not isinstance(value, (bool, np.bool_)):
+            raise InvalidOptionError(f"{name} must be True or False, got {value!r}.")
+        return bool(value)
+
+    return check
+
+
 def _single_course(opts: dict[str, Any], verb: str) -> dict[str, Any]:
     """``opts``, refusing ``random_courses`` (a campaign's) for one flight."""
     if opts["random_courses"]:
@@ -1209,7 +1220,7 @@ class QuadCourseScenario:
                 False,
                 "montecarlo: each run draws a generated course of its own (its course_seed "
                 "is stored with the run)",
-                (False, True),
+                check=_flag("random_courses"),
             ),
         )
 

@@ -42,6 +42,12 @@ __all__ = [
 ]
 
 
+def _check_status(kind: str, status: object) -> None:
+    """A stop condition's outcome status: "diverged" or "stopped" (InvalidOptionError)."""
+    if status not in ("diverged", "stopped"):
+        raise InvalidOptionError(f"{kind} status must be 'diverged' or 'stopped', got {status!r}.")
+
+
 def _at(a: np.ndarray, i: int | None) -> np.ndarray:
     return a if i is None else a[i]
 
@@ -86,10 +92,7 @@ class StateBounds(StopCondition):
     _names: tuple[str, ...] = field(default=(), repr=False)
 
     def __post_init__(self) -> None:
-        if self.status not in ("diverged", "stopped"):
-            raise InvalidOptionError(
-                f"StateBounds status must be 'diverged' or 'stopped', got {self.status!r}."
-            )
+        _check_status("StateBounds", self.status)
         for side in ("lower", "upper"):
             bounds = dict(getattr(self, side))
             for k, v in bounds.items():
@@ -222,10 +225,7 @@ class TiltLimit(StopCondition):
                 f"entries (scalar first), got {self.angles!r}."
             )
         object.__setattr__(self, "angles", angles)
-        if self.status not in ("diverged", "stopped"):
-            raise InvalidOptionError(
-                f"TiltLimit status must be 'diverged' or 'stopped', got {self.status!r}."
-            )
+        _check_status("TiltLimit", self.status)
 
     def bind(self, model: Any) -> TiltLimit:
         states = tuple(model.states)
@@ -377,10 +377,7 @@ class EstimateDivergence(StopCondition):
                 )
             lims[name] = float(v)
         object.__setattr__(self, "limits", lims)
-        if self.status not in ("diverged", "stopped"):
-            raise InvalidOptionError(
-                f"EstimateDivergence status must be 'diverged' or 'stopped', got {self.status!r}."
-            )
+        _check_status("EstimateDivergence", self.status)
 
     @classmethod
     def from_covariance(
