@@ -1,7 +1,7 @@
 """The ``rotorlab`` command: list and run the scenarios.
 
     rotorlab list [--verbose]
-    rotorlab run quad-course [--out DIR] [--seed N] [--payload KG] [--controller lqr|lqi|lqg]
+    rotorlab run quad-course [--out DIR] [--seed N] [--payload KG] [--controller lqr|lqi|lqg|esspc-hinf]
                              [--estimator auto|none|kalman] [--reference steps|planned]
                              [--course FILE] [--no-plots] [--json]
     rotorlab run heli-lqi [--dt-law S]
@@ -91,12 +91,12 @@ _COURSE_SEED_HELP = (
     "in the course's volume"
 )
 _CONTROLLER_HELP = (
-    "quad-course: lqr, lqi or lqg; pendulum-swingup: lqr or mpc; robust-seastates: all, "
-    "esspc-hinf, lqr or lqi"
+    "quad-course: lqr, lqi, lqg or esspc-hinf (003's E-SSPC + H-inf cascade); "
+    "pendulum-swingup: lqr or mpc; robust-seastates: all, esspc-hinf, lqr or lqi"
 )
 _REFERENCE_HELP = "quad-course: steps or planned; robust-track, -disturbance: step or quintic"
 _ESTIMATOR_HELP = (
-    "quad-course: auto, none or kalman; pendulum-lqr, -mpc, -compare: luenberger, kalman or none"
+    "quad-course: auto, none or kalman (esspc-hinf: auto or none); pendulum-lqr, -mpc, -compare: luenberger, kalman or none"
 )
 _EQUILIBRIUM_HELP = "pendulum-lqr, -mpc, -compare: down-down, up-down, down-up or up-up"
 _TASK_HELP = "pendulum-lqr, -mpc, -compare: regulate or track"

@@ -16,7 +16,7 @@ from rotorlab.laws.output_feedback import OutputFeedback, OutputFeedbackState
 from rotorlab.laws.pid import PID, PIDState
 from rotorlab.laws.qp_solvers import DAQPSolver, OSQPSolver, QPResult
 from rotorlab.laws.scheduled import ScheduledStateFeedback
-from rotorlab.laws.sspc import ESSPC, ESSPC_REFERENCES, ESSPCState
+from rotorlab.laws.sspc import ESSPC, ESSPC_REFERENCES, ESSPCState, esspc_reference_of
 from rotorlab.laws.state_feedback import (
     ANTI_WINDUP,
     IntegralState,
@@ -74,4 +74,5 @@ __all__ = [
     "TiltCorrection",
     "TrackingIntegral",
     "UnscentedKalmanFilter",
+    "esspc_reference_of",
 ]

@@ -86,6 +86,7 @@ __all__ = [
     "ESSPC",
     "ESSPC_REFERENCES",
     "ESSPCState",
+    "esspc_reference_of",
     "tilt_references",
 ]
 
@@ -117,6 +118,49 @@ def tilt_references(
     phi = np.arcsin(np.clip(sphi, -1.0, 1.0))
     theta = np.arcsin(np.clip((ux * cps + uy * sps) / np.cos(phi), -1.0, 1.0))
     return phi, theta
+
+
+def esspc_reference_of(r: ArrayLike, *, mass: float, g: float) -> np.ndarray:
+    """:data:`ESSPC_REFERENCES` (..., 10) from a quadrotor's state-and-input reference.
+
+    ``r = (x_ref (12), u_ref (4))`` in :class:`~rotorlab.models.Quadrotor6DOF`'s order
+    (what :class:`rotorlab.planning.CheckpointReference` gives): position, velocity and
+    yaw are ``x_ref``'s; the acceleration channel is the specific force of the reference
+    thrust minus gravity, ``a = (U1_ref / mass) R(η_ref) e3 - g e3``, with ``R e3 =
+    (cφ sθ cψ + sφ sψ, cφ sθ sψ - sφ cψ, cφ cθ)`` (003 eq. 31). For a reference from the
+    flatness map (:meth:`~rotorlab.models.Quadrotor6DOF.flat_state_input`, same
+    ``mass``) this is the path's acceleration plus ``drag v / mass``: the E-SSPC's
+    reference vehicle (003 eq. 17, drag-free) then asks for the thrust the flatness map
+    found, drag included. A hover reference (``U1_ref = mass g``, level) gives ``a = 0``.
+
+    Parameters
+    ----------
+    r : (..., 16) array_like
+        ``(x, y, z, vx, vy, vz, phi, theta, psi, p, q, r)`` and ``(thrust, tau_x, tau_y,
+        tau_z)`` references (m, m/s, rad, rad/s, N, N m).
+    mass : float
+        The mass the reference's thrust was computed for, kg (> 0).
+    g : float
+        Gravity, m/s² (> 0).
+    """
+    m = finite_number("mass", mass)
+    gg = finite_number("g", g)
+    if m <= 0.0 or gg <= 0.0:
+        raise ParameterError(f"mass and g must be > 0, got mass={m}, g={gg}.")
+    rr = signal("esspc_reference_of", "r", r, 16, "x_ref (12) and u_ref (4)")
+    phi, theta, psi = rr[..., 6], rr[..., 7], rr[..., 8]
+    sph, cph, sth, cth = np.sin(phi), np.cos(phi), np.sin(theta), np.cos(theta)
+    sps, cps = np.sin(psi), np.cos(psi)
+    f = rr[..., 12] / m
+    a = np.stack(
+        [
+            f * (cph * sth * cps + sph * sps),
+            f * (cph * sth * sps - sph * cps),
+            f * (cph * cth) - gg,
+        ],
+        axis=-1,
+    )
+    return np.concatenate([rr[..., 0:6], a, rr[..., 8:9]], axis=-1)
 
 
 class ESSPCState(NamedTuple):

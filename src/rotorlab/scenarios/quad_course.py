@@ -19,7 +19,11 @@ Pipeline (every gain is designed by the library, none is entered by hand):
    plan flies near the rotor limits; ``lqi`` = :class:`~rotorlab.laws.IntegralStateFeedback`
    (integrators on x, y, z, 004 eq. 13-14, clamping anti-windup) fed through
    :class:`TrackingIntegral`; ``lqg`` = the LQI fed by the Kalman estimate
-   (:class:`~rotorlab.laws.OutputFeedback`, integrating the measured positions).
+   (:class:`~rotorlab.laws.OutputFeedback`, integrating the measured positions);
+   ``esspc-hinf`` = reference 003's cascade (:class:`~rotorlab.laws.PositionAttitudeCascade`:
+   :class:`~rotorlab.laws.ESSPC` every 0.02 s, :class:`~rotorlab.laws.NonlinearHinfAttitude`
+   every 0.002 s, 003's weights, ``[esspc-hinf]``) on the true state, the loop at its
+   inner period.
 4. Reference (:class:`CheckpointReference`): ``steps`` (004's method: the next checkpoint
    as a step) or ``planned`` (a time-optimal point-mass path planned with a thrust margin,
    per controller (``[planner.lqr]``, ``[planner.lqi]``); smoothed by a triangular kernel
@@ -27,9 +31,11 @@ Pipeline (every gain is designed by the library, none is entered by hand):
    flatness map: thrust and attitude from the acceleration, as 003's U1r, uxr, uyr, body
    rates and torques from its jerk and snap). It emits "checkpoint reached" events.
 
-Every law sees the reference ``r = (x_ref (12), u_ref (4))`` and commands
+Every law but esspc-hinf sees the reference ``r = (x_ref (12), u_ref (4))`` and commands
 ``u = u_ref - K (x - x_ref)`` (plus ``- Kz z`` with integrators); sign convention
-``u = u_eq - K (x - x_eq)`` (A - B K is the closed loop).
+``u = u_eq - K (x - x_eq)`` (A - B K is the closed loop). esspc-hinf sees the same
+reference mapped to its position, velocity, acceleration and yaw references
+(:func:`~rotorlab.laws.esspc_reference_of`).
 """
 
 from __future__ import annotations
@@ -49,13 +55,16 @@ from numpy.typing import ArrayLike
 from rotorlab.design import kalman, lqi, lqr, tracking_gains
 from rotorlab.errors import DomainError, InvalidOptionError, ParameterError
 from rotorlab.laws import (
+    ESSPC_REFERENCES,
     Allocated,
     NonlinearPredictionKalman,
     OutputFeedback,
+    PositionAttitudeCascade,
     RotorPriorityAllocation,
     ScheduledStateFeedback,
     StateFeedback,
     TrackingIntegral,
+    esspc_reference_of,
 )
 from rotorlab.linear import StateSpace, discretize, with_input_disturbance
 from rotorlab.modeling import linearize, operating_point
@@ -81,6 +90,7 @@ from rotorlab.scenarios.registry import (
     register,
 )
 from rotorlab.sim.actuators import RotorSaturation
+from rotorlab.sim.reference import MappedReference
 
 __all__ = [
     "CONTROLLERS",
@@ -105,7 +115,7 @@ __all__ = [
     "write_outputs",
 ]
 
-CONTROLLERS = ("lqr", "lqi", "lqg")
+CONTROLLERS = ("lqr", "lqi", "lqg", "esspc-hinf")
 ESTIMATORS = ("auto", "none", "kalman")
 REFERENCES = MODES
 _WEIGHTS = ("w_pos", "w_z", "w_angle", "w_v", "w_angv", "w_stab", "w_inp")
@@ -116,9 +126,28 @@ _SECTIONS = {
     "weights": set(REFERENCES),
     "kalman": {"sigma2_pos", "sigma2_ang", "sigma2_state", "sigma2_bias"},
     "planner": {"intervals", "plan_radius_m", "end_speed_mps"},
+    "esspc-hinf": {"dt_s", "outer_every"},
+}
+#: The ``[esspc-hinf.esspc]`` and ``[esspc-hinf.hinf]`` fields (those of robust.toml's
+#: ``[esspc]`` and ``[hinf]``, read by :func:`rotorlab.scenarios.robust.cascade_law`).
+_CASCADE_FIELDS = {
+    "esspc": {
+        "N2z",
+        "Nuz",
+        "N2xy",
+        "Nuxy",
+        "Qz",
+        "Rz",
+        "Qxy",
+        "Rxy",
+        "terminal",
+        "max_tilt",
+        "constrained",
+    },
+    "hinf": {"omega1", "omega2", "omega3", "omega_u", "gamma"},
 }
 _PLAN_FIELDS = ("thrust_margin", "max_tilt_deg", "min_thrust_g", "smoothing_s", "lead_in_s")
-_CONTROLLER_TABLES = ("lqr", "lqi", "recovery")  # [planner.*] plan settings
+_CONTROLLER_TABLES = ("lqr", "lqi", "recovery", "esspc-hinf")  # [planner.*] plan settings
 #: The states 004's sensors measure (positions and Euler angles), the order of y.
 MEASURED = ("x", "y", "z", "phi", "theta", "psi")
 
@@ -224,6 +253,8 @@ class QuadCourseConfig:
     plan_radius: float
     end_speed: float
     plan_settings: dict[str, PlanSettings]
+    cascade_dt: float
+    cascade: dict[str, Any]
 
     def __post_init__(self) -> None:
         if self.discretization not in ("zoh", "tustin"):
@@ -236,6 +267,11 @@ class QuadCourseConfig:
             )
         if self.intervals < 1:
             raise ParameterError(f"planner.intervals must be >= 1, got {self.intervals}.")
+        every = self.cascade.get("run", {}).get("outer_every")
+        if isinstance(every, bool) or not isinstance(every, int) or every < 1:
+            raise ParameterError(f"esspc-hinf.outer_every must be an integer >= 1, got {every!r}.")
+        if not (math.isfinite(self.cascade_dt) and self.cascade_dt > 0.0):
+            raise ParameterError(f"esspc-hinf.dt_s must be > 0 s, got {self.cascade_dt:g}.")
 
     def with_course(self, course: Course) -> QuadCourseConfig:
         """The same configuration on another course."""
@@ -243,7 +279,7 @@ class QuadCourseConfig:
 
     def plan_settings_for(self, controller: str) -> PlanSettings:
         """The plan limits of ``controller`` (lqg flies lqi's plan)."""
-        return self.plan_settings["lqr" if controller == "lqr" else "lqi"]
+        return self.plan_settings[controller if controller in ("lqr", "esspc-hinf") else "lqi"]
 
 
 def load_config(path: str | Path | None = None) -> QuadCourseConfig:
@@ -272,7 +308,9 @@ def load_config(path: str | Path | None = None) -> QuadCourseConfig:
         if sec not in data:
             raise ParameterError(f"{src}: missing table [{sec}].")
         if keys is not None:
-            sub = set(_CONTROLLER_TABLES) if sec == "planner" else set()
+            sub = {"planner": set(_CONTROLLER_TABLES), "esspc-hinf": set(_CASCADE_FIELDS)}.get(
+                sec, set()
+            )
             bad = sorted(set(data[sec]) - keys - sub)
             missing = sorted(keys - set(data[sec]))
             if bad:
@@ -323,6 +361,20 @@ def load_config(path: str | Path | None = None) -> QuadCourseConfig:
             )
         except ParameterError as exc:
             raise ParameterError(f"{src}: [planner.{name}] {exc}") from None
+    cascade: dict[str, Any] = {"run": {"outer_every": data["esspc-hinf"]["outer_every"]}}
+    for name, need in _CASCADE_FIELDS.items():
+        table = data["esspc-hinf"].get(name)
+        if not isinstance(table, dict):
+            raise ParameterError(f"{src}: missing table [esspc-hinf.{name}].")
+        bad = sorted(set(table) - need)
+        missing = sorted(need - set(table))
+        if bad or missing:
+            raise ParameterError(
+                f"{src}: [esspc-hinf.{name}] "
+                + (f"has unknown field(s) {bad}" if bad else f"is missing {missing}")
+                + "."
+            )
+        cascade[name] = dict(table)
     intervals = p["intervals"]
     if isinstance(intervals, bool) or not isinstance(intervals, int):
         raise ParameterError(f"{src}: planner.intervals must be an integer, got {intervals!r}.")
@@ -343,6 +395,8 @@ def load_config(path: str | Path | None = None) -> QuadCourseConfig:
             plan_radius=_num(f"{src}: planner.plan_radius_m", p["plan_radius_m"], positive=True),
             end_speed=_num(f"{src}: planner.end_speed_mps", p["end_speed_mps"], nonneg=True),
             plan_settings=plan_settings,
+            cascade_dt=_num(f"{src}: esspc-hinf.dt_s", data["esspc-hinf"]["dt_s"], positive=True),
+            cascade=cascade,
         )
     except ParameterError as exc:
         msg = str(exc)
@@ -478,6 +532,14 @@ class CourseDesign:
     u_max: np.ndarray
     dt: float
     anti_windup: str
+    cascade: PositionAttitudeCascade
+    cascade_dt: float
+
+    def law_period(self, controller: str) -> float:
+        """The law period (s) ``controller`` flies at: the cascade's inner period for
+        ``esspc-hinf``, ``dt`` for the others (the loop, its RK4 step and the course's
+        sampling run at it)."""
+        return self.cascade_dt if controller == "esspc-hinf" else self.dt
 
     def law(self, controller: str, estimator: str, x0: np.ndarray) -> Any:
         """The runtime law for ``controller`` in CONTROLLERS and ``estimator`` ('none' or
@@ -489,8 +551,18 @@ class CourseDesign:
         (:class:`~rotorlab.laws.Allocated`): its plan flies near the rotor limits, at
         up to 50° of tilt, where the hover gains and per-rotor clipping flip the vehicle.
         On steps it is 004's fixed-gain LQR.
+
+        ``esspc-hinf`` is 003's cascade (:class:`~rotorlab.laws.PositionAttitudeCascade`
+        of :class:`~rotorlab.laws.ESSPC` and :class:`~rotorlab.laws.NonlinearHinfAttitude`)
+        on the true state; it takes :data:`~rotorlab.laws.ESSPC_REFERENCES`
+        (:func:`~rotorlab.laws.esspc_reference_of` of ``(x_ref, u_ref)``, as
+        :func:`run_course` feeds it).
         """
         n, m = 12, 4
+        if controller == "esspc-hinf":
+            if estimator != "none":
+                resolve_estimator(controller, estimator)  # raises, naming the reason
+            return self.cascade
         if controller == "lqr" and self.reference == "planned":
             ctl: Any = Allocated(
                 ScheduledStateFeedback(
@@ -565,6 +637,13 @@ def design_course_controllers(config: QuadCourseConfig, reference: str = "planne
     Qw = np.diag([config.sigma2_state] * 12 + [config.sigma2_bias])
     kd = kalman(filt, Qw, Rv)
     lo, hi = model.input_bounds
+    # 003's cascade with the [esspc-hinf] settings (the wiring of robust-track, reused)
+    from rotorlab.scenarios.robust import cascade_law
+
+    try:
+        cascade = cascade_law(model, config.cascade, config.cascade_dt)
+    except (ParameterError, InvalidOptionError) as exc:
+        raise type(exc)(f"quad_course.toml [esspc-hinf]: {exc}") from None
     return CourseDesign(
         model=model,
         x_eq=x_eq,
@@ -585,6 +664,8 @@ def design_course_controllers(config: QuadCourseConfig, reference: str = "planne
         u_max=hi,
         dt=config.dt,
         anti_windup=config.anti_windup,
+        cascade=cascade,
+        cascade_dt=config.cascade_dt,
     )
 
 
@@ -760,6 +841,16 @@ def resolve_estimator(controller: str, estimator: str) -> str:
         raise InvalidOptionError(
             f"unknown estimator {estimator!r}; choose one of {', '.join(ESTIMATORS)}."
         )
+    if controller == "esspc-hinf":
+        if estimator == "kalman":
+            raise InvalidOptionError(
+                "controller 'esspc-hinf' flies on the true state: its H-inf attitude loop "
+                "runs at 0.002 s and needs the body rates every sample, while 004's sensors "
+                "(positions and angles, variances per 0.02 s sample) and its Kalman design "
+                "run at 0.02 s, and the library has no multi-rate filter. Use "
+                "--estimator auto (or none), or --controller lqg for a Kalman flight."
+            )
+        return "none"
     if estimator == "auto":
         return "kalman" if controller == "lqg" else "none"
     if controller == "lqg" and estimator == "none":
@@ -787,9 +878,13 @@ def run_course(
     Parameters
     ----------
     config : QuadCourseConfig
-    controller : {"lqr", "lqi", "lqg"}
+    controller : {"lqr", "lqi", "lqg", "esspc-hinf"}
+        ``esspc-hinf`` (003's cascade) flies at its own inner period
+        (``[esspc-hinf] dt_s``, 0.002 s: the loop, the RK4 step and the checkpoint and stop
+        tests), its E-SSPC every ``outer_every`` samples; the others at ``control.dt_s``.
     estimator : {"auto", "none", "kalman"}
-        ``auto``: Kalman for lqg, none (full state) otherwise.
+        ``auto``: Kalman for lqg, none (full state) otherwise; esspc-hinf refuses
+        ``kalman`` (:func:`resolve_estimator`).
     reference : {"steps", "planned"}
     payload_kg : float, optional
         Payload (kg) the controller does not know; default the configuration's.
@@ -826,20 +921,21 @@ def run_course(
     law = designed if law is None else law
     x0 = model.hover_state(course.start)
     rng = np.random.default_rng(seed)
-    t_final = round(course.time_limit / d.dt) * d.dt
+    dt = d.law_period(controller)
+    t_final = round(course.time_limit / dt) * dt
     result = simulate(
         sim_model,
         law,
         x0=x0,
         t_final=t_final,
-        dt_law=d.dt,
+        dt_law=dt,
         u0=d.u_eq,
         sensors=sensors,
         actuators=[RotorSaturation(model)],
         disturbances=[PayloadChange(payload)] if payload > 0 else (),
         reference=ref,
         rng=rng,
-        integrator=RK4(dt=d.dt),
+        integrator=RK4(dt=dt),
         stop=[CourseFinished(course, settle), *loss_guard(course, est)],
     )
     holds = None
@@ -896,8 +992,16 @@ def _replan(
 
 def _closed_loop(
     config: QuadCourseConfig, d: CourseDesign, controller: str, est: str, reference: str
-) -> tuple[Any, Any, CheckpointReference, Any, PlannedPath | None]:
-    """(simulated model, law, reference, sensors, plan) for one configuration."""
+) -> tuple[Any, Any, Any, Any, PlannedPath | None]:
+    """(simulated model, law, reference, sensors, plan) for one configuration.
+
+    The reference is the :class:`~rotorlab.planning.CheckpointReference`; for
+    ``esspc-hinf`` mapped to the E-SSPC's position, velocity, acceleration and yaw
+    references (:class:`~rotorlab.sim.MappedReference` of
+    :func:`~rotorlab.laws.esspc_reference_of` with the nominal mass: the payload stays
+    unknown): on steps the checkpoint at rest, on the plan its smoothed path with the
+    thrust's acceleration (drag included) from the flatness map.
+    """
     from rotorlab.sim.loop import FullStateOutput
 
     model, course = d.model, config.course
@@ -936,6 +1040,10 @@ def _closed_loop(
         ),
         lead_in=ps.lead_in_s if reference == "planned" else 0.0,
     )
+    if controller == "esspc-hinf":
+        ref = MappedReference(
+            ref, partial(esspc_reference_of, mass=pp.m, g=pp.g), len(ESSPC_REFERENCES)
+        )
     if est == "none":
         return FullStateOutput(model), law, ref, None, plan
     return model, law, ref, _noise_sensors(config), plan
@@ -979,17 +1087,18 @@ def campaign_scenario(
         radius=config.course.radii,
         brake_in_volume=False,
     )
+    dt = d.law_period(controller)
     return CampaignScenario(
         model=sim_model,
         law=law,
-        t_final=round(config.course.time_limit / d.dt) * d.dt,
-        dt_law=d.dt,
+        t_final=round(config.course.time_limit / dt) * dt,
+        dt_law=dt,
         metrics=partial(
             campaign_metrics,
             n_checkpoints=config.course.n_checkpoints,
             reference_time_s=float(optimum.total_time),
         ),
-        integrator=RK4(dt=d.dt),
+        integrator=RK4(dt=dt),
         sensors=sensors,
         actuators=[RotorSaturation(d.model)],
         reference=ref,
@@ -1181,19 +1290,30 @@ def _single_course(opts: dict[str, Any], verb: str) -> dict[str, Any]:
 
 
 class QuadCourseScenario:
-    """``quad-course``: 004's checkpoint course with lqr / lqi / lqg (module docstring)."""
+    """``quad-course``: 004's checkpoint course with lqr / lqi / lqg / esspc-hinf (module
+    docstring)."""
 
     name = "quad-course"
     description = (
-        "004's 7-checkpoint quadcopter course: LQR, LQI or LQG (Kalman) with an unknown "
-        "payload, step or time-optimal planned reference"
+        "004's 7-checkpoint quadcopter course: LQR, LQI, LQG (Kalman) or 003's E-SSPC + "
+        "H-inf cascade with an unknown payload, step or time-optimal planned reference"
     )
 
     @property
     def options(self) -> tuple[ScenarioOption, ...]:
         return (
-            ScenarioOption("controller", "lqg", "lqr, lqi or lqg (LQI + Kalman)", CONTROLLERS),
-            ScenarioOption("estimator", "auto", "auto, none (full state) or kalman", ESTIMATORS),
+            ScenarioOption(
+                "controller",
+                "lqg",
+                "lqr, lqi, lqg (LQI + Kalman) or esspc-hinf (003's E-SSPC + H-inf cascade)",
+                CONTROLLERS,
+            ),
+            ScenarioOption(
+                "estimator",
+                "auto",
+                "auto, none (full state) or kalman (not for esspc-hinf)",
+                ESTIMATORS,
+            ),
             ScenarioOption("reference", "planned", "steps (004) or planned", REFERENCES),
             ScenarioOption("payload", None, "payload in kg (default from the TOML: 0.1)"),
             ScenarioOption("course", None, "course TOML file with a [course] table"),

@@ -46,6 +46,7 @@ from rotorlab.sim.reference import (
     ConstantReference,
     FunctionReference,
     KeyframeProfile,
+    MappedReference,
     StepReference,
     ZeroReference,
 )
@@ -102,6 +103,7 @@ __all__ = [
     "InputOffset",
     "Integrator",
     "KeyframeProfile",
+    "MappedReference",
     "LinearDrag",
     "NonFinite",
     "Outcome",

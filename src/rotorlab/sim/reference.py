@@ -30,6 +30,7 @@ __all__ = [
     "ConstantReference",
     "FunctionReference",
     "KeyframeProfile",
+    "MappedReference",
     "Reference",
     "StepReference",
     "ZeroReference",
@@ -131,6 +132,63 @@ class FunctionReference:
         if size != self.size:
             return f"its function has {size} channels, not {self.size}"
         return make(ctx)
+
+
+@dataclass(frozen=True, eq=False)
+class MappedReference:
+    """``r = fn(r_inner)``: another reference's channels mapped to the ones a law takes.
+
+    The state and the events are ``reference``'s (a stateful reference such as
+    :class:`rotorlab.planning.CheckpointReference` keeps its checkpoints and events);
+    ``fn`` maps its output ``(..., reference.size)`` to ``(..., size)`` (a batch maps
+    row by row, so ``fn`` must broadcast over leading axes). Example: a quadrotor's
+    ``(x_ref, u_ref)`` to the position, velocity and acceleration references of
+    :class:`rotorlab.laws.ESSPC` (:func:`rotorlab.laws.esspc_reference_of`).
+
+    Parameters
+    ----------
+    reference : Reference
+        The reference mapped.
+    fn : callable
+        ``fn(r_inner) -> r``; module-level (or a ``functools.partial`` of one) for a
+        campaign's workers to unpickle.
+    size : int
+        Number of mapped channels (checked on every call).
+    """
+
+    reference: Any
+    fn: Callable[[np.ndarray], ArrayLike]
+    size: int
+
+    def __post_init__(self) -> None:
+        for attr in ("size", "init", "step"):
+            if not hasattr(self.reference, attr):
+                raise TypeError(
+                    f"MappedReference reference must follow the Reference protocol; no {attr!r}."
+                )
+        if not callable(self.fn):
+            raise TypeError(f"MappedReference fn must be callable fn(r) -> r', got {self.fn!r}.")
+        if isinstance(self.size, bool) or not isinstance(self.size, (int, np.integer)):
+            raise DimensionError(f"MappedReference size must be an int, got {self.size!r}.")
+        if self.size < 1:
+            raise DimensionError(f"MappedReference size must be >= 1, got {self.size}.")
+
+    def init(self) -> Any:
+        return self.reference.init()
+
+    def step(self, state: Any, t: float, x: np.ndarray) -> tuple[np.ndarray, Any, list[Event]]:
+        r, state, events = self.reference.step(state, t, x)
+        out = np.asarray(self.fn(np.asarray(r, dtype=float)), dtype=float)
+        if out.shape[-1:] != (self.size,) or out.shape[:-1] != np.shape(r)[:-1]:
+            raise DimensionError(
+                f"MappedReference fn returned shape {out.shape} for a reference of shape "
+                f"{np.shape(r)}; expected {(*np.shape(r)[:-1], self.size)} as declared by size."
+            )
+        return out, state, events
+
+    def compiled_kernel(self, ctx: Any) -> Any:
+        """No kernel (the sentence why): ``fn`` is Python code, so the NumPy loop runs."""
+        return f"its map {_name(self.fn)} is Python code"
 
 
 def _name(fn: Any) -> str:
