@@ -24,7 +24,6 @@ from rotorlab.laws import ESSPC, NonlinearHinfAttitude, PositionAttitudeCascade,
 from rotorlab.models import Quadrotor6DOF
 from rotorlab.scenarios import campaign_plan, flight_law, get_scenario
 from rotorlab.scenarios.quad_course import (
-    campaign_scenario,
     design_course_controllers,
     load_config,
     resolve_estimator,
@@ -40,7 +39,7 @@ SC = get_scenario("quad-course")
 def test_the_option_is_accepted_and_the_kalman_refused_with_the_reason():
     assert resolve_estimator("esspc-hinf", "auto") == "none"
     assert resolve_estimator("esspc-hinf", "none") == "none"
-    with pytest.raises(InvalidOptionError, match="true state.*0.002 s.*multi-rate"):
+    with pytest.raises(InvalidOptionError, match=r"true state.*0\.002 s.*multi-rate"):
         resolve_estimator("esspc-hinf", "kalman")
     # refused before any design or flight, by every verb
     with pytest.raises(InvalidOptionError, match="true state"):

@@ -1,7 +1,8 @@
 """The ``rotorlab`` command: list and run the scenarios.
 
     rotorlab list [--verbose]
-    rotorlab run quad-course [--out DIR] [--seed N] [--payload KG] [--controller lqr|lqi|lqg|esspc-hinf]
+    rotorlab run quad-course [--out DIR] [--seed N] [--payload KG]
+                             [--controller lqr|lqi|lqg|esspc-hinf]
                              [--estimator auto|none|kalman] [--reference steps|planned]
                              [--course FILE] [--no-plots] [--json]
     rotorlab run heli-lqi [--dt-law S]
@@ -96,7 +97,8 @@ _CONTROLLER_HELP = (
 )
 _REFERENCE_HELP = "quad-course: steps or planned; robust-track, -disturbance: step or quintic"
 _ESTIMATOR_HELP = (
-    "quad-course: auto, none or kalman (esspc-hinf: auto or none); pendulum-lqr, -mpc, -compare: luenberger, kalman or none"
+    "quad-course: auto, none or kalman (esspc-hinf: auto or none); pendulum-lqr, -mpc, "
+    "-compare: luenberger, kalman or none"
 )
 _EQUILIBRIUM_HELP = "pendulum-lqr, -mpc, -compare: down-down, up-down, down-up or up-up"
 _TASK_HELP = "pendulum-lqr, -mpc, -compare: regulate or track"
