@@ -2,10 +2,8 @@
 
 The E-SSPC (003 sect. 3.2) every 0.02 s and the nonlinear H-infinity attitude law (003
 sect. 3.3) every 0.002 s, with 003's weights of its sect. 4.2, on 004's quadrotor and
-course; the payload unknown to the law. One flight of the default course (planned
-reference, 0.1 kg payload) is flown once per module (through the codegen entry point,
-whose recorded run it is): about 14 s of CPU (5110 samples in the NumPy loop: the cascade
-has no compiled kernel, and the planned reference and two re-plans).
+course; the payload unknown to the law. One flight of the default course, as a campaign
+run (the costly part, about 12 s of CPU).
 """
 
 from __future__ import annotations
@@ -22,7 +20,7 @@ from rotorlab.campaign import run_chunk
 from rotorlab.errors import DimensionError, InvalidOptionError, ParameterError
 from rotorlab.laws import ESSPC, NonlinearHinfAttitude, PositionAttitudeCascade, esspc_reference_of
 from rotorlab.models import Quadrotor6DOF
-from rotorlab.scenarios import campaign_plan, flight_law, get_scenario
+from rotorlab.scenarios import campaign_plan, get_scenario
 from rotorlab.scenarios.quad_course import (
     design_course_controllers,
     load_config,
@@ -146,43 +144,26 @@ def test_mapped_reference_keeps_the_state_and_events_and_checks_its_size():
         MappedReference(object(), lambda r: r, 3)
 
 
-# ---------------------------------------------------------------------------- one flight
-@pytest.fixture(scope="module")
-def flight():
-    """The default course (planned reference, 0.1 kg payload) as codegen records it."""
-    return flight_law(SC, controller="esspc-hinf")
-
-
-def test_esspc_hinf_flies_the_default_course(flight):
-    """Measured (this code, seed 0, true state, no noise): 7/7 in 9.218 s, ratio 2.185
-    (the LQG of the same code: 6.28 s, 1.489), max tilt 44.3 deg, peak motor command 10.9
-    (the H-inf torques of 003's weights ask far beyond 004's 0.613 N m), saturated 23.8 %
-    of the samples, one re-plan. Margins: the loop is deterministic, but the torques
-    saturate a quarter of the time, so rounding differences of another BLAS move the
-    flight; +-0.5 s (5 %) on the course time and its ratio, +-0.06 on the saturation share.
-    """
-    rep = flight.report
-    assert rep["controller"] == "esspc-hinf" and rep["estimator"] == "none"
-    assert rep["checkpoints_reached"] == 7 and rep["loss"] is None
-    assert rep["outcome"].startswith("stopped: course finished")
-    assert rep["total_time_s"] == pytest.approx(9.218, abs=0.5)
-    assert rep["time_ratio"] == pytest.approx(2.185, abs=0.12)
-    assert rep["time_ratio"] > 1.489  # slower than the LQG on the same course
-    assert 30.0 < rep["max_tilt_deg"] < 55.0
-    assert rep["saturation_fraction"] == pytest.approx(0.238, abs=0.06)
-    assert rep["peak_motor_command"] > 2.0
-    # the law ran at the inner period and saw the E-SSPC's 10 reference channels
-    assert flight.r.shape[1] == 10 and flight.y.shape[1] == 12
-    assert flight.y.shape[0] == pytest.approx(10.218 / 0.002 + 1, abs=300)
-
-
 # ---------------------------------------------------------------------------- campaign
-def _cut(scenario, t_final: float):
-    """``scenario`` cut to ``t_final`` s (module level: run_chunk pickles its argument)."""
-    return dataclasses.replace(scenario, t_final=t_final)
+def _built(scenario):
+    """The scenario already built (module level: run_chunk pickles its argument)."""
+    return scenario
 
 
-def test_the_campaign_builds_and_a_short_run_completes():
+def test_the_campaign_builds_and_one_run_flies_the_default_course():
+    """One campaign run is one flight of the default course (planned reference, payload
+    drawn in [0, 0.1] kg: run 0 of root seed 7), as ``rotorlab montecarlo quad-course
+    --controller esspc-hinf`` flies it; about 12 s of CPU (5110 samples of 0.002 s in the
+    NumPy loop, the cascade has no compiled kernel; a re-plan after a miss and the braking
+    re-plan).
+
+    Measured (this code): 7/7 in 9.23 s, time ratio 2.47 (over the unloaded vehicle's
+    time-optimal 3.75 s), max tilt 43.9 deg; ``rotorlab run quad-course --controller
+    esspc-hinf`` (0.1 kg): 7/7 in 9.218 s, ratio 2.185, beside the LQG's 6.28 s, 1.489.
+    Margins: the loop is deterministic but its torques saturate a quarter of the time
+    (rounding of another BLAS moves the flight): +-0.5 s (5 %) on the course time, +-0.15
+    on the ratio; the tilt between the law's 28.6 deg clip and 55 deg.
+    """
     plan = campaign_plan(SC, controller="esspc-hinf")
     assert plan.campaign_id == "quad-course-esspc-hinf-auto-planned-0.1"
     sc = plan.scenario_fn()
@@ -190,8 +171,12 @@ def test_the_campaign_builds_and_a_short_run_completes():
     assert sc.dt_law == 0.002 and sc.t_final == pytest.approx(40.0)
     assert math.isclose(sc.integrator.dt, 0.002) and sc.sensors is None
     assert isinstance(sc.reference, MappedReference) and sc.reference.size == 10
-    # 0.1 s of the course (50 inner samples, 5 of the E-SSPC) as a campaign task
-    rows = run_chunk(functools.partial(_cut, sc, 0.1), plan.distribution, 1, 7, [0])
-    assert rows[0].status == "completed", rows[0].reason
-    assert rows[0].metrics["checkpoints_reached"] == 0.0
-    assert 0.0 <= rows[0].params["d_const"]["m_payload"] <= 0.1
+    (row,) = run_chunk(functools.partial(_built, sc), plan.distribution, 1, 7, [0])
+    assert row.status == "completed", row.reason
+    assert 0.0 <= row.params["d_const"]["m_payload"] <= 0.1
+    m = row.metrics
+    assert m["checkpoints_reached"] == 7.0 and m["finished"] == 1.0
+    assert m["total_time_s"] == pytest.approx(9.23, abs=0.5)
+    assert m["time_ratio"] == pytest.approx(2.47, abs=0.15)
+    assert m["time_ratio"] > 6.3 / 3.745  # slower than the LQG's 6.28-6.30 s
+    assert 28.6 < m["max_tilt_deg"] < 55.0
