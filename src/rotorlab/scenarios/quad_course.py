@@ -235,7 +235,12 @@ class QuadCourseConfig:
     ``plan_settings`` maps ``"lqr"`` and ``"lqi"`` (used by lqg too) to the
     :class:`PlanSettings` of their planned trajectories: lqi and lqg keep the thrust
     margin an unknown payload needs; lqr, which has no integral action and is flown
-    without payload (as 004 flies its aggressive LQR), plans close to the rotor limits.
+    without payload (as 004 flies its aggressive LQR), plans close to the rotor limits;
+    ``"esspc-hinf"`` keeps lqi's margin with a tilt its E-SSPC's clipped feedforward can
+    follow (the TOML says why), ``"recovery"`` is every re-plan's.
+    ``cascade_dt`` (s) is the esspc-hinf controller's inner (loop) period and ``cascade``
+    the mapping :func:`rotorlab.scenarios.robust.cascade_law` reads: ``run.outer_every``
+    and the ``esspc`` and ``hinf`` tables of ``[esspc-hinf]`` (003 sect. 4.2's weights).
     """
 
     course: Course
