@@ -1027,7 +1027,7 @@ def _closed_loop(
             smoothing=ps.smoothing_s,
         )
     law = d.law(controller, est, model.hover_state(course.start))
-    ref = CheckpointReference(
+    ref: Any = CheckpointReference(
         course,
         reference,
         model,
