@@ -46,6 +46,7 @@ from rotorlab.sim.reference import (
     ConstantReference,
     FunctionReference,
     KeyframeProfile,
+    MappedReference,
     StepReference,
     ZeroReference,
 )
@@ -103,6 +104,7 @@ __all__ = [
     "Integrator",
     "KeyframeProfile",
     "LinearDrag",
+    "MappedReference",
     "NonFinite",
     "Outcome",
     "PayloadChange",
