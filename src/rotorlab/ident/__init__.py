@@ -43,6 +43,7 @@ from rotorlab.ident.navigation import (
     navigation_truth,
     thrust_coefficient,
 )
+from rotorlab.ident.navigation_noise import NavigationNoise, navigation_noise
 from rotorlab.ident.noise import (
     NoiseCovariances,
     autocovariance_least_squares,
@@ -77,6 +78,7 @@ __all__ = [
     "LinearGreyBox",
     "LogFormatError",
     "N4sidResult",
+    "NavigationNoise",
     "NoiseCovariances",
     "RigGreyBox",
     "arx",
@@ -104,6 +106,7 @@ __all__ = [
     "measurement_covariance",
     "n4sid",
     "navigation_log",
+    "navigation_noise",
     "navigation_model",
     "navigation_truth",
     "nrmse_fit",

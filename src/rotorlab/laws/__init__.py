@@ -10,6 +10,7 @@ from rotorlab.laws.hinf_attitude import HinfAttitudeState, NonlinearHinfAttitude
 from rotorlab.laws.kalman import KalmanFilter, KalmanState, SteadyStateKalman
 from rotorlab.laws.median_filter import MedianFilter, MedianState
 from rotorlab.laws.mpc import MPC, MPCInfo, MPCState
+from rotorlab.laws.navigation import NavigationFilter, NavigationState
 from rotorlab.laws.nonlinear_kalman import NonlinearPredictionKalman
 from rotorlab.laws.observer import EstimatorState, Observer
 from rotorlab.laws.output_feedback import OutputFeedback, OutputFeedbackState
@@ -54,6 +55,8 @@ __all__ = [
     "MPCState",
     "MedianFilter",
     "MedianState",
+    "NavigationFilter",
+    "NavigationState",
     "NonlinearHinfAttitude",
     "NonlinearPredictionKalman",
     "OSQPSolver",

@@ -52,9 +52,11 @@ from rotorlab.sim.reference import (
 from rotorlab.sim.result import STATUSES, Event, Outcome, SimResult
 from rotorlab.sim.sensors import (
     Sensor,
+    eagle_accelerometer,
     eagle_attitude,
     eagle_camera,
     eagle_gyro,
+    eagle_motor_speeds,
     eagle_sensors,
     eagle_sonar,
     sensors_004,
@@ -128,9 +130,11 @@ __all__ = [
     "WindForce",
     "ZeroReference",
     "bind",
+    "eagle_accelerometer",
     "eagle_attitude",
     "eagle_camera",
     "eagle_gyro",
+    "eagle_motor_speeds",
     "eagle_sensors",
     "eagle_sonar",
     "low_altitude_turbulence",

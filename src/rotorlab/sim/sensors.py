@@ -61,9 +61,11 @@ __all__ = [
     "SONAR_OUTLIERS_000",
     "Sensor",
     "SensorState",
+    "eagle_accelerometer",
     "eagle_attitude",
     "eagle_camera",
     "eagle_gyro",
+    "eagle_motor_speeds",
     "eagle_sensors",
     "eagle_sonar",
     "sensors_004",
@@ -552,6 +554,37 @@ def eagle_gyro(dt: float | None = None) -> Sensor:
         quantization=math.radians(1.0 / 16.4),
         name="gyro",
     )
+
+
+def eagle_accelerometer(dt: float | None = None, *, bias: ArrayLike = 0.0) -> Sensor:
+    """EAGLE IMU accelerometer: the specific force ``(f_x, f_y, f_z)`` in the body frame (m/s²).
+
+    000's ``a⁽²⁾`` (navigation slides) is this reading rotated to the world frame minus
+    gravity (:func:`rotorlab.laws.navigation.navigation_measurement`); level and still it
+    reads ``(0, 0, +g)``. :class:`~rotorlab.models.EagleQuadcopter` has no such output:
+    feed ``measure`` the specific force ``R(q)ᵀ (v̇ + g e3)`` computed from the states.
+    Assumed (000 prints no IMU data): noise variance 4e-3 (m/s²)² (σ ≈ 0.063 m/s²: an
+    MPU-6050-class 400 µg/√Hz at 200 Hz, plus frame vibration), quantization 1.2e-3 m/s²
+    (16 bits over ±4 g), ``bias`` the residual after calibration (default 0; m/s², body
+    frame, a scalar or one per axis).
+    """
+    return Sensor(
+        ("f_x", "f_y", "f_z"),
+        dt=dt,
+        noise_variance=4e-3,
+        bias=bias,
+        quantization=8.0 * 9.81 / 65536.0,
+        name="accelerometer",
+    )
+
+
+def eagle_motor_speeds(dt: float | None = None) -> Sensor:
+    """EAGLE rotor speeds ``(n1..n4)`` (rev/s) as the ESCs report them (000's ``n̂_i``).
+
+    Assumed (000 prints no telemetry): noise variance 0.25 (rev/s)² (σ = 0.5 rev/s, 0.8 %
+    of the hover speed n_h ≈ 65.5 rev/s), no bias.
+    """
+    return Sensor(("n1", "n2", "n3", "n4"), dt=dt, noise_variance=0.25, name="motor_speeds")
 
 
 def eagle_sensors() -> tuple[Sensor, Sensor, Sensor, Sensor]:
