@@ -259,3 +259,190 @@ def test_gate_rejects_normal_samples_at_the_documented_rate() -> None:
         assert lo <= c["rejected"] <= hi, (g, c)
     assert counts["imu"]["arrived"] == 3000
     assert counts["camera"]["arrived"] == 750 and counts["sonar"]["arrived"] == 600
+
+
+# ------------------------------------------------------------------ a simulated EAGLE hover
+def _sensor_log(model, res, rng, *, sonar_outliers: float) -> dict[str, np.ndarray]:  # type: ignore[no-untyped-def]
+    """000's sensors on a recorded flight, each at its own rate (NaN between samples and
+    for a dropped camera frame): IMU quaternion, accelerometer (specific force, body
+    frame, biased), rotor speeds at 200 Hz, camera at 50 Hz, sonar slant range at 40 Hz."""
+    x, u, d, t = (np.asarray(a) for a in (res.x, res.u, res.d, res.t))
+    g = model.params.g
+    q = x[:, 6:10]
+    vdot = model.f(x, u, d)[:, 3:6]
+    cos_sigma = q[:, 0] ** 2 - q[:, 1] ** 2 - q[:, 2] ** 2 + q[:, 3] ** 2
+    truth = {
+        "q": q,
+        "f": qrotate(qconj(q), vdot + np.array([0.0, 0.0, g])),
+        "n": x[:, 13:17],
+        "cam": x[:, 0:2],
+        "sonar": (x[:, 2] / cos_sigma)[:, None],  # the slant range of the tilted beam
+    }
+    sensors = {
+        "q": (eagle_attitude(), 1),
+        "f": (eagle_accelerometer(bias=ACCEL_BIAS), 1),
+        "n": (eagle_motor_speeds(), 1),
+        "cam": (eagle_camera(), CAMERA_EVERY),
+        "sonar": (eagle_sonar(outlier_probability=sonar_outliers), SONAR_EVERY),
+    }
+    out = {}
+    for name, (sensor, every) in sensors.items():
+        st = sensor.init(rng, ())
+        col = np.full((len(t), len(sensor.outputs)), np.nan)
+        for k in range(0, len(t), every):
+            col[k], st = sensor.measure(st, t[k], truth[name][k])
+            if np.any(st.dropped):
+                col[k] = np.nan
+        out[name] = col
+    out["t"] = t
+    out["a_true"] = vdot
+    out["x_true"] = x
+    return out
+
+
+@pytest.fixture(scope="module")
+def hover() -> dict:  # type: ignore[type-arg]
+    """6 s of EAGLE hover at 1 m: the eagle-attitude LQI loop (its IMU noise jitters the
+    attitude, hence the acceleration), throttle at the hover signal."""
+    from rotorlab.scenarios import eagle
+
+    S = eagle.setup()
+    res = simulate(
+        S.model,
+        S.law("lqi"),
+        x0=S.model.hover_state((0.0, 0.0, 1.0)),
+        t_final=6.0,
+        dt_law=S.dt,
+        integrator=RK4(dt=S.dt),
+        u0=S.model.hover_input(),
+        sensors=S.sensors(),
+        reference=ConstantReference([0.0, 0.0, 0.0, S.hover_signal]),
+        rng=np.random.default_rng(1),
+        fast=False,
+    )
+    assert res.outcome.ok and S.dt == H
+    log = _sensor_log(S.model, res, np.random.default_rng(5), sonar_outliers=0.02)
+    kappa = navigation_truth(S.model.params)["thrust_gain"]
+    med = MedianFilter(5)
+    ms = med.init()
+    filtered = log["sonar"][:, 0].copy()
+    for k in np.flatnonzero(np.isfinite(filtered)):
+        o, ms = med.step(ms, filtered[k : k + 1], np.zeros(0))
+        filtered[k] = o[0]
+
+    def ynav(sonar: np.ndarray) -> np.ndarray:
+        return navigation_measurement(
+            log["q"], log["n"], log["f"], log["cam"], sonar, thrust_gain=kappa
+        )
+
+    return {
+        "model": S.model,
+        "log": log,
+        "raw": ynav(log["sonar"][:, 0]),
+        "median": ynav(filtered),
+        "kappa": kappa,
+    }
+
+
+def test_covariances_from_the_hover_log_match_the_sensors(hover) -> None:  # type: ignore[no-untyped-def]
+    noise = navigation_noise(hover["log"]["t"], hover["raw"])
+    R = noise.Rv
+    g = hover["model"].params.g
+    n_h = hover["model"].hover_speed()
+
+    def first(v: object) -> float:
+        return float(np.asarray(v).reshape(-1)[0])
+
+    sq = first(eagle_attitude().noise_variance)  # per quaternion component
+    sa = first(eagle_accelerometer().noise_variance)
+    qa = first(eagle_accelerometer().quantization)
+    sn = first(eagle_motor_speeds().noise_variance)
+    # the sensors' true variances (sim/sensors.py presets), propagated to y_nav:
+    # the quaternion noise tilts the thrust axis and the accelerometer alike by 2 δq
+    # (small angle): (2 g)² σq² on a1 and a2 horizontally, the same as their covariance;
+    # a1_z from the rotor speeds: (∂a/∂n_i)² σn² per motor with ∂a/∂n_i = g / (2 n_h)
+    tilt = (2 * g) ** 2 * sq
+    a1z = 4 * (g / (2 * n_h)) ** 2 * sn
+    true_imu = np.diag([tilt, tilt, a1z, tilt + sa, tilt + sa, sa + qa**2 / 12])
+    true_imu[0, 3] = true_imu[3, 0] = true_imu[1, 4] = true_imu[4, 1] = tilt
+    # ~285 camera frames, ~240 sonar echoes, 1200 IMU samples: a variance from N samples
+    # has a relative standard error of about sqrt(2/N) (8 %, 9 %, 4 %); 25 % and 15 %
+    # are three of them
+    np.testing.assert_allclose(np.diag(R)[:2], first(eagle_camera().noise_variance), rtol=0.25)
+    son = first(eagle_sonar().noise_variance) + first(eagle_sonar().quantization) ** 2 / 12
+    np.testing.assert_allclose(R[2, 2], son, rtol=0.25)
+    imu = R[3:, 3:]
+    np.testing.assert_allclose(np.diag(imu), np.diag(true_imu), rtol=0.15)
+    np.testing.assert_allclose([imu[0, 3], imu[1, 4]], tilt, rtol=0.15)
+    # the ALS imu block agrees with the rest-log difference method
+    np.testing.assert_allclose(imu, noise.imu_rest, atol=0.1 * np.max(true_imu))
+    # the hovering vehicle's acceleration barely moves: a small random walk per step
+    # (its true increments have an RMS near 1e-3 m/s² per step horizontally)
+    assert np.all(noise.accel_variance > 0) and np.all(noise.accel_variance < 1e-4)
+    assert noise.samples["imu"] == 1201
+
+
+def test_filter_from_the_log_tracks_the_hover_and_learns_the_bias(hover) -> None:  # type: ignore[no-untyped-def]
+    log = hover["log"]
+    noise = navigation_noise(log["t"], hover["raw"])
+    f = NavigationFilter(H, noise.Rv, noise.accel_variance, bias_variance=1e-9)
+    x_true = log["x_true"]
+    s = f.init(np.r_[hover["median"][0, :3], np.zeros(f.nstates - 3)])
+    est = np.empty((len(x_true), f.nstates))
+    for k, y in enumerate(hover["median"]):
+        est[k], s = f.step(s, y)
+    after = log["t"] >= 3.0  # once the biases have settled
+    err = est[after, :6] - x_true[after, :6]
+    rms = np.sqrt(np.mean(err**2, axis=0))
+    assert np.all(rms[:3] < 0.01), rms  # m: a third of the camera's σ and of the sonar's 1 cm
+    assert np.all(rms[3:] < 0.03), rms  # m/s
+    # the accelerometer bias (body frame; level hover: the same in the world frame)
+    np.testing.assert_allclose(est[-1, 10:13], ACCEL_BIAS, atol=0.02)
+    # the thrust model is exact here: no a1_z bias
+    assert abs(est[-1, 9]) < 0.02
+    c = f.counts(s)
+    assert c["imu"]["arrived"] == len(x_true)
+    assert c["sonar"]["rejected"] <= 2 and c["camera"]["rejected"] <= 2
+
+
+def test_an_outlier_that_passes_the_median_is_rejected_and_counted(hover) -> None:  # type: ignore[no-untyped-def]
+    log = hover["log"]
+    noise = navigation_noise(log["t"], hover["raw"])
+    raw = log["sonar"][:, 0].copy()
+    echoes = np.flatnonzero(np.isfinite(raw))
+    burst = echoes[400 // SONAR_EVERY : 400 // SONAR_EVERY + 3]  # three 5 m echoes in a row
+    raw[burst] = 5.0
+    med = MedianFilter(5)
+    ms = med.init()
+    filtered = raw.copy()
+    for k in echoes:
+        o, ms = med.step(ms, raw[k : k + 1], np.zeros(0))
+        filtered[k] = o[0]
+    passed = [k for k in echoes if filtered[k] > 4.0]
+    assert len(passed) >= 1  # the median of 5 lets a burst of 3 through
+    y = navigation_measurement(
+        log["q"], log["n"], log["f"], log["cam"], filtered, thrust_gain=hover["kappa"]
+    )
+    z_true = log["x_true"][:, 2]
+    results = {}
+    for label, prob in (("gate", 0.999), ("none", None)):
+        f = NavigationFilter(H, noise.Rv, noise.accel_variance, 1e-9, gate_probability=prob)
+        s = f.init(np.r_[y[0, :3], np.zeros(f.nstates - 3)])
+        zs = np.empty(len(y))
+        rejected_at = []
+        for k in range(len(y)):
+            before = s.rejected[1]
+            xk, s = f.step(s, y[k])
+            zs[k] = xk[2]
+            if s.rejected[1] > before:
+                rejected_at.append(k)
+        results[label] = (zs, rejected_at, f.counts(s))
+    zs, rejected_at, counts = results["gate"]
+    assert set(passed) <= set(rejected_at)
+    assert counts["sonar"]["rejected"] >= len(passed)
+    window = slice(passed[0], passed[-1] + 40)
+    assert np.max(np.abs(zs[window] - z_true[window])) < 0.03  # m: the issue's 3 cm
+    # without the gate the 5 m reading (4 m off) drags the altitude estimate
+    zn, _, cn = results["none"]
+    assert cn["sonar"]["rejected"] == 0
+    assert np.max(np.abs(zn[window] - z_true[window])) > 0.1

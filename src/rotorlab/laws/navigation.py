@@ -273,6 +273,9 @@ class NavigationFilter:
     _filters: tuple[KalmanFilter | None, ...] = field(init=False, repr=False)
     _rows: tuple[np.ndarray, ...] = field(init=False, repr=False)
     _GQG: np.ndarray = field(init=False, repr=False)
+    _CT: np.ndarray = field(init=False, repr=False)
+    _groups: tuple[tuple[slice, np.ndarray, np.ndarray], ...] = field(init=False, repr=False)
+    _bits: np.ndarray = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
@@ -291,7 +294,12 @@ class NavigationFilter:
                     )
         qa = np.broadcast_to(np.asarray(self.accel_variance, dtype=float), (3,))
         qb = np.broadcast_to(np.asarray(self.bias_variance, dtype=float), (nb,))
-        if np.any(~np.isfinite(qa)) or np.any(qa <= 0) or np.any(~np.isfinite(qb)) or np.any(qb < 0):
+        if (
+            np.any(~np.isfinite(qa))
+            or np.any(qa <= 0)
+            or np.any(~np.isfinite(qb))
+            or np.any(qb < 0)
+        ):
             raise ParameterError(
                 "accel_variance must be > 0 and bias_variance >= 0 (variances per step), got "
                 f"{self.accel_variance!r}, {self.bias_variance!r}."
@@ -307,7 +315,10 @@ class NavigationFilter:
         p = self.gate_probability
         if p is not None and not (isinstance(p, float | int) and 0.0 < float(p) < 1.0):
             raise ParameterError(f"gate_probability must be in (0, 1) or None, got {p!r}.")
-        thr = [np.inf if p is None else float(stats.chi2.ppf(float(p), len(i))) for i in GROUPS.values()]
+        thr = [
+            np.inf if p is None else float(stats.chi2.ppf(float(p), len(i)))
+            for i in GROUPS.values()
+        ]
         groups = list(GROUPS.values())
         filters: list[KalmanFilter | None] = [None]
         rows: list[np.ndarray] = [np.zeros(0, dtype=int)]
@@ -334,6 +345,16 @@ class NavigationFilter:
         set_(self, "_filters", tuple(filters))
         set_(self, "_rows", tuple(rows))
         set_(self, "_GQG", ro(G @ Qw @ G.T))
+        set_(self, "_CT", ro(sys.C.T))
+        set_(
+            self,
+            "_groups",
+            tuple(
+                (slice(ix[0], ix[-1] + 1), ro(sys.C[list(ix)]), ro(Rv[np.ix_(ix, ix)]))
+                for ix in GROUPS.values()
+            ),
+        )
+        set_(self, "_bits", ro(2.0 ** np.arange(len(GROUPS))))
 
     # ------------------------------------------------------------ sizes and names
     @property
@@ -372,7 +393,9 @@ class NavigationFilter:
         n, G = self.nstates, len(GROUPS)
         x = np.zeros(n) if x0 is None else np.array(x0, dtype=float)
         if x.shape != (n,):
-            raise DimensionError(f"x0 must have shape ({n},) ({self.estimate_names}), got {x.shape}.")
+            raise DimensionError(
+                f"x0 must have shape ({n},) ({self.estimate_names}), got {x.shape}."
+            )
         P = np.array(self.P0 if P0 is None else covariance("P0", P0, n, definite=False))
         z = np.zeros(G, dtype=np.int64)
         return NavigationState(x, P, z, z.copy(), z.copy(), np.full(G, np.nan))
@@ -386,27 +409,30 @@ class NavigationFilter:
         """
         ya = np.asarray(y, dtype=float)
         if ya.shape != (9,):
-            raise DimensionError(f"NavigationFilter: y must have the 9 channels {NAV_OUTPUTS}, got {ya.shape}.")
-        C = self.sys.C
+            raise DimensionError(
+                f"NavigationFilter: y must have the 9 channels {NAV_OUTPUTS}, got {ya.shape}."
+            )
+        finite = np.isfinite(ya)
         arrived = np.zeros(len(GROUPS), dtype=bool)
         nis = np.full(len(GROUPS), np.nan)
-        for g, idx in enumerate(GROUPS.values()):
-            yg = ya[list(idx)]
-            if not np.all(np.isfinite(yg)):
+        nu = ya - self.sys.C @ state.x
+        PCt = state.P @ self._CT
+        for g, (idx, Cg, Rg) in enumerate(self._groups):
+            if not finite[idx].all():
                 continue
             arrived[g] = True
-            Cg = C[list(idx)]
-            nu = yg - Cg @ state.x
-            S = Cg @ state.P @ Cg.T + self.Rv[np.ix_(idx, idx)]
-            nis[g] = float(nu @ np.linalg.solve(S, nu))
+            S = Cg @ PCt[:, idx] + Rg
+            v = nu[idx]
+            nis[g] = float(v @ np.linalg.solve(S, v)) if S.shape[0] > 1 else v[0] ** 2 / S[0, 0]
         return arrived, nis
 
     def _used(
         self, state: NavigationState, y: np.ndarray
     ) -> tuple[int, np.ndarray, np.ndarray, np.ndarray]:
         arrived, nis = self.gate(state, y)
-        used = arrived & (np.nan_to_num(nis, nan=np.inf) <= self.thresholds)
-        mask = int(sum(1 << g for g in range(len(GROUPS)) if used[g]))
+        used = arrived.copy()
+        used[arrived] = nis[arrived] <= self.thresholds[arrived]
+        mask = int(used @ self._bits)
         return mask, arrived, used, nis
 
     def estimate(self, state: NavigationState, y: np.ndarray) -> np.ndarray:
