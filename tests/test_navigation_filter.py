@@ -17,7 +17,7 @@ from scipy import linalg, stats
 
 from rotorlab.errors import DimensionError, InvalidNamesError, ParameterError
 from rotorlab.ident import navigation_noise, navigation_truth
-from rotorlab.laws import MedianFilter, NavigationFilter
+from rotorlab.laws import Estimator, MedianFilter, NavigationFilter
 from rotorlab.laws.navigation import (
     DEFAULT_BIASES,
     GROUPS,
@@ -211,6 +211,12 @@ def test_estimates_equal_a_plain_numpy_kalman_recursion() -> None:
     # the current-form estimate alone equals the step's
     np.testing.assert_allclose(f.estimate(states[98], Y[99]), est[99], atol=1e-13)
     assert f.estimate_names[:9] == ("x", "y", "z", "vx", "vy", "vz", "ax", "ay", "az")
+    assert isinstance(f, Estimator) and f.ninputs == 0 and f.noutputs == 9
+    # predictor form: the same recursion, the estimate is x̂[k|k-1]
+    fp = NavigationFilter(H, _rv(), 1e-4, 1e-9, gate_probability=0.99, form="predictor")
+    _, pred, _ = _run(f, Y[:50])
+    est_p, _, _ = _run(fp, Y[:50])
+    np.testing.assert_allclose(est_p[1:], pred[:-1], atol=1e-13)
 
 
 def test_nees_and_nis_within_chi_square_bands() -> None:
@@ -337,6 +343,7 @@ def hover() -> dict:  # type: ignore[type-arg]
 
     return {
         "model": S.model,
+        "res": res,
         "log": log,
         "raw": ynav(log["sonar"][:, 0]),
         "median": ynav(filtered),
@@ -446,3 +453,54 @@ def test_an_outlier_that_passes_the_median_is_rejected_and_counted(hover) -> Non
     zn, _, cn = results["none"]
     assert cn["sonar"]["rejected"] == 0
     assert np.max(np.abs(zn[window] - z_true[window])) > 0.1
+
+
+def _median(sonar: np.ndarray) -> np.ndarray:
+    """000's m = 5 moving median applied at the sonar's own samples (NaN elsewhere)."""
+    med = MedianFilter(5)
+    ms = med.init()
+    out = sonar.copy()
+    for k in np.flatnonzero(np.isfinite(sonar)):
+        o, ms = med.step(ms, sonar[k : k + 1], np.zeros(0))
+        out[k] = o[0]
+    return out
+
+
+def altitude_errors(hover, seed: int) -> dict[str, float]:  # type: ignore[no-untyped-def]
+    """Altitude-estimate RMS error (m, t >= 1 s) with 5 % sonar outliers (0 m or 5 m):
+    raw readings, median-filtered, median + gate (and raw + gate), on one hover."""
+    log = _sensor_log(
+        hover["model"], hover["res"], np.random.default_rng(seed), sonar_outliers=0.05
+    )
+    noise = navigation_noise(hover["log"]["t"], hover["raw"])  # the clean-log covariances
+    z_true = log["x_true"][:, 2]
+    after = log["t"] >= 1.0
+    out = {}
+    for label, sonar, prob in (
+        ("raw", log["sonar"][:, 0], None),
+        ("raw_gate", log["sonar"][:, 0], 0.999),
+        ("median", _median(log["sonar"][:, 0]), None),
+        ("median_gate", _median(log["sonar"][:, 0]), 0.999),
+    ):
+        y = navigation_measurement(
+            log["q"], log["n"], log["f"], log["cam"], sonar, thrust_gain=hover["kappa"]
+        )
+        f = NavigationFilter(H, noise.Rv, noise.accel_variance, 1e-9, gate_probability=prob)
+        s = f.init(np.r_[log["cam"][0], 1.0, np.zeros(f.nstates - 3)])
+        z = np.empty(len(y))
+        for k in range(len(y)):
+            xk, s = f.step(s, y[k])
+            z[k] = xk[2]
+        out[label] = float(np.sqrt(np.mean((z[after] - z_true[after]) ** 2)))
+        out[label + "_rejected"] = f.counts(s)["sonar"]["rejected"]
+    return out
+
+
+def test_five_percent_sonar_outliers_raw_median_gate(hover) -> None:  # type: ignore[no-untyped-def]
+    e = altitude_errors(hover, 21)
+    # the issue's goal is 3 cm altitude RMS in hover with median + gate (on the flown
+    # altitude; here the estimate of it, with the vehicle flown by the attitude loop)
+    assert e["median_gate"] < 0.03, e
+    assert e["raw"] > 5 * e["median_gate"], e  # a 4 m outlier every 0.5 s wrecks the raw
+    assert e["raw_gate"] < 0.03, e  # the gate alone already catches isolated outliers
+    assert e["median_gate"] <= e["median"] + 1e-4, e
