@@ -410,6 +410,17 @@ def test_filter_from_the_log_tracks_the_hover_and_learns_the_bias(hover) -> None
     c = f.counts(s)
     assert c["imu"]["arrived"] == len(x_true)
     assert c["sonar"]["rejected"] <= 2 and c["camera"]["rejected"] <= 2
+    # a thrust gain 5 % high (C_T, K_v, a full battery): a1_z reads 5 % of the thrust
+    # acceleration (~g) too much; the filter learns it as d_a1_z and the altitude holds
+    y = hover["median"].copy()
+    y[:, 3:6] = thrust_acceleration(log["q"], log["n"], thrust_gain=1.05 * hover["kappa"])
+    s = f.init(np.r_[y[0, :3], np.zeros(f.nstates - 3)])
+    for k, yk in enumerate(y):
+        est[k], s = f.step(s, yk)
+    thrust = hover["kappa"] * np.sum(x_true[-1, 13:17] ** 2)  # m/s², ≈ g at hover
+    np.testing.assert_allclose(est[-1, 9], 0.05 * thrust, rtol=0.1)
+    np.testing.assert_allclose(est[-1, 10:13], ACCEL_BIAS, atol=0.02)
+    assert np.sqrt(np.mean((est[after, 2] - x_true[after, 2]) ** 2)) < 0.01
 
 
 def test_an_outlier_that_passes_the_median_is_rejected_and_counted(hover) -> None:  # type: ignore[no-untyped-def]
