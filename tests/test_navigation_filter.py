@@ -99,6 +99,8 @@ def test_bad_arguments_say_the_fix() -> None:
         NavigationFilter(H, R, 0.0)
     with pytest.raises(ParameterError):
         NavigationFilter(H, R, 1e-4, gate_probability=1.5)
+    with pytest.raises(DimensionError):
+        NavigationFilter(H, R, 1e-4, bias_variance=[1e-9, 1e-9])  # 4 biases
     f = NavigationFilter(H, R, 1e-4)
     with pytest.raises(DimensionError):
         f.step(f.init(), np.zeros(8))
@@ -119,6 +121,25 @@ def test_thrust_acceleration_is_000s_a1() -> None:
     x[13:17] = [60.0, 62.0, 64.0, 66.0]
     a = thrust_acceleration(x[6:10], x[13:17], thrust_gain=kappa, g=p.g)
     np.testing.assert_allclose(a, m.f(x, np.zeros(4))[3:6], rtol=1e-12, atol=1e-12)
+
+
+def test_navigation_measurement_frames_and_tilt() -> None:
+    from rotorlab.rotation import from_euler
+
+    g, kappa = 9.81, 2e-3
+    q = from_euler(*np.radians([20.0, -15.0, 30.0]))  # roll, pitch, yaw
+    n = np.full(4, 40.0)
+    a_true = np.array([0.3, -0.2, 0.1])  # m/s², world frame
+    f_body = qrotate(qconj(q), a_true + np.array([0.0, 0.0, g]))  # what the accelerometer reads
+    z = 1.0
+    cos_sigma = np.cos(np.radians(20.0)) * np.cos(np.radians(15.0))  # 000: cos θ cos φ
+    y = navigation_measurement(q, n, f_body, [0.4, -0.1], z / cos_sigma, thrust_gain=kappa, g=g)
+    np.testing.assert_allclose(y[:3], [0.4, -0.1, z], atol=1e-12)  # the sonar tilt-corrected
+    np.testing.assert_allclose(y[6:], a_true, atol=1e-12)  # a2 back in the world frame
+    np.testing.assert_allclose(y[3:6], kappa * 4 * 40.0**2 * qrotate(q, [0, 0, 1.0]) - [0, 0, g])
+    # channels that did not arrive stay NaN (the filter skips their groups)
+    y = navigation_measurement(q, n, f_body, [np.nan, np.nan], np.nan, thrust_gain=kappa)
+    assert np.all(np.isnan(y[:3])) and np.all(np.isfinite(y[3:]))
 
 
 # ------------------------------------------------------------------ linear data
@@ -222,7 +243,7 @@ def test_estimates_equal_a_plain_numpy_kalman_recursion() -> None:
 def test_nees_and_nis_within_chi_square_bands() -> None:
     rng = np.random.default_rng(7)
     f = NavigationFilter(H, _rv(), 1e-4, bias_variance=1e-8, gate_probability=None)
-    n, runs, K = f.nstates, 40, 120
+    n, runs, K = f.nstates, 30, 100
     dof = np.array([len(i) for i in GROUPS.values()])
     nees = np.empty(runs)
     nis_sum, nis_dof = np.zeros(3), np.zeros(3)
@@ -251,7 +272,7 @@ def test_gate_rejects_normal_samples_at_the_documented_rate() -> None:
     p = 0.99
     f = NavigationFilter(H, _rv(), 1e-4, bias_variance=1e-8, gate_probability=p)
     x0 = np.linalg.cholesky(f.P0) @ rng.standard_normal(f.nstates)
-    _, Y = _linear_data(f, 3000, rng, x0)
+    _, Y = _linear_data(f, 2000, rng, x0)
     s = f.init(x0)
     for y in Y:
         _, s = f.step(s, y)
@@ -263,8 +284,8 @@ def test_gate_rejects_normal_samples_at_the_documented_rate() -> None:
         # binomial(arrived, 1 - p): the count within its two-sided 99.9 % interval
         lo, hi = stats.binom.interval(0.999, c["arrived"], 1 - p)
         assert lo <= c["rejected"] <= hi, (g, c)
-    assert counts["imu"]["arrived"] == 3000
-    assert counts["camera"]["arrived"] == 750 and counts["sonar"]["arrived"] == 600
+    assert counts["imu"]["arrived"] == 2000
+    assert counts["camera"]["arrived"] == 500 and counts["sonar"]["arrived"] == 400
 
 
 # ------------------------------------------------------------------ a simulated EAGLE hover

@@ -258,6 +258,13 @@ class NavigationFilter:
 
     One vehicle per filter (no batch dimensions: which groups are used depends on the
     data). ``u`` is not used (``ninputs = 0``: the thrust enters through ``a1``).
+
+    Attributes
+    ----------
+    sys : StateSpace
+        The filter's model (:func:`navigation_model`).
+    thresholds : (3,) ndarray
+        The χ² gate per group of :data:`GROUPS` (``inf`` without gating).
     """
 
     dt: float
@@ -292,8 +299,15 @@ class NavigationFilter:
                         f"Rv couples the groups {g1!r} and {g2!r}; the sensors are independent "
                         "and each group is gated on its own: zero the cross blocks."
                     )
-        qa = np.broadcast_to(np.asarray(self.accel_variance, dtype=float), (3,))
-        qb = np.broadcast_to(np.asarray(self.bias_variance, dtype=float), (nb,))
+        try:
+            qa = np.broadcast_to(np.asarray(self.accel_variance, dtype=float), (3,))
+            qb = np.broadcast_to(np.asarray(self.bias_variance, dtype=float), (nb,))
+        except ValueError:
+            raise DimensionError(
+                f"accel_variance must be a scalar or 3 numbers (x, y, z) and bias_variance a "
+                f"scalar or {nb} (one per bias {biases}), got {self.accel_variance!r}, "
+                f"{self.bias_variance!r}."
+            ) from None
         if (
             np.any(~np.isfinite(qa))
             or np.any(qa <= 0)
