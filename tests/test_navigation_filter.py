@@ -149,7 +149,7 @@ def _linear_data(
     """Truth and multirate measurements (NaN where absent) from the filter's own model."""
     sys = f.sys
     n = sys.nstates
-    Lq = np.linalg.cholesky(f._GQG[6:, 6:])
+    Lq = np.diag(np.sqrt(np.concatenate([f.accel_variance, f.bias_variance])))
     Lr = np.linalg.cholesky(f.Rv)
     X = np.empty((K, n))
     Y = np.empty((K, 9))
