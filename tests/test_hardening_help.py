@@ -62,7 +62,7 @@ def test_list_verbose_prints_each_scenarios_options():
     for name, lines in blocks.items():
         assert len(lines) == max(1, len(get_scenario(name).options)), (name, lines)
     quad = "\n".join(blocks["quad-course"])
-    assert "--controller" in quad and "[one of: lqr, lqi, lqg; default: lqg]" in quad
+    assert "--controller" in quad and "[one of: lqr, lqi, lqg, esspc-hinf; default: lqg]" in quad
     assert "[course] table" in quad  # help text is not read as markup
     assert any(ln.startswith("--dt-law") for ln in blocks["heli-lqr"])
     assert "[one of: lqr, mpc; default: lqr]" in "\n".join(blocks["pendulum-swingup"])
