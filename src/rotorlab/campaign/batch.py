@@ -276,6 +276,18 @@ class _PerRunSensor:
         return np.stack(rows), new
 
 
+#: The compiled sample of :class:`_PerRunDisturbances`: zeros, then each position's
+#: kernel ``{cj}`` added into its channels (``@BODY@``, one block per position).
+_PER_RUN_SAMPLE = """
+def {name}(p, S, t, X, V):
+    N = V.shape[0]
+    for i in range(N):
+        for c in range(V.shape[1]):
+            V[i, c] = 0.0
+@BODY@
+"""
+
+
 class _PerRunDisturbances:
     """Each run's own disturbance objects, evaluated run by run with its own generator."""
 
@@ -294,6 +306,52 @@ class _PerRunDisturbances:
 
     def init(self, rng: Any, batch_shape: tuple[int, ...]) -> list[list[Any]]:
         return [[d.init(g, ()) for d in ds] for ds, g in zip(self.per_run, self.rngs, strict=True)]
+
+    def compiled_kernel(self, ctx: Any) -> Any:
+        """Position ``j`` of every run's disturbances as one kernel (their type's
+        ``compiled_rows``: row ``i`` drawing from ``rngs[i]``), summed into the channels in
+        :meth:`sample`'s order (template :data:`_PER_RUN_SAMPLE`)."""
+        from rotorlab.sim.kernels import Kernel, readonly, rng_list
+
+        counts = {len(ds) for ds in self.per_run}
+        if len(counts) != 1:
+            return "the runs have different numbers of disturbances"
+        generators = rng_list(self.rngs)
+        kids, index = [], []
+        for j in range(counts.pop()):
+            parts = [ds[j] for ds in self.per_run]
+            kind = type(parts[0])
+            rows = getattr(kind, "compiled_rows", None)
+            if rows is None or any(type(d) is not kind for d in parts):
+                names = sorted({type(d).__name__ for d in parts})
+                return f"per-run disturbances {', '.join(names)} have no compiled per-run kernel"
+            if len({tuple(d.channels) for d in parts}) != 1:
+                return f"the runs' disturbances {kind.__name__} write different channels"
+            k = rows(parts, ctx, generators)
+            if isinstance(k, str):
+                return f"per-run disturbance {kind.__name__}: {k}"
+            kids.append(k)
+            index.append(readonly(self.index[0][j], np.int64))
+        lines, col = [], 0
+        for j, k in enumerate(kids):
+            w, ns = len(index[j]), k.n_state
+            lines += [
+                f"    T{j} = np.empty((N, {w}))",
+                f"    {{c{j}.sample}}(p[{j + 1}], S[:, {col}:{col + ns}], t, X, T{j})",
+                f"    idx{j} = p[0][{j}]",
+                "    for i in range(N):",
+                f"        for c in range({w}):",
+                f"            V[i, idx{j}[c]] += T{j}[i, c]",
+            ]
+            col += ns
+        template = _PER_RUN_SAMPLE.replace("@BODY@", "\n".join(lines))
+        return Kernel(
+            functions={"sample": template},
+            data=tuple(index),
+            state=np.concatenate([k.state for k in kids], axis=1),
+            children=tuple(kids),
+            label="per-run disturbances",
+        )
 
     def sample(self, state: list[list[Any]], t: float, x: np.ndarray) -> tuple[np.ndarray, Any]:
         out = np.zeros((len(self.per_run), len(self.channels)))

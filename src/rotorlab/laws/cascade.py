@@ -127,3 +127,32 @@ class PositionAttitudeCascade:
     def attitude_references(self, state: CascadeState) -> np.ndarray:
         """The held outer command ``(thrust, phi_r, theta_r, psi_r)`` in ``state``."""
         return state.held
+
+    def compiled_kernel(self, ctx: Any) -> Any:
+        """The compiled cascade: the outer and inner laws' kernels composed in the order of
+        :meth:`step`, the outer one every ``outer_every`` samples (template
+        :data:`rotorlab.laws.cascade_kernels.CASCADE_STEP`)."""
+        from rotorlab.laws.cascade_kernels import CASCADE_STEP
+        from rotorlab.sim.kernels import Kernel, kernel_of
+
+        outer = kernel_of(self.outer, ctx, "outer law")
+        if isinstance(outer, str):
+            return outer
+        inner = kernel_of(self.inner, ctx, "inner law")
+        if isinstance(inner, str):
+            return inner
+        no, ni = outer.n_state, inner.n_state
+        template = (
+            CASCADE_STEP.replace("@NOI@", str(no + ni))
+            .replace("@NO@", str(no))
+            .replace("@PH@", str(no + ni + 4))
+        )
+        n = ctx.n_runs
+        state = np.concatenate([outer.state, inner.state, np.zeros((n, 4)), np.zeros((n, 1))], 1)
+        return Kernel(
+            functions={"step": template},
+            data=(self.outer_every,),
+            state=state,
+            children=(outer, inner),
+            label="PositionAttitudeCascade",
+        )

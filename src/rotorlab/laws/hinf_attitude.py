@@ -135,3 +135,31 @@ class NonlinearHinfAttitude:
         tau_eta = self.generalized_torque(eta, eta_dot, e, eta_dot, state.integral)
         tau = np.linalg.solve(np.swapaxes(W, -1, -2), tau_eta[..., None])[..., 0]
         return tau, HinfAttitudeState(state.integral + self.dt * e)
+
+    def compiled_kernel(self, ctx: Any) -> Any:
+        """The compiled step (:func:`rotorlab.laws.cascade_kernels.hinf_attitude_step`), the
+        same expressions; ``M``, ``C`` and ``W_η`` of a :class:`~rotorlab.models.Quadrotor6DOF`."""
+        from rotorlab.models import Quadrotor6DOF
+        from rotorlab.sim.kernels import Kernel, state_rows
+
+        if not isinstance(self.model, Quadrotor6DOF):
+            return (
+                f"its model {type(self.model).__name__} has no compiled M(eta), C(eta, eta_dot) "
+                "(the kernel writes Quadrotor6DOF's)"
+            )
+        p, d = self.model.params, self.design
+        data = (
+            float(p.Ixx),
+            float(p.Iyy),
+            float(p.Izz),
+            float(d.kd_ratio),
+            float(d.kp_ratio),
+            float(d.omega_u),
+            float(self.dt),
+        )
+        return Kernel(
+            functions={"step": "rotorlab.laws.cascade_kernels:hinf_attitude_step"},
+            data=data,
+            state=state_rows(ctx.n_runs, self.init().integral),
+            label="NonlinearHinfAttitude",
+        )

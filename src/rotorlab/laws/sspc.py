@@ -66,7 +66,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -342,6 +342,38 @@ class ESSPC:
         )
         u = np.stack([U1, phi_r, theta_r, r[..., 9]], axis=-1)
         return u, ESSPCState(ig + self.dt * e)
+
+    def compiled_kernel(self, ctx: Any) -> Any:
+        """The compiled unconstrained step (:func:`rotorlab.laws.cascade_kernels.esspc_step`),
+        the same expressions; the constrained variant has none (a sentence says why)."""
+        from rotorlab.sim.kernels import Kernel, readonly, state_rows
+
+        if self.constrained:
+            return (
+                "constrained=True solves a box QP whose Hessian b^2 GQG + Rbar changes every "
+                "sample; the compiled QP solver (rotorlab.laws.qp_kernels) needs a fixed one"
+            )
+        z, xy = self._z, self._xy
+        data = (
+            float(self.mass),
+            float(self.g),
+            float(self.dt),
+            readonly(z.GQG),
+            readonly(z.GQP),
+            readonly(z.Rbar),
+            readonly(xy.GQG),
+            readonly(xy.GQP),
+            readonly(xy.Rbar),
+            float(self.thrust_min),
+            float(self.thrust_max),
+            float(self.max_tilt),
+        )
+        return Kernel(
+            functions={"step": "rotorlab.laws.cascade_kernels:esspc_step"},
+            data=data,
+            state=state_rows(ctx.n_runs, self.init().integral),
+            label="ESSPC",
+        )
 
 
 # ---------------------------------------------------------------------- helpers

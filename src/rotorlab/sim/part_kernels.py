@@ -30,6 +30,7 @@ __all__ = [
     "rotor_saturate",
     "sensor_measure",
     "step_sample",
+    "wind_force_sample",
 ]
 
 _jit = njit(cache=NUMBA_CACHE, error_model="numpy")
@@ -393,3 +394,85 @@ def pulse_sample(p, S, t, X, V):  # type: ignore[no-untyped-def]
     for i in range(V.shape[0]):
         for c in range(V.shape[1]):
             V[i, c] = amplitude[c] * f
+
+
+# ---------------------------------------------------------------- wind
+
+
+@_jit
+def wind_force_sample(p, S, t, X, V):  # type: ignore[no-untyped-def]
+    """:class:`~rotorlab.sim.WindForce` of a :class:`~rotorlab.sim.DrydenWind` or a
+    :class:`~rotorlab.sim.SteadyWind`, through quadratic or linear drag, row by row.
+
+    Parameters
+    ----------
+    p : tuple
+        ``(dryden (N,), stationary (N,), phi (N, 5, 5), G (N, 5, 5), G0 (N, 5, 5), mean
+        (N, 3), out (N, 3, 5), quadratic (N,), coef (N, 3), vel (N, 3), relative (N,),
+        rngs)``: per row the wind kind (1 Dryden, 0 steady), the stationary start, the
+        exact discretization ``Φ`` and noise factor ``G`` (``G Gᵀ = Q_d``) at the law
+        period, the stationary factor ``G0`` (``G0 G0ᵀ = P``), the mean (or steady) wind,
+        the filter output map (world frame), the drag law (1: ``(½ ρ C_dA |v| ) v``, 0:
+        ``k v``) and its coefficient, the velocity states, ``relative`` and the generators
+        (one for the batch or one per run).
+    S : (N, 6) ndarray
+        Per row the filter state (5) and 1.0 once the first sample was taken.
+
+    Notes
+    -----
+    ``DrydenWind.init`` draws the stationary start (5 normals per row) and ``sample``
+    draws 5 normals per row at every later sample. Here the start is drawn at the first
+    sample, which comes before any other draw of the loop after the parts' ``init`` (a
+    disturbance is sampled first and the first Dryden sample draws nothing else), so the
+    numbers, per generator, come in the NumPy order.
+    """
+    dryden, stationary, phi, G, G0, mean, out, quadratic, coef, vel, relative, rngs = p
+    N = V.shape[0]
+    per_run = len(rngs) > 1
+    z = np.empty(5)
+    xn = np.empty(5)
+    w = np.empty(3)
+    for i in range(N):
+        if dryden[i]:
+            g = rngs[i] if per_run else rngs[0]
+            if S[i, 5] == 0.0:
+                if stationary[i]:
+                    for a in range(5):
+                        z[a] = g.standard_normal()
+                    for j in range(5):
+                        acc = 0.0
+                        for a in range(5):
+                            acc += z[a] * G0[i, j, a]
+                        S[i, j] = acc
+                S[i, 5] = 1.0
+            else:
+                for a in range(5):
+                    z[a] = g.standard_normal()
+                for j in range(5):
+                    acc = 0.0
+                    for a in range(5):
+                        acc += S[i, a] * phi[i, j, a]
+                    noise = 0.0
+                    for a in range(5):
+                        noise += z[a] * G[i, j, a]
+                    xn[j] = acc + noise
+                for j in range(5):
+                    S[i, j] = xn[j]
+            for c in range(3):
+                acc = 0.0
+                for a in range(5):
+                    acc += S[i, a] * out[i, c, a]
+                w[c] = mean[i, c] + acc
+        else:
+            for c in range(3):
+                w[c] = mean[i, c]
+        if relative[i]:
+            for c in range(3):
+                w[c] = w[c] - X[i, vel[i, c]]
+        if quadratic[i]:
+            speed = np.sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2])
+            for c in range(3):
+                V[i, c] = coef[i, c] * speed * w[c]
+        else:
+            for c in range(3):
+                V[i, c] = coef[i, c] * w[c]

@@ -62,6 +62,7 @@ EAGLE ``F_x, F_y, F_z``).
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from types import MappingProxyType
 from typing import Any, ClassVar, NamedTuple
@@ -552,6 +553,78 @@ class WindForce:
     def init(self, rng: np.random.Generator | None, batch_shape: tuple[int, ...] = ()) -> Any:
         """The wind's state."""
         return self.wind.init(rng, batch_shape)
+
+    def compiled_kernel(self, ctx: Any) -> Any:
+        """The compiled disturbance (:func:`rotorlab.sim.part_kernels.wind_force_sample`),
+        drawing from the loop's generator in :meth:`sample`'s order."""
+        return WindForce.compiled_rows([self] * ctx.n_runs, ctx, ctx.rngs())
+
+    @staticmethod
+    def compiled_rows(forces: Sequence[WindForce], ctx: Any, generators: Any) -> Any:
+        """One kernel for a row per force: row ``i`` is ``forces[i]`` drawing from
+        ``generators[i]`` (or all rows from a one-element list), as each force's
+        :meth:`sample` would (a campaign's per-run disturbances).
+
+        A wind other than :class:`DrydenWind` / :class:`SteadyWind`, or a drag other than
+        :class:`QuadraticDrag` / :class:`LinearDrag`, has no kernel (a sentence says so).
+        """
+        from rotorlab.sim.kernels import Kernel, readonly
+
+        n = len(forces)
+        dryden = np.zeros(n, dtype=np.int64)
+        stationary = np.zeros(n, dtype=np.int64)
+        phi, G, G0 = np.zeros((n, 5, 5)), np.zeros((n, 5, 5)), np.zeros((n, 5, 5))
+        mean, out = np.zeros((n, 3)), np.zeros((n, 3, 5))
+        quadratic = np.zeros(n, dtype=np.int64)
+        coef = np.zeros((n, 3))
+        vel = np.zeros((n, 3), dtype=np.int64)
+        relative = np.zeros(n, dtype=np.int64)
+        cache: dict[int, tuple[np.ndarray, ...]] = {}
+        for i, f in enumerate(forces):
+            wind, drag = f.wind, f.drag
+            if isinstance(wind, DrydenWind):
+                if id(wind) not in cache:
+                    ph, qd = wind.discretize(ctx.dt)
+                    g0 = _sqrt_psd(wind.stationary_covariance())
+                    cache[id(wind)] = (ph, _sqrt_psd(qd), g0)
+                phi[i], G[i], G0[i] = cache[id(wind)]
+                dryden[i] = 1
+                stationary[i] = int(bool(wind.stationary_start))
+                mean[i] = wind.mean_wind
+                out[i] = wind._out
+            elif isinstance(wind, SteadyWind):
+                mean[i] = wind.velocity
+            else:
+                return f"its wind {type(wind).__name__} has no compiled kernel"
+            if isinstance(drag, QuadraticDrag):
+                quadratic[i] = 1
+                coef[i] = 0.5 * drag.rho * np.asarray(drag.cd_area)
+            elif isinstance(drag, LinearDrag):
+                coef[i] = drag.coefficient
+            else:
+                return f"its drag {type(drag).__name__} has no compiled kernel"
+            vel[i] = f.velocity_states
+            relative[i] = int(bool(f.relative))
+        data = (
+            readonly(dryden, np.int64),
+            readonly(stationary, np.int64),
+            readonly(phi),
+            readonly(G),
+            readonly(G0),
+            readonly(mean),
+            readonly(out),
+            readonly(quadratic, np.int64),
+            readonly(coef),
+            readonly(vel, np.int64),
+            readonly(relative, np.int64),
+            generators,
+        )
+        return Kernel(
+            functions={"sample": "rotorlab.sim.part_kernels:wind_force_sample"},
+            data=data,
+            state=np.zeros((n, 6)),
+            label="WindForce",
+        )
 
     def sample(self, state: Any, t: float, x: np.ndarray) -> tuple[np.ndarray, Any]:
         """Drag force (N, world frame), shape (*batch_shape, 3)."""
