@@ -23,6 +23,7 @@ from rotorlab.scenarios.robust import (
     quintic_transfer,
     rough_flight,
     run_robust,
+    scenario_fast,
     seastate_study,
 )
 from rotorlab.sim import SimResult
@@ -31,7 +32,12 @@ from rotorlab.sim import SimResult
 @pytest.fixture(scope="module")
 def track(tmp_path_factory):
     out = tmp_path_factory.mktemp("robust-track")
-    return get_scenario("robust-track").run(seed=0, out=out, plots=True), out
+    # the scenario compiles its loop on first use (scenario_fast: True); the default suite
+    # compiles no new loop (simulate's automatic choice: compiled once built, else NumPy;
+    # tests/test_cascade_wind_kernels.py's compiled cases check compiled == NumPy)
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr("rotorlab.scenarios.robust.scenario_fast", lambda *a, **k: None)
+        return get_scenario("robust-track").run(seed=0, out=out, plots=True), out
 
 
 @pytest.fixture(scope="module")
@@ -72,8 +78,9 @@ def test_flight_laws():
 def test_track_report_and_files(track):
     rep, out = track
     assert rep["outcome"] == "completed"
-    # the cascade has no compiled kernel: the NumPy loop runs it, and the report says so
-    assert rep["backend"] == "numpy" and "no compiled kernel" in rep["backend_note"]
+    # every part has a kernel: the compiled loop once built, else NumPy because compiling
+    # costs more than this one run (the report says which ran and why)
+    assert rep["backend"] == "compiled" or "not built yet" in rep["backend_note"]
     assert json.loads((out / "report.json").read_text())["scenario"] == "robust-track"
     assert (out / "track_trajectory.csv").exists()
     assert (out / "track.png").stat().st_size > 1000 and rep["files"]["figures"].endswith(".png")
@@ -182,7 +189,7 @@ def test_kalman_estimate_flies_like_the_true_state(track):
     deterministic and the CSV round-trips floats exactly)."""
     est = run_robust("track", estimator="kalman", t_final=3.0)
     assert est.result.outcome.status == "completed"
-    assert "OutputFeedback" in est.result.backend_note
+    assert est.result.backend == "compiled" or "not built yet" in est.result.backend_note
     true = SimResult.load(track[1] / "track_trajectory.csv")
     k = np.asarray(est.result.t).shape[0]
     assert np.array_equal(np.asarray(true.t)[:k], np.asarray(est.result.t))
@@ -278,3 +285,17 @@ def test_constrained_esspc_flies_the_track_within_its_bounds():
     ref = attitude_references(run.law, run.result)
     tilt = np.arccos(np.cos(ref[:, 0]) * np.cos(ref[:, 1]))
     assert np.max(tilt) <= cfg["esspc"]["max_tilt"] + 1e-9
+
+
+def test_the_scenarios_fly_compiled_when_every_part_has_a_kernel():
+    """scenario_fast: the cascade, the filter, the force steps and the Dryden wind have
+    kernels; the quintic reference (a Python function) and the constrained E-SSPC (its QP
+    with a Hessian that changes every sample) do not, and fly in NumPy."""
+    assert scenario_fast("track") is True
+    assert scenario_fast("track", estimator="kalman") is True
+    assert scenario_fast("disturbance") is True
+    assert scenario_fast("seastates") is True
+    assert scenario_fast("track", reference="quintic") is None
+    cfg = copy.deepcopy(load_config())
+    cfg["esspc"]["constrained"] = True
+    assert scenario_fast("track", cfg=cfg) is None

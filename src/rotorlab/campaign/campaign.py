@@ -95,8 +95,9 @@ class Scenario:
         Metric values of one completed single run (e.g. ``{"itae_z": itae(r, output="z",
         target=1.0)}``). Runs that diverge or stop are stored with their outcome and no
         metrics.
-    integrator, sensors, actuators, reference, stop, record_every
-        Passed to :func:`rotorlab.sim.simulate`.
+    integrator, sensors, actuators, reference, stop, record_every, fast
+        Passed to :func:`rotorlab.sim.simulate` (``fast`` None: the automatic backend;
+        True: the compiled loop, compiled on first use; False: the NumPy loop).
     """
 
     model: Any
@@ -110,6 +111,7 @@ class Scenario:
     reference: Any = None
     stop: Any = ()
     record_every: int = 1
+    fast: bool | None = None
 
     def __post_init__(self) -> None:
         if not callable(self.metrics):
@@ -205,6 +207,7 @@ def _run_group(
             reference=sc.reference,
             stop=sc.stop,
             record_every=sc.record_every,
+            fast=sc.fast,
         )
         part = []
         for i, k in enumerate(batch.runs):

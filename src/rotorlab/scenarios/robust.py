@@ -107,6 +107,7 @@ __all__ = [
     "quintic_transfer",
     "robust_law",
     "run_robust",
+    "scenario_fast",
     "seastate_study",
 ]
 
@@ -358,6 +359,7 @@ def run_robust(
     t_final: float | None = None,
     law: Any = None,
     reference: str = "step",
+    fast: bool | None = None,
 ) -> RobustRun:
     """``kind`` "track" (no disturbance) or "disturbance" (003's force steps).
 
@@ -368,6 +370,9 @@ def run_robust(
     ``law`` flies instead of the Python law (e.g. the generated C through
     :class:`rotorlab.codegen.CompiledLaw`); the metrics replay the Python law for the
     attitude references it held.
+
+    ``fast`` is :func:`rotorlab.sim.simulate`'s (None: the automatic backend; the
+    scenario's run passes True when the loop has a compiled form, :func:`scenario_fast`).
     """
     c = load_config() if cfg is None else cfg
     model = _model()
@@ -382,7 +387,7 @@ def run_robust(
     python_law = robust_law(model, c, h, estimator, loop["x0"])
     flown = python_law if law is None else law
     plant = _plant(model, estimator)
-    result = simulate(plant, flown, rng=np.random.default_rng(seed), **loop)
+    result = simulate(plant, flown, rng=np.random.default_rng(seed), fast=fast, **loop)
     baseline = None
     if kind == "disturbance":
         # the same flight without the steps (same seed: the same noise) is the baseline;
@@ -393,6 +398,7 @@ def run_robust(
             flown,
             rng=np.random.default_rng(seed),
             disturbances=[steps_003(float(c["disturbance"]["magnitude"]))],
+            fast=fast,
             **loop,
         )
     eta_r = attitude_references(python_law, result)
@@ -401,6 +407,47 @@ def run_robust(
         **_metrics(kind, python_law, result, c, baseline, eta_r=eta_r),
     }
     return RobustRun(kind, "esspc-hinf", estimator, python_law, result, metrics, baseline, eta_r)
+
+
+def scenario_fast(
+    kind: str,
+    *,
+    estimator: str = "none",
+    dt_law: float | None = None,
+    reference: str = "step",
+    cfg: Mapping[str, Any] | None = None,
+) -> bool | None:
+    """``fast`` for the scenario's own runs: True when its loop has a compiled form (every
+    part has a kernel: it is compiled on first use, 10-60 s once, and numba's disk cache
+    keeps it for later runs and processes), else None (the NumPy loop, the reason in
+    ``SimResult.backend_note``; e.g. the quintic reference's Python function or the
+    constrained E-SSPC). ``kind`` "track", "disturbance" or "seastates" (its E-SSPC + H∞
+    loop under the wind decides for the study's three controllers)."""
+    from rotorlab.sim import bind
+    from rotorlab.sim.compiled import compiled_plan
+
+    c = load_config() if cfg is None else cfg
+    model = _model()
+    h = _dt(c, dt_law)
+    if kind == "seastates":
+        loop = _loop(model, c, h, "none", 2 * h)
+        law = _comparison_law("esspc-hinf", model, c, h)
+        sc = c["seastates"]
+        wind = DrydenWind.sea_state(str(sc["names"][0]), altitude=float(sc["altitude"]))
+        dists: list[Any] = [WindForce(wind, QuadraticDrag(float(sc["cd_area"])))]
+    else:
+        loop = _loop(model, c, h, estimator, 2 * h, reference=reference)
+        law = robust_law(model, c, h, estimator, loop["x0"])
+        dists = [steps_003(float(c["disturbance"]["magnitude"]))] if kind == "disturbance" else []
+    bound = bind(
+        _plant(model, "none" if kind == "seastates" else estimator),
+        law,
+        rng=np.random.default_rng(0),
+        disturbances=dists,
+        fast=False,
+        **loop,
+    )
+    return None if isinstance(compiled_plan(bound), str) else True
 
 
 def attitude_references(law: Any, result: SimResult) -> np.ndarray:
@@ -541,10 +588,14 @@ def _seastate_metrics(cfg: Mapping[str, Any], result: SimResult) -> dict[str, fl
 
 
 def seastate_campaign_scenario(
-    controller: str, dt_law: float | None = None, cfg: Mapping[str, Any] | None = None
+    controller: str,
+    dt_law: float | None = None,
+    cfg: Mapping[str, Any] | None = None,
+    fast: bool | None = None,
 ) -> Any:
     """The sea-state flight of ``controller`` (one of :data:`CONTROLLERS`) as a
-    :class:`rotorlab.campaign.Scenario` (picklable); ``cfg`` defaults to robust.toml."""
+    :class:`rotorlab.campaign.Scenario` (picklable); ``cfg`` defaults to robust.toml;
+    ``fast`` as :func:`rotorlab.sim.simulate`'s."""
     from rotorlab.campaign import Scenario as CampaignScenario
 
     c = load_config() if cfg is None else cfg
@@ -561,6 +612,7 @@ def seastate_campaign_scenario(
         integrator=loop["integrator"],
         actuators=loop["actuators"],
         reference=loop["reference"],
+        fast=fast,
     )
 
 
@@ -606,11 +658,14 @@ def seastate_study(
     cfg: Mapping[str, Any] | None = None,
     progress: Callable[[str], None] | None = None,
     controllers: tuple[str, ...] = CONTROLLERS,
+    fast: bool | None = None,
 ) -> dict[str, Any]:
     """The ``controllers`` (default all of :data:`CONTROLLERS`: the E-SSPC + H∞ cascade,
     the LQR, the LQI) at every sea state of 003 table 2 over ``seeds`` wind draws: the
     mean of each metric with its Student-t confidence interval (the same runs for every
-    controller: run k of a sea state draws the same wind for all)."""
+    controller: run k of a sea state draws the same wind for all). ``fast`` as
+    :func:`rotorlab.sim.simulate`'s for every run (the scenario's run passes True when the
+    loops have a compiled form: :func:`scenario_fast`)."""
     from rotorlab.campaign import mean_interval, run_chunk
 
     unknown = [c for c in controllers if c not in CONTROLLERS]
@@ -628,7 +683,7 @@ def seastate_study(
             if progress is not None:
                 progress(f"robust-seastates: {controller}, {name}, {n} wind draws")
             rows = run_chunk(
-                partial(seastate_campaign_scenario, controller, dt_law, c),
+                partial(seastate_campaign_scenario, controller, dt_law, c, fast),
                 _draw(c, (name,)),
                 n,
                 root_seed,
@@ -795,6 +850,7 @@ class RobustScenario:
                     dt_law=opts["dt_law"],
                     progress=progress,
                     controllers=_study_controllers(opts["controller"]),
+                    fast=scenario_fast("seastates", dt_law=opts["dt_law"]),
                 )
             )
         else:
@@ -806,6 +862,12 @@ class RobustScenario:
                 dt_law=opts["dt_law"],
                 seed=seed,
                 reference=opts["reference"],
+                fast=scenario_fast(
+                    self.kind,
+                    estimator=opts["estimator"],
+                    dt_law=opts["dt_law"],
+                    reference=opts["reference"],
+                ),
             )
             report.update(
                 {

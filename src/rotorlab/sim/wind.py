@@ -256,6 +256,11 @@ class DrydenWind:
         ux, uy = (1.0, 0.0) if hz == 0 else (mw[0] / hz, mw[1] / hz)
         return np.array([[ux, -uy, 0.0], [uy, ux, 0.0], [0.0, 0.0, 1.0]])
 
+    @property
+    def output_map(self) -> np.ndarray:
+        """``axes @ C`` (3, 5): the filter state to the world-frame turbulence velocity."""
+        return self._out
+
     def continuous(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The shaping filters ``(A (5, 5), B (5, 3), C (3, 5))`` driven by unit white noise."""
         s = np.asarray(self.sigma)
@@ -591,7 +596,7 @@ class WindForce:
                 dryden[i] = 1
                 stationary[i] = int(bool(wind.stationary_start))
                 mean[i] = wind.mean_wind
-                out[i] = wind._out
+                out[i] = wind.output_map
             elif isinstance(wind, SteadyWind):
                 mean[i] = wind.velocity
             else:
