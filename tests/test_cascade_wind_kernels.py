@@ -38,8 +38,8 @@ LAW = cascade_law(MODEL, CFG, DT)  # outer E-SSPC every 10 samples, inner H-infi
 TOL_STEP = 1e-12
 
 
-def _ctx(n: int, rng: np.random.Generator | None = None) -> KernelContext:
-    return KernelContext(n, DT, np.zeros((n, 4)), np.zeros((n, 12)), rng, MODEL)
+def _ctx(n: int, rng: np.random.Generator | None = None, dt: float = DT) -> KernelContext:
+    return KernelContext(n, dt, np.zeros((n, 4)), np.zeros((n, 12)), rng, MODEL)
 
 
 def _inputs(n: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
@@ -187,17 +187,22 @@ def run_loop(p, S, t, X, V):
 
 
 def test_per_run_winds_draw_each_runs_numbers():
-    """A campaign's per-run disturbances (each run its own wind and generator), one
-    compiled kernel: equal to the NumPy per-run sample."""
+    """A campaign's per-run disturbances (each run its own wind and generator, then 003's
+    force steps shared by the runs), one compiled kernel: equal to the NumPy per-run
+    sample, the two positions summed into the channels."""
+    from rotorlab.sim import steps_003
+
     forces = _winds()
+    steps = steps_003(0.1)
     n, K = len(forces), 20
     X = np.random.default_rng(12).normal(size=(K, n, 12))
-    t = np.arange(K) * DT
+    h = 0.25  # the loop's period: samples 0 .. 4.75 s, the steps at 2 and 4 s inside
+    t = np.arange(K) * h
     channels = tuple(MODEL.disturbances)
 
     def per_run():
         rngs = [np.random.default_rng(100 + i) for i in range(n)]
-        return _PerRunDisturbances(channels, [(f,) for f in forces], rngs)
+        return _PerRunDisturbances(channels, [(f, steps) for f in forces], rngs)
 
     d = per_run()
     s = d.init(None, (n,))
@@ -205,20 +210,38 @@ def test_per_run_winds_draw_each_runs_numbers():
     for k in range(K):
         v, s = d.sample(s, t[k], X[k])
         ref.append(v)
-    kern = per_run().compiled_kernel(_ctx(n))
+    kern = per_run().compiled_kernel(_ctx(n, dt=h))
     run = compile_driver(kern, _DRIVE_DIST)
     V = np.empty((K, n, len(channels)))
     run(kern.full_data(), kern.state.copy(), t, X, V)
     np.testing.assert_allclose(V, np.array(ref), rtol=1e-12, atol=1e-13)
 
 
+class _RandomPush:
+    """A random disturbance without a per-run kernel (for the refusal below)."""
+
+    channels = ("A_x",)
+    needs_rng = True
+
+    def init(self, rng, batch_shape):
+        return rng
+
+    def sample(self, state, t, x):
+        return state.normal(size=(1,)), state
+
+
 def test_per_run_disturbances_without_a_row_kernel_say_why():
     from rotorlab.sim import steps_003
 
-    rngs = [np.random.default_rng(0)]
-    d = _PerRunDisturbances(tuple(MODEL.disturbances), [(steps_003(0.1),)], rngs)
-    assert "no compiled per-run kernel" in d.compiled_kernel(_ctx(1))
-    uneven = _PerRunDisturbances(tuple(MODEL.disturbances), [(_winds()[0],), ()], rngs * 2)
+    ch = tuple(MODEL.disturbances)
+    rngs = [np.random.default_rng(0)] * 2
+    same = _PerRunDisturbances(ch, [(steps_003(0.1),), (steps_003(0.1),)], rngs)
+    assert not isinstance(same.compiled_kernel(_ctx(2)), str)  # equal objects: one kernel
+    differ = _PerRunDisturbances(ch, [(steps_003(0.1),), (steps_003(0.2),)], rngs)
+    assert "differ" in differ.compiled_kernel(_ctx(2))
+    random = _PerRunDisturbances(ch, [(_RandomPush(),), (_RandomPush(),)], rngs)
+    assert "_RandomPush have no compiled per-run kernel" in random.compiled_kernel(_ctx(2))
+    uneven = _PerRunDisturbances(ch, [(_winds()[0],), ()], rngs)
     assert "different numbers" in uneven.compiled_kernel(_ctx(2))
 
 
@@ -274,6 +297,35 @@ def test_seastate_batch_compiled_equals_numpy():
             dt_law=DT,
             integrator=loop["integrator"],
             reference=loop["reference"],
+            fast=fast,
+        ).result
+        for fast in (True, False)
+    ]
+    _same(*runs)
+
+
+@pytest.mark.compiled
+def test_pendulum_campaign_batch_with_its_shared_push_compiled_equals_numpy():
+    """pendulum-lqr's campaign: every run gets 002's push (the same PulseDisturbance), a
+    batch of per-run disturbances that now runs compiled."""
+    from rotorlab.scenarios import campaign_plan, get_scenario
+
+    plan = campaign_plan(get_scenario("pendulum-lqr"))
+    sc = plan.scenario_fn()
+    runs = [
+        simulate_batch(
+            sc.model,
+            sc.law,
+            n_runs=3,
+            sample=plan.distribution,
+            root_seed=2,
+            t_final=min(sc.t_final, 2.0),
+            dt_law=sc.dt_law,
+            integrator=sc.integrator,
+            sensors=sc.sensors,
+            actuators=sc.actuators,
+            reference=sc.reference,
+            stop=sc.stop,
             fast=fast,
         ).result
         for fast in (True, False)

@@ -308,9 +308,11 @@ class _PerRunDisturbances:
         return [[d.init(g, ()) for d in ds] for ds, g in zip(self.per_run, self.rngs, strict=True)]
 
     def compiled_kernel(self, ctx: Any) -> Any:
-        """Position ``j`` of every run's disturbances as one kernel (their type's
-        ``compiled_rows``: row ``i`` drawing from ``rngs[i]``), summed into the channels in
-        :meth:`sample`'s order (template :data:`_PER_RUN_SAMPLE`)."""
+        """Position ``j`` of every run's disturbances as one kernel, summed into the
+        channels in :meth:`sample`'s order (template :data:`_PER_RUN_SAMPLE`): their type's
+        ``compiled_rows`` (row ``i`` drawing from ``rngs[i]``), or, for deterministic
+        disturbances that are the same in every run, their own kernel (a deterministic
+        part's value for run ``i`` is its batch value's row ``i``)."""
         from rotorlab.sim.kernels import Kernel, readonly, rng_list
 
         counts = {len(ds) for ds in self.per_run}
@@ -322,12 +324,17 @@ class _PerRunDisturbances:
             parts = [ds[j] for ds in self.per_run]
             kind = type(parts[0])
             rows = getattr(kind, "compiled_rows", None)
-            if rows is None or any(type(d) is not kind for d in parts):
-                names = sorted({type(d).__name__ for d in parts})
-                return f"per-run disturbances {', '.join(names)} have no compiled per-run kernel"
             if len({tuple(d.channels) for d in parts}) != 1:
                 return f"the runs' disturbances {kind.__name__} write different channels"
-            k = rows(parts, ctx, generators)
+            if any(type(d) is not kind for d in parts):
+                names = sorted({type(d).__name__ for d in parts})
+                return f"the runs' disturbances at position {j} differ in type ({', '.join(names)})"
+            if rows is not None:
+                k = rows(parts, ctx, generators)
+            elif not getattr(kind, "needs_rng", True):
+                k = _shared_kernel(parts, ctx)
+            else:
+                return f"per-run disturbances {kind.__name__} have no compiled per-run kernel"
             if isinstance(k, str):
                 return f"per-run disturbance {kind.__name__}: {k}"
             kids.append(k)
@@ -360,6 +367,53 @@ class _PerRunDisturbances:
                 vals, state[i][j] = d.sample(state[i][j], t, x[i])
                 out[i, self.index[i][j]] += vals
         return out, state
+
+
+def _shared_kernel(parts: Sequence[Any], ctx: Any) -> Any:
+    """The kernel of deterministic disturbances that are the same in every run: the first
+    one's, when every distinct one has the same kernel (functions, data and state of one
+    row); else a sentence saying they differ."""
+    from dataclasses import replace
+
+    from rotorlab.sim.kernels import kernel_of
+
+    what = "per-run disturbance"
+    one = replace(ctx, n_runs=1, x0=ctx.x0[:1], u0=ctx.u0[:1])
+    first = kernel_of(parts[0], one, what)
+    if isinstance(first, str):
+        return first
+    seen = {id(parts[0])}
+    for d in parts[1:]:
+        if id(d) in seen:
+            continue
+        seen.add(id(d))
+        k = kernel_of(d, one, what)
+        if isinstance(k, str):
+            return k
+        if not _same_kernel(first, k):
+            return (
+                f"the runs' {type(d).__name__} disturbances differ (a deterministic one has a "
+                "compiled per-run form only when it is the same in every run)"
+            )
+    return kernel_of(parts[0], ctx, what)
+
+
+def _same_kernel(a: Any, b: Any) -> bool:
+    """Equal functions, data (arrays, numbers, nested tuples), state and children."""
+
+    def same(x: Any, y: Any) -> bool:
+        if isinstance(x, tuple) and isinstance(y, tuple):
+            return len(x) == len(y) and all(same(u, v) for u, v in zip(x, y, strict=True))
+        if isinstance(x, np.ndarray) or isinstance(y, np.ndarray):
+            xa, ya = np.asarray(x), np.asarray(y)
+            return xa.shape == ya.shape and xa.dtype == ya.dtype and np.array_equal(xa, ya)
+        return type(x) is type(y) and x == y
+
+    return (
+        dict(a.functions) == dict(b.functions)
+        and same(a.full_data(), b.full_data())
+        and np.array_equal(a.state, b.state)
+    )
 
 
 def _needs_rng(obj: object) -> bool:
