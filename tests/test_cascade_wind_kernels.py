@@ -13,6 +13,7 @@ import pytest
 
 from rotorlab.campaign import RunSpec, simulate_batch
 from rotorlab.campaign.batch import _PerRunDisturbances
+from rotorlab.errors import DimensionError
 from rotorlab.laws import cascade_kernels as ck
 from rotorlab.scenarios.robust import _loop, _model, _plant, cascade_law, load_config
 from rotorlab.sim import (
@@ -120,6 +121,23 @@ def test_cascade_kernel_equals_its_step_multi_rate():
         np.testing.assert_allclose(U[k], u, rtol=TOL_STEP, atol=1e-13)
     np.testing.assert_allclose(S[:, 6:10], s.held, rtol=TOL_STEP, atol=TOL_STEP)
     assert np.all(S[:, 10] == s.phase) and s.phase == 5
+
+
+def test_held_commands_replay_the_outer_law_alone():
+    """The recorded run's held outer commands, the outer law at its samples only, equal
+    (bit for bit) the cascade stepped at every sample (robust's attitude references)."""
+    K = 35
+    rng = np.random.default_rng(10)
+    Y = rng.normal(size=(K, 12)) * 0.2
+    R = rng.normal(size=(K, 10)) * 0.3
+    s = LAW.init()
+    ref = np.empty((K, 4))
+    for k in range(K):
+        _, s = LAW.step(s, Y[k], R[k])
+        ref[k] = s.held
+    assert np.array_equal(LAW.held_commands(Y, R), ref)
+    with pytest.raises(DimensionError):
+        LAW.held_commands(Y, R[:-1])
 
 
 def test_constrained_esspc_and_other_models_say_why_they_have_no_kernel():

@@ -128,6 +128,30 @@ class PositionAttitudeCascade:
         """The held outer command ``(thrust, phi_r, theta_r, psi_r)`` in ``state``."""
         return state.held
 
+    def held_commands(self, y: np.ndarray, r: np.ndarray) -> np.ndarray:
+        """The held outer command ``(thrust, phi_r, theta_r, psi_r)`` at every sample of a
+        run whose measurements were ``y`` (K, nin) and references ``r`` (K, nref).
+
+        The same as stepping the cascade over the samples and reading ``held`` after each
+        step (the outer law does not depend on the inner one), with the outer law alone at
+        its own samples: ``outer_every`` times fewer steps and no inner law.
+        """
+        y = np.asarray(y, dtype=float)
+        r = np.asarray(r, dtype=float)
+        if y.ndim != 2 or r.ndim != 2 or y.shape[0] != r.shape[0]:
+            raise DimensionError(
+                f"held_commands needs y (K, {self.nin}) and r (K, {self.nref}) of one run, got "
+                f"{y.shape} and {r.shape}."
+            )
+        out = np.empty((y.shape[0], 4))
+        so = self.outer.init()
+        held = np.zeros(4)
+        for k in range(y.shape[0]):
+            if k % self.outer_every == 0:
+                held, so = self.outer.step(so, y[k], r[k])
+            out[k] = held
+        return out
+
     def compiled_kernel(self, ctx: Any) -> Any:
         """The compiled cascade: the outer and inner laws' kernels composed in the order of
         :meth:`step`, the outer one every ``outer_every`` samples (template

@@ -454,6 +454,8 @@ def attitude_references(law: Any, result: SimResult) -> np.ndarray:
     """The held (phi_r, theta_r, psi_r) at every sample, replayed (the law is pure)."""
     y = np.asarray(result.y, dtype=float)
     r = np.asarray(result.r, dtype=float)
+    if isinstance(law, PositionAttitudeCascade):  # the outer law alone, at its samples
+        return law.held_commands(y, r)[:, 1:4]
     s = law.init()
     out = np.empty((y.shape[0], 3))
     for k in range(y.shape[0]):
