@@ -155,6 +155,24 @@ def test_constrained_esspc_and_other_models_say_why_they_have_no_kernel():
     assert not isinstance(compiled_plan(ok), str)
 
 
+def test_quintic_reference_kernel_equals_the_transfer():
+    """robust-track's quintic reference: (p, v, a, psi_r) before, during and after the move."""
+    from rotorlab.planning import QuinticReference
+    from rotorlab.planning.quintic_kernels import quintic_reference_step
+    from rotorlab.scenarios.robust import esspc_reference, quintic_transfer
+
+    tr = quintic_transfer(CFG)
+    q = QuinticReference(tr, (0.3,))
+    assert q.size == 10
+    k = q.compiled_kernel(_ctx(2))
+    R = np.empty((2, 10))
+    for t in np.linspace(-0.5, 2.5, 61):
+        quintic_reference_step(k.data, k.state, t, np.zeros((2, 12)), R, np.empty(2, np.int64))
+        # the same expressions; pow and the products may round by an ulp
+        np.testing.assert_allclose(R, np.broadcast_to(esspc_reference(tr, 0.3, t), R.shape),
+                                   rtol=1e-14, atol=1e-15)  # fmt: skip
+
+
 # ---------------------------------------------------------------- wind
 
 
@@ -278,11 +296,13 @@ def _same(a, b) -> None:
 
 
 @pytest.mark.compiled
-@pytest.mark.parametrize("estimator", ["none", "kalman"])
-def test_robust_track_compiled_equals_numpy(estimator):
+@pytest.mark.parametrize(
+    ("estimator", "reference"), [("none", "step"), ("kalman", "step"), ("none", "quintic")]
+)
+def test_robust_track_compiled_equals_numpy(estimator, reference):
     from rotorlab.scenarios.robust import robust_law
 
-    loop = _loop(MODEL, CFG, DT, estimator, 1.0)
+    loop = _loop(MODEL, CFG, DT, estimator, 1.0, reference=reference)
     law = robust_law(MODEL, CFG, DT, estimator, loop["x0"])
     plant = _plant(MODEL, estimator)
     runs = [

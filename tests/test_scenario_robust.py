@@ -288,14 +288,14 @@ def test_constrained_esspc_flies_the_track_within_its_bounds():
 
 
 def test_the_scenarios_fly_compiled_when_every_part_has_a_kernel():
-    """scenario_fast: the cascade, the filter, the force steps and the Dryden wind have
-    kernels; the quintic reference (a Python function) and the constrained E-SSPC (its QP
-    with a Hessian that changes every sample) do not, and fly in NumPy."""
+    """scenario_fast: the cascade, the filter, the force steps, the quintic reference and
+    the Dryden wind have kernels; the constrained E-SSPC (its QP with a Hessian that
+    changes every sample) does not, and flies in NumPy."""
     assert scenario_fast("track") is True
     assert scenario_fast("track", estimator="kalman") is True
     assert scenario_fast("disturbance") is True
     assert scenario_fast("seastates") is True
-    assert scenario_fast("track", reference="quintic") is None
+    assert scenario_fast("track", reference="quintic") is True
     cfg = copy.deepcopy(load_config())
     cfg["esspc"]["constrained"] = True
     assert scenario_fast("track", cfg=cfg) is None

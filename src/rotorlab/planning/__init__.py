@@ -22,7 +22,7 @@ from rotorlab.planning.point_mass import (
     plan_time_optimal,
     rest_to_rest_accel,
 )
-from rotorlab.planning.quintic import QuinticTransfer
+from rotorlab.planning.quintic import QuinticReference, QuinticTransfer
 
 __all__ = [
     "MODES",
@@ -30,6 +30,7 @@ __all__ = [
     "Course",
     "CourseFinished",
     "PlannedPath",
+    "QuinticReference",
     "QuinticTransfer",
     "RefState",
     "course_from_dict",

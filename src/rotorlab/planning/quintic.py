@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -25,7 +26,7 @@ from numpy.typing import ArrayLike
 from rotorlab._arrays import real_array
 from rotorlab.errors import DimensionError, ParameterError
 
-__all__ = ["QuinticTransfer"]
+__all__ = ["QuinticReference", "QuinticTransfer"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -103,3 +104,61 @@ class QuinticTransfer:
         velocity and acceleration references of :class:`~rotorlab.laws.ESSPC`)."""
         p, v, a = self.derivatives(float(t))
         return np.concatenate([p, v, a])
+
+
+@dataclass(frozen=True, eq=False)
+class QuinticReference:
+    """``r(t) = (p, v, a, tail)``: a :class:`QuinticTransfer`'s stacked position, velocity
+    and acceleration followed by constant channels (e.g. :class:`~rotorlab.laws.ESSPC`'s
+    references with the yaw reference as ``tail``), as the ``fn`` of a
+    :class:`~rotorlab.sim.FunctionReference` that has a compiled kernel.
+
+    Parameters
+    ----------
+    transfer : QuinticTransfer
+    tail : array_like
+        Constant channels after the ``3 n`` of the move (default none), in their units.
+    """
+
+    transfer: QuinticTransfer
+    tail: ArrayLike = ()
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.transfer, QuinticTransfer):
+            raise ParameterError(
+                f"QuinticReference needs a QuinticTransfer, got {type(self.transfer).__name__}."
+            )
+        tail = np.array(real_array("tail", self.tail), dtype=float).reshape(-1)
+        if not np.all(np.isfinite(tail)):
+            raise ParameterError(f"tail must be finite, got {tail}.")
+        tail.setflags(write=False)
+        object.__setattr__(self, "tail", tail)
+
+    @property
+    def size(self) -> int:
+        """``3 n + len(tail)`` channels."""
+        return 3 * self.transfer.size + int(np.shape(self.tail)[0])
+
+    def __call__(self, t: float) -> np.ndarray:
+        """The reference at ``t`` s, shape (size,)."""
+        return np.concatenate([self.transfer.stacked(t), np.asarray(self.tail)])
+
+    def compiled_kernel(self, ctx: Any) -> Any:
+        """The compiled reference
+        (:func:`rotorlab.planning.quintic_kernels.quintic_reference_step`)."""
+        from rotorlab.sim.kernels import Kernel, readonly
+
+        tr = self.transfer
+        data = (
+            readonly(tr.start),
+            readonly(np.asarray(tr.end) - np.asarray(tr.start)),
+            float(tr.duration),
+            float(tr.t0),
+            readonly(self.tail),
+        )
+        return Kernel(
+            functions={"step": "rotorlab.planning.quintic_kernels:quintic_reference_step"},
+            data=data,
+            state=np.zeros((ctx.n_runs, 0)),
+            label="QuinticReference",
+        )

@@ -66,7 +66,7 @@ from rotorlab.linear import discretize
 from rotorlab.metrics import ise, itae, recovery_time, saturation_fraction, step_info
 from rotorlab.modeling import linearize, operating_point
 from rotorlab.models import Quadrotor6DOF
-from rotorlab.planning import QuinticTransfer
+from rotorlab.planning import QuinticReference, QuinticTransfer
 from rotorlab.scenarios.registry import (
     CampaignPlan,
     FlightLaw,
@@ -270,7 +270,7 @@ def esspc_reference(transfer: QuinticTransfer, psi_r: float, t: float) -> np.nda
     """:data:`~rotorlab.laws.ESSPC_REFERENCES` at ``t``: the transfer's position, velocity
     and acceleration (the virtual reference vehicle's inputs, 003 eq. 17, come from the
     acceleration) and the yaw reference ``psi_r`` (rad)."""
-    return np.concatenate([transfer.stacked(t), [psi_r]])
+    return QuinticReference(transfer, (psi_r,))(t)
 
 
 def _reference(
@@ -283,7 +283,7 @@ def _reference(
             raise CapabilityError(
                 f"the quintic reference is wired for the E-SSPC + H-inf cascade, not {controller}."
             )
-        fn = partial(esspc_reference, quintic_transfer(cfg), float(tr["psi_r"]))
+        fn = QuinticReference(quintic_transfer(cfg), (float(tr["psi_r"]),))
         return FunctionReference(fn, len(ESSPC_REFERENCES))
     if controller == "lqr":
         return ConstantReference(xr)
