@@ -30,6 +30,11 @@ Wiring only; the parts are library ones:
   weights ``[lqi]``, flown as :class:`~rotorlab.laws.TrackingIntegral` with clamping
   anti-windup, as in quad-course) is the fair comparison: integral action on both sides.
 
+Every part has a compiled kernel (the cascade's, the filter's, the quintic reference's,
+the wind's), so the scenarios' own runs fly the compiled loop (:func:`scenario_fast`:
+compiled on first use, then loaded from the disk cache; equal to the NumPy loop to
+round-off); the constrained E-SSPC (``esspc.constrained = true``) flies in NumPy.
+
 003's undefined parts and what is assumed (also in the TOML): no sample time (0.002 s
 inner, 0.02 s outer), no terminal weight P (the Riccati cost-to-go at hover), no γ (2; the
 gains do not depend on it), no actuator limits (thrust-to-weight 2), no yaw reference
