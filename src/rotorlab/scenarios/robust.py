@@ -425,9 +425,10 @@ def scenario_fast(
     """``fast`` for the scenario's own runs: True when its loop has a compiled form (every
     part has a kernel: it is compiled on first use, 10-60 s once, and numba's disk cache
     keeps it for later runs and processes), else None (the NumPy loop, the reason in
-    ``SimResult.backend_note``; e.g. the quintic reference's Python function or the
-    constrained E-SSPC). ``kind`` "track", "disturbance" or "seastates" (its E-SSPC + H∞
-    loop under the wind decides for the study's three controllers)."""
+    ``SimResult.backend_note``: the constrained E-SSPC, whose QP has no compiled solver).
+    ``kind`` "track", "disturbance" or "seastates" (its E-SSPC + H∞ loop under the wind
+    decides for the study's three controllers). Costs a bind and the kernels' build (no
+    compiling)."""
     from rotorlab.sim import bind
     from rotorlab.sim.compiled import compiled_plan
 
