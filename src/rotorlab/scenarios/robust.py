@@ -30,6 +30,11 @@ Wiring only; the parts are library ones:
   weights ``[lqi]``, flown as :class:`~rotorlab.laws.TrackingIntegral` with clamping
   anti-windup, as in quad-course) is the fair comparison: integral action on both sides.
 
+Every part has a compiled kernel (the cascade's, the filter's, the quintic reference's,
+the wind's), so the scenarios' own runs fly the compiled loop (:func:`scenario_fast`:
+compiled on first use, then loaded from the disk cache; equal to the NumPy loop to
+round-off); the constrained E-SSPC (``esspc.constrained = true``) flies in NumPy.
+
 003's undefined parts and what is assumed (also in the TOML): no sample time (0.002 s
 inner, 0.02 s outer), no terminal weight P (the Riccati cost-to-go at hover), no γ (2; the
 gains do not depend on it), no actuator limits (thrust-to-weight 2), no yaw reference
@@ -66,7 +71,7 @@ from rotorlab.linear import discretize
 from rotorlab.metrics import ise, itae, recovery_time, saturation_fraction, step_info
 from rotorlab.modeling import linearize, operating_point
 from rotorlab.models import Quadrotor6DOF
-from rotorlab.planning import QuinticTransfer
+from rotorlab.planning import QuinticReference, QuinticTransfer
 from rotorlab.scenarios.registry import (
     CampaignPlan,
     FlightLaw,
@@ -107,6 +112,7 @@ __all__ = [
     "quintic_transfer",
     "robust_law",
     "run_robust",
+    "scenario_fast",
     "seastate_study",
 ]
 
@@ -269,7 +275,7 @@ def esspc_reference(transfer: QuinticTransfer, psi_r: float, t: float) -> np.nda
     """:data:`~rotorlab.laws.ESSPC_REFERENCES` at ``t``: the transfer's position, velocity
     and acceleration (the virtual reference vehicle's inputs, 003 eq. 17, come from the
     acceleration) and the yaw reference ``psi_r`` (rad)."""
-    return np.concatenate([transfer.stacked(t), [psi_r]])
+    return QuinticReference(transfer, (psi_r,))(t)
 
 
 def _reference(
@@ -282,7 +288,7 @@ def _reference(
             raise CapabilityError(
                 f"the quintic reference is wired for the E-SSPC + H-inf cascade, not {controller}."
             )
-        fn = partial(esspc_reference, quintic_transfer(cfg), float(tr["psi_r"]))
+        fn = QuinticReference(quintic_transfer(cfg), (float(tr["psi_r"]),))
         return FunctionReference(fn, len(ESSPC_REFERENCES))
     if controller == "lqr":
         return ConstantReference(xr)
@@ -358,6 +364,7 @@ def run_robust(
     t_final: float | None = None,
     law: Any = None,
     reference: str = "step",
+    fast: bool | None = None,
 ) -> RobustRun:
     """``kind`` "track" (no disturbance) or "disturbance" (003's force steps).
 
@@ -368,6 +375,9 @@ def run_robust(
     ``law`` flies instead of the Python law (e.g. the generated C through
     :class:`rotorlab.codegen.CompiledLaw`); the metrics replay the Python law for the
     attitude references it held.
+
+    ``fast`` is :func:`rotorlab.sim.simulate`'s (None: the automatic backend; the
+    scenario's run passes True when the loop has a compiled form, :func:`scenario_fast`).
     """
     c = load_config() if cfg is None else cfg
     model = _model()
@@ -382,7 +392,7 @@ def run_robust(
     python_law = robust_law(model, c, h, estimator, loop["x0"])
     flown = python_law if law is None else law
     plant = _plant(model, estimator)
-    result = simulate(plant, flown, rng=np.random.default_rng(seed), **loop)
+    result = simulate(plant, flown, rng=np.random.default_rng(seed), fast=fast, **loop)
     baseline = None
     if kind == "disturbance":
         # the same flight without the steps (same seed: the same noise) is the baseline;
@@ -393,6 +403,7 @@ def run_robust(
             flown,
             rng=np.random.default_rng(seed),
             disturbances=[steps_003(float(c["disturbance"]["magnitude"]))],
+            fast=fast,
             **loop,
         )
     eta_r = attitude_references(python_law, result)
@@ -403,10 +414,54 @@ def run_robust(
     return RobustRun(kind, "esspc-hinf", estimator, python_law, result, metrics, baseline, eta_r)
 
 
+def scenario_fast(
+    kind: str,
+    *,
+    estimator: str = "none",
+    dt_law: float | None = None,
+    reference: str = "step",
+    cfg: Mapping[str, Any] | None = None,
+) -> bool | None:
+    """``fast`` for the scenario's own runs: True when its loop has a compiled form (every
+    part has a kernel: it is compiled on first use, 10-60 s once, and numba's disk cache
+    keeps it for later runs and processes), else None (the NumPy loop, the reason in
+    ``SimResult.backend_note``: the constrained E-SSPC, whose QP has no compiled solver).
+    ``kind`` "track", "disturbance" or "seastates" (its E-SSPC + H∞ loop under the wind
+    decides for the study's three controllers). Costs a bind and the kernels' build (no
+    compiling)."""
+    from rotorlab.sim import bind
+    from rotorlab.sim.compiled import compiled_plan
+
+    c = load_config() if cfg is None else cfg
+    model = _model()
+    h = _dt(c, dt_law)
+    if kind == "seastates":
+        loop = _loop(model, c, h, "none", 2 * h)
+        law = _comparison_law("esspc-hinf", model, c, h)
+        sc = c["seastates"]
+        wind = DrydenWind.sea_state(str(sc["names"][0]), altitude=float(sc["altitude"]))
+        dists: list[Any] = [WindForce(wind, QuadraticDrag(float(sc["cd_area"])))]
+    else:
+        loop = _loop(model, c, h, estimator, 2 * h, reference=reference)
+        law = robust_law(model, c, h, estimator, loop["x0"])
+        dists = [steps_003(float(c["disturbance"]["magnitude"]))] if kind == "disturbance" else []
+    bound = bind(
+        _plant(model, "none" if kind == "seastates" else estimator),
+        law,
+        rng=np.random.default_rng(0),
+        disturbances=dists,
+        fast=False,
+        **loop,
+    )
+    return None if isinstance(compiled_plan(bound), str) else True
+
+
 def attitude_references(law: Any, result: SimResult) -> np.ndarray:
     """The held (phi_r, theta_r, psi_r) at every sample, replayed (the law is pure)."""
     y = np.asarray(result.y, dtype=float)
     r = np.asarray(result.r, dtype=float)
+    if isinstance(law, PositionAttitudeCascade):  # the outer law alone, at its samples
+        return law.held_commands(y, r)[:, 1:4]
     s = law.init()
     out = np.empty((y.shape[0], 3))
     for k in range(y.shape[0]):
@@ -541,10 +596,14 @@ def _seastate_metrics(cfg: Mapping[str, Any], result: SimResult) -> dict[str, fl
 
 
 def seastate_campaign_scenario(
-    controller: str, dt_law: float | None = None, cfg: Mapping[str, Any] | None = None
+    controller: str,
+    dt_law: float | None = None,
+    cfg: Mapping[str, Any] | None = None,
+    fast: bool | None = None,
 ) -> Any:
     """The sea-state flight of ``controller`` (one of :data:`CONTROLLERS`) as a
-    :class:`rotorlab.campaign.Scenario` (picklable); ``cfg`` defaults to robust.toml."""
+    :class:`rotorlab.campaign.Scenario` (picklable); ``cfg`` defaults to robust.toml;
+    ``fast`` as :func:`rotorlab.sim.simulate`'s."""
     from rotorlab.campaign import Scenario as CampaignScenario
 
     c = load_config() if cfg is None else cfg
@@ -561,6 +620,7 @@ def seastate_campaign_scenario(
         integrator=loop["integrator"],
         actuators=loop["actuators"],
         reference=loop["reference"],
+        fast=fast,
     )
 
 
@@ -606,11 +666,14 @@ def seastate_study(
     cfg: Mapping[str, Any] | None = None,
     progress: Callable[[str], None] | None = None,
     controllers: tuple[str, ...] = CONTROLLERS,
+    fast: bool | None = None,
 ) -> dict[str, Any]:
     """The ``controllers`` (default all of :data:`CONTROLLERS`: the E-SSPC + H∞ cascade,
     the LQR, the LQI) at every sea state of 003 table 2 over ``seeds`` wind draws: the
     mean of each metric with its Student-t confidence interval (the same runs for every
-    controller: run k of a sea state draws the same wind for all)."""
+    controller: run k of a sea state draws the same wind for all). ``fast`` as
+    :func:`rotorlab.sim.simulate`'s for every run (the scenario's run passes True when the
+    loops have a compiled form: :func:`scenario_fast`)."""
     from rotorlab.campaign import mean_interval, run_chunk
 
     unknown = [c for c in controllers if c not in CONTROLLERS]
@@ -628,7 +691,7 @@ def seastate_study(
             if progress is not None:
                 progress(f"robust-seastates: {controller}, {name}, {n} wind draws")
             rows = run_chunk(
-                partial(seastate_campaign_scenario, controller, dt_law, c),
+                partial(seastate_campaign_scenario, controller, dt_law, c, fast),
                 _draw(c, (name,)),
                 n,
                 root_seed,
@@ -795,6 +858,7 @@ class RobustScenario:
                     dt_law=opts["dt_law"],
                     progress=progress,
                     controllers=_study_controllers(opts["controller"]),
+                    fast=scenario_fast("seastates", dt_law=opts["dt_law"]),
                 )
             )
         else:
@@ -806,6 +870,12 @@ class RobustScenario:
                 dt_law=opts["dt_law"],
                 seed=seed,
                 reference=opts["reference"],
+                fast=scenario_fast(
+                    self.kind,
+                    estimator=opts["estimator"],
+                    dt_law=opts["dt_law"],
+                    reference=opts["reference"],
+                ),
             )
             report.update(
                 {
