@@ -73,8 +73,9 @@ def test_every_scenario_has_a_campaign_whose_runs_complete(name):
         assert r.status == "completed", (name, r.status, r.reason)
         assert r.metrics and all(v is not None and math.isfinite(v) for v in r.metrics.values())
     if rows[1].status != "completed" or name.startswith("robust-"):
-        # the robust scenarios fly 8 s in the NumPy loop (the cascade has no kernel yet):
-        # run 1 again would cost a third of their time; their draws are ParameterSpread's
+        # the robust scenarios fly 8 s per run, in the NumPy loop here (fast=None does not
+        # compile a loop for two short runs on a cold cache): run 1 again would cost a
+        # third of their time; their draws are ParameterSpread's
         # and SeaStateDraw's, reproducible from (seed, k) as every other scenario's here
         return
     # distinct draws per run (parameters or payload), reproducible from (seed, k)
