@@ -3,7 +3,7 @@ PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
 
-.PHONY: demo test test-compiled bench lint clean
+.PHONY: demo test test-compiled test-slow bench lint clean
 
 # Small matrices: threaded BLAS only adds contention on a shared 2-core machine.
 export OPENBLAS_NUM_THREADS ?= 1
@@ -42,6 +42,11 @@ test: $(VENV)/.installed-test
 # compiles a new loop, 10-60 s on a cold cache, so they are kept out of make test.
 test-compiled: $(VENV)/.installed-test
 	$(BIN)/python -m pytest -q -m compiled
+
+# The long tests (whole-course flights on many courses, every scenario's generated C
+# flown in the loop, heli-all's figures): about 6 minutes, kept out of make test.
+test-slow: $(VENV)/.installed-test
+	$(BIN)/python -m pytest -q -m slow
 
 bench: $(VENV)/.installed-bench
 	@set -e; for f in bench/[!_]*.py; do echo "== $$f"; $(BIN)/python $$f; done

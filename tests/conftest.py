@@ -20,3 +20,13 @@ def _compile_every_loop(request: pytest.FixtureRequest, monkeypatch: pytest.Monk
     loop that has kernels, however short the run (rotorlab.sim.compiled.COMPILE_WORTH_S)."""
     if request.node.get_closest_marker("compiled") is not None:
         monkeypatch.setattr("rotorlab.sim.compiled.COMPILE_WORTH_S", 0.0)
+        return
+    # Outside them no scenario compiles a new loop on purpose: the robust scenarios'
+    # scenario_fast (True: compile on first use, 13-58 s each on a cold cache) falls back
+    # to simulate's automatic choice (compiled once built, else NumPy). Their compiled ==
+    # NumPy checks are in tests/test_cascade_wind_kernels.py's compiled cases.
+    monkeypatch.setattr("rotorlab.scenarios.robust.scenario_fast", _automatic)
+
+
+def _automatic(*args: object, **kwargs: object) -> None:
+    return None

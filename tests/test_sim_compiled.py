@@ -181,7 +181,14 @@ def test_saturation_events_equal_numpy_loop(record_every) -> None:
 # the encoder differentiator, LQI and keyframe profile; the pendulum: the MPC with its
 # QP solver, the observer and the pushes). The per-kernel matrices are in the files
 # marked ``compiled`` (make test-compiled).
-SCENARIOS = ("quad-course", "heli-lqi", "pendulum-mpc")
+SCENARIOS = (
+    # the quad course's and the pendulum MPC's loops take 35-45 s each to compile on a cold
+    # cache: in make test-compiled (the course's loop also flies in make test's course
+    # tests, compiled, against pinned reports)
+    pytest.param("quad-course", marks=pytest.mark.compiled),
+    "heli-lqi",
+    pytest.param("pendulum-mpc", marks=pytest.mark.compiled),
+)
 
 
 @pytest.mark.parametrize("name", SCENARIOS)
