@@ -91,6 +91,17 @@ _COURSE_SEED_HELP = (
     "quad-course: fly the course planning.varied_course draws from this seed (0..2**52-1) "
     "in the course's volume"
 )
+# quad-course's generated courses, the same options on run, montecarlo and codegen (run
+# and codegen refuse --random-courses with the fix: it is a campaign's)
+_CourseSeed = Annotated[int | None, typer.Option("--course-seed", help=_COURSE_SEED_HELP)]
+_RandomCourses = Annotated[
+    bool,
+    typer.Option(
+        "--random-courses",
+        help="quad-course, montecarlo only: each run flies a generated course of its own (its "
+        "course_seed is stored with the run)",
+    ),
+]
 _CONTROLLER_HELP = (
     "quad-course: lqr, lqi, lqg or esspc-hinf (003's E-SSPC + H-inf cascade); "
     "pendulum-swingup: lqr or mpc; robust-seastates: all, esspc-hinf, lqr or lqi"
@@ -243,17 +254,8 @@ def run(
     task: Annotated[str | None, typer.Option(help=_TASK_HELP)] = None,
     dt_law: Annotated[float | None, typer.Option("--dt-law", help=_DT_LAW_HELP)] = None,
     params: Annotated[Path | None, typer.Option(help=_PARAMS_HELP)] = None,
-    course_seed: Annotated[
-        int | None, typer.Option("--course-seed", help=_COURSE_SEED_HELP)
-    ] = None,
-    random_courses: Annotated[
-        bool,
-        typer.Option(
-            "--random-courses",
-            help="quad-course, montecarlo only: each run flies a generated course of its own (its "
-            "course_seed is stored with the run)",
-        ),
-    ] = False,
+    course_seed: _CourseSeed = None,
+    random_courses: _RandomCourses = False,
     no_plots: Annotated[bool, typer.Option("--no-plots", help="do not draw figures")] = False,
     json_out: Annotated[
         bool, typer.Option("--json", help="print the machine-readable report on stdout")
@@ -363,17 +365,8 @@ def montecarlo(
     task: Annotated[str | None, typer.Option(help=_TASK_HELP)] = None,
     dt_law: Annotated[float | None, typer.Option("--dt-law", help=_DT_LAW_HELP)] = None,
     params: Annotated[Path | None, typer.Option(help=_PARAMS_HELP)] = None,
-    course_seed: Annotated[
-        int | None, typer.Option("--course-seed", help=_COURSE_SEED_HELP)
-    ] = None,
-    random_courses: Annotated[
-        bool,
-        typer.Option(
-            "--random-courses",
-            help="quad-course: each run flies a generated course of its own (its "
-            "course_seed is stored with the run)",
-        ),
-    ] = False,
+    course_seed: _CourseSeed = None,
+    random_courses: _RandomCourses = False,
 ) -> None:
     """Run a Monte Carlo campaign of a scenario (what varies: each scenario's TOML)."""
     from rotorlab.campaign import Campaign
@@ -520,17 +513,8 @@ def codegen(
     task: Annotated[str | None, typer.Option(help=_TASK_HELP)] = None,
     dt_law: Annotated[float | None, typer.Option("--dt-law", help=_DT_LAW_HELP)] = None,
     params: Annotated[Path | None, typer.Option(help=_PARAMS_HELP)] = None,
-    course_seed: Annotated[
-        int | None, typer.Option("--course-seed", help=_COURSE_SEED_HELP)
-    ] = None,
-    random_courses: Annotated[
-        bool,
-        typer.Option(
-            "--random-courses",
-            help="quad-course, montecarlo only: each run flies a generated course of its own (its "
-            "course_seed is stored with the run)",
-        ),
-    ] = False,
+    course_seed: _CourseSeed = None,
+    random_courses: _RandomCourses = False,
 ) -> None:
     """Generate the ANSI C89 code of a scenario's flight law, with its recorded test vectors."""
     from rotorlab.codegen import generate_c
