@@ -6,6 +6,18 @@ from rotorlab.laws.base import Controller, Estimator
 from rotorlab.laws.cascade import CascadeState, PositionAttitudeCascade
 from rotorlab.laws.differentiator import DifferentiatorState, EncoderDifferentiator
 from rotorlab.laws.ekf import ExtendedKalmanFilter
+from rotorlab.laws.flight_modes import (
+    FlightEvent,
+    FlightEventCode,
+    FlightInputs,
+    FlightMode,
+    FlightModeConfig,
+    FlightModeMachine,
+    FlightModeState,
+    FlightOutput,
+    flight_log,
+    load_flight_mode_config,
+)
 from rotorlab.laws.hinf_attitude import HinfAttitudeState, NonlinearHinfAttitude
 from rotorlab.laws.kalman import KalmanFilter, KalmanState, SteadyStateKalman
 from rotorlab.laws.median_filter import MedianFilter, MedianState
@@ -45,6 +57,14 @@ __all__ = [
     "Estimator",
     "EstimatorState",
     "ExtendedKalmanFilter",
+    "FlightEvent",
+    "FlightEventCode",
+    "FlightInputs",
+    "FlightMode",
+    "FlightModeConfig",
+    "FlightModeMachine",
+    "FlightModeState",
+    "FlightOutput",
     "HandoverRule",
     "HinfAttitudeState",
     "IntegralState",
@@ -78,4 +98,6 @@ __all__ = [
     "TrackingIntegral",
     "UnscentedKalmanFilter",
     "esspc_reference_of",
+    "flight_log",
+    "load_flight_mode_config",
 ]
