@@ -242,6 +242,8 @@ _HELD = {
     FlightMode.TAKEOFF: HOLD_ALL,
     FlightMode.LAND: HOLD_ALL,
 }
+_AXES = (HOLD_X, HOLD_Y, HOLD_Z, HOLD_YAW)
+_MODES = tuple(FlightMode)
 _DISARM_TOUCHDOWN = 1.0
 _DISARM_KILL = 2.0
 
@@ -618,12 +620,22 @@ class FlightModeMachine:
     """
 
     config: FlightModeConfig = field(default_factory=FlightModeConfig)
+    _sp_min: tuple[float, ...] = field(init=False, repr=False)
+    _sp_max: tuple[float, ...] = field(init=False, repr=False)
+    _fence_min: tuple[float, ...] = field(init=False, repr=False)
+    _fence_max: tuple[float, ...] = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         if not isinstance(self.config, FlightModeConfig):
             raise ArgumentTypeError(
                 f"config must be a FlightModeConfig, got {type(self.config).__name__}."
             )
+        c = self.config
+        # plain floats for the step (scalar arithmetic, as the C emitter will write it)
+        object.__setattr__(self, "_sp_min", tuple(float(v) for v in c.setpoint_min))
+        object.__setattr__(self, "_sp_max", tuple(float(v) for v in c.setpoint_max))
+        object.__setattr__(self, "_fence_min", tuple(float(v) for v in c.geofence_min_m))
+        object.__setattr__(self, "_fence_max", tuple(float(v) for v in c.geofence_max_m))
 
     def init(self) -> FlightModeState:
         """Disarmed, no RC or camera seen, the arm switch assumed on (cycle it to arm)."""
@@ -655,37 +667,36 @@ class FlightModeMachine:
         )
 
     # ------------------------------------------------------------------ helpers
-    def _clamp(self, sp: np.ndarray) -> np.ndarray:
-        c = self.config
-        out = sp.copy()
-        out[:3] = np.minimum(np.maximum(out[:3], c.setpoint_min), c.setpoint_max)
-        out[3] = _wrap(float(out[3]))
-        return out
+    def _clamp(self, sp: Sequence[float]) -> list[float]:
+        """``sp`` with x, y, z clamped into the fence shrunk by the margin, ψ wrapped."""
+        lo, hi = self._sp_min, self._sp_max
+        return [min(max(sp[i], lo[i]), hi[i]) for i in range(3)] + [_wrap(sp[3])]
 
     def _setpoint(
         self,
         mode: int,
         held: int,
-        capture: np.ndarray,
+        capture: Sequence[float],
         t: float,
         t_mode: float,
-        est: np.ndarray,
-        ref: np.ndarray,
-    ) -> np.ndarray:
+        est: Sequence[float],
+        ref: Sequence[float],
+    ) -> list[float]:
+        """The setpoint of ``mode`` at ``t`` (module docstring's table), clamped."""
         c = self.config
         if mode == FlightMode.TRACKING:
-            sp = ref.copy()
+            sp = list(ref)
         elif mode in (FlightMode.LOITER, FlightMode.ALTITUDE_HOLD):
-            sp = capture.copy()
+            sp = list(capture)
         elif mode == FlightMode.TAKEOFF:
-            sp = capture.copy()
+            sp = list(capture)
             sp[2] = min(capture[2] + c.takeoff_rate_mps * (t - t_mode), c.takeoff_height_m)
         elif mode == FlightMode.LAND:
-            sp = capture.copy()
+            sp = list(capture)
             sp[2] = capture[2] - c.land_rate_mps * (t - t_mode)
         else:
-            sp = est.copy()
-        for i, bit in enumerate((HOLD_X, HOLD_Y, HOLD_Z, HOLD_YAW)):
+            sp = list(est)
+        for i, bit in enumerate(_AXES):
             if not held & bit:
                 sp[i] = est[i]
         return self._clamp(sp)
@@ -698,10 +709,11 @@ class FlightModeMachine:
         c = self.config
         s = state
         t = float(inputs.t)
-        p = np.asarray(inputs.position, dtype=float)
-        est = np.array([p[0], p[1], p[2], _wrap(float(inputs.yaw))])
-        vz = float(np.asarray(inputs.velocity, dtype=float)[2])
-        ref = np.asarray(inputs.reference, dtype=float)
+        px, py, pz = (float(v) for v in inputs.position)
+        p = (px, py, pz)
+        est = (px, py, pz, _wrap(float(inputs.yaw)))
+        vz = float(inputs.velocity[2])
+        ref = tuple(float(v) for v in inputs.reference)
         events: list[tuple[int, float]] = []
 
         n_pos = len(c.switch_modes)
@@ -715,12 +727,12 @@ class FlightModeMachine:
         switch_pos = sw_in if frame else s.switch_pos
         arm_on = bool(inputs.arm_switch) if frame else s.arm_prev
         rising = frame and arm_on and not s.arm_prev
-        on_ground = p[2] < c.touchdown_altitude_m
+        on_ground = pz < c.touchdown_altitude_m
 
         mode = s.mode
         pilot = s.pilot_mode
         fs = s.failsafes
-        capture = s.capture
+        capture = tuple(s.capture.tolist())
         t_mode = s.t_mode
         t_touch = s.t_touch
         t_rc_loss, t_cam_loss, var0 = s.t_rc_loss, s.t_cam_loss, s.variance_at_loss
@@ -794,15 +806,13 @@ class FlightModeMachine:
                 fs |= FS_BATTERY_LAND
                 events.append((FlightEventCode.BATTERY_LAND, volts))
             # ---- geofence
-            lo, hi = c.geofence_min_m, c.geofence_max_m
-            inside_point = np.minimum(np.maximum(p, lo), hi)
-            outside = bool(np.any(p != inside_point))
+            lo, hi = self._fence_min, self._fence_max
+            inside_point = [min(max(p[i], lo[i]), hi[i]) for i in range(3)]
+            outside = inside_point != list(p)
             if outside and not fs & FS_GEOFENCE:
                 fs |= FS_GEOFENCE
                 t_breach = t
-                events.append(
-                    (FlightEventCode.GEOFENCE_BREACH, float(np.linalg.norm(p - inside_point)))
-                )
+                events.append((FlightEventCode.GEOFENCE_BREACH, math.dist(p, inside_point)))
             if fs & FS_GEOFENCE and s.outside and not outside:
                 events.append((FlightEventCode.GEOFENCE_RETURN, t - t_breach))
             if (
@@ -825,7 +835,7 @@ class FlightModeMachine:
                 if requested != pilot:
                     refused = (requested == FlightMode.TAKEOFF and (not on_ground or cam_lost)) or (
                         requested == FlightMode.TRACKING
-                        and float(np.linalg.norm(ref[:3] - p)) > c.tracking_entry_radius_m
+                        and math.dist(ref[:3], p) > c.tracking_entry_radius_m
                     )
                     if refused:
                         events.append((FlightEventCode.MODE_REFUSED, float(requested)))
@@ -835,10 +845,10 @@ class FlightModeMachine:
             carry = False
             if mode == FlightMode.TAKEOFF and pilot == FlightMode.TAKEOFF:
                 climbed = capture[2] + c.takeoff_rate_mps * (t - t_mode) >= c.takeoff_height_m
-                if climbed and abs(p[2] - c.takeoff_height_m) <= c.takeoff_tolerance_m:
+                if climbed and abs(pz - c.takeoff_height_m) <= c.takeoff_tolerance_m:
                     pilot = int(FlightMode.LOITER)
                     carry = True
-                    events.append((FlightEventCode.TAKEOFF_COMPLETE, float(p[2])))
+                    events.append((FlightEventCode.TAKEOFF_COMPLETE, pz))
             # ---- a failsafe loiter cannot run without position: escalate to land
             loiter_bits = fs & (FS_RC | FS_GEOFENCE)
             if loiter_bits and cam_lost and not fs & FS_LAND:
@@ -858,14 +868,16 @@ class FlightModeMachine:
                     mode = int(FlightMode.ALTITUDE_HOLD)
             if mode != s.mode:
                 carry = carry and mode == FlightMode.LOITER
-                prev_sp = self._setpoint(s.mode, s.held, capture, t, t_mode, est, ref)
-                capture = self._clamp(prev_sp if carry else est)
+                if carry:  # take-off done: loiter at its last setpoint, no jump
+                    capture = self._setpoint(s.mode, s.held, capture, t, t_mode, est, ref)
+                else:
+                    capture = self._clamp(est)
                 t_mode = t
             # ---- touchdown
             if mode == FlightMode.LAND and on_ground and abs(vz) < c.touchdown_speed_mps:
                 t_touch = t if t_touch == _NO_TIME else t_touch
                 if t - t_touch >= c.touchdown_time_s:
-                    events.append((FlightEventCode.TOUCHDOWN, float(p[2])))
+                    events.append((FlightEventCode.TOUCHDOWN, pz))
                     events.append((FlightEventCode.DISARMED, _DISARM_TOUCHDOWN))
                     mode = int(FlightMode.DISARMED)
             else:
@@ -884,12 +896,12 @@ class FlightModeMachine:
             capture = self._clamp(est)
             t_mode = t
 
-        held = _HELD[FlightMode(mode)]
+        held = _HELD[_MODES[mode]]
         if cam_lost:
             held &= ~(HOLD_X | HOLD_Y)
         if mode == s.mode and held & HOLD_X and not s.held & HOLD_X:
-            capture = capture.copy()  # the camera is back mid-mode: re-hold x, y here
-            capture[:2] = self._clamp(est)[:2]
+            # the camera is back mid-mode: re-hold x, y where the vehicle is now
+            capture = (*self._clamp(est)[:2], capture[2], capture[3])
         setpoint = self._setpoint(mode, held, capture, t, t_mode, est, ref)
         mode_changed = mode != s.mode or held != s.held
         if mode != s.mode:
@@ -907,9 +919,9 @@ class FlightModeMachine:
                 log_code[i], log_time[i], log_value[i] = int(code), t, value
                 count += 1
         out = FlightOutput(
-            mode=FlightMode(mode),
-            setpoint=setpoint,
-            held=np.array([bool(held & b) for b in (HOLD_X, HOLD_Y, HOLD_Z, HOLD_YAW)]),
+            mode=_MODES[mode],
+            setpoint=np.array(setpoint),
+            held=np.array([bool(held & b) for b in _AXES]),
             mode_changed=bool(mode_changed),
             events=tuple(FlightEvent(t, FlightEventCode(code), value) for code, value in events),
             motors_on=mode != FlightMode.DISARMED,
@@ -936,7 +948,7 @@ class FlightModeMachine:
             t_breach=float(t_breach),
             t_mode=float(t_mode),
             t_touch=float(t_touch),
-            capture=capture,
+            capture=np.array(capture, dtype=float),
             log_code=log_code,
             log_time=log_time,
             log_value=log_value,
