@@ -63,15 +63,17 @@ state's log, :func:`flight_log`; the latched ones are the bits of ``out.failsafe
   A switch moved while the link was down counts as moved at the first fresh frame (PX4
   sees a changed user-intended mode too). Unlike PX4, whose delayed action proceeds once
   started, the loiter does not turn into a land while the RC is back: the reason to land
-  (no pilot) is gone.
+  (no pilot) is gone. PX4's second way out, stick movement (``COM_RC_OVERRIDE``), is not
+  modelled: the machine does not see the sticks.
 - **Camera loss** (``CAMERA_LOSS``): no fresh position sample for more than
   ``camera_timeout_s`` → x, y are released (not held) in every mode; LOITER and TRACKING
   fall back to ALTITUDE_HOLD. ``out.position_drift_m`` reports the 1-σ horizontal drift
   grown since the loss, ``sqrt(max(tr P_xy - tr P_xy(loss), 0))`` from the filter's
   covariance trace (input), and ``CAMERA_REGAINED`` carries it. The fallback ends when a
   sample arrives again (PX4's mode fallback clears when the condition clears) and the
-  pilot's mode is re-entered with a fresh capture. MANUAL and ALTITUDE_HOLD do not need
-  the camera (only the event).
+  pilot's mode is re-entered with a fresh capture (TRACKING resumes the caller's
+  reference without the entry-radius check: the trajectory kept its time). MANUAL and
+  ALTITUDE_HOLD do not need the camera (only the event).
 - **Loiter without position** (``POSITION_LOSS_LAND``): a failsafe loiter (RC loss,
   geofence) while the camera is lost cannot run and escalates to that failsafe's land
   (PX4's fall-through Hold → RTL → Land → Descend in ``getSelectedAction``).
