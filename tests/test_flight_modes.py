@@ -425,7 +425,8 @@ def test_camera_loss_falls_back_to_altitude_hold_and_reports_the_drift():
         out = f.step(position_variance=var, position=np.array([0.5 + 0.001 * k, 0.5, 1.0]))
         assert out.position_drift_m == pytest.approx(math.sqrt(var - var0), rel=1e-12)
         assert out.setpoint[0] == pytest.approx(0.5 + 0.001 * k)  # x not held: the estimate
-    out = f.step(camera_fresh=True, position=np.array([0.6, 0.5, 1.0]))
+    # the sample's update shrinks the covariance; the event keeps the last drift
+    out = f.step(camera_fresh=True, position=np.array([0.6, 0.5, 1.0]), position_variance=var0)
     assert out.mode == M.LOITER and out.mode_changed and out.position_drift_m == 0.0
     regained = f.first(E.CAMERA_REGAINED)
     assert regained.value == pytest.approx(math.sqrt(0.002 * 49), rel=1e-9)
@@ -605,11 +606,20 @@ def test_scripted_mission_of_issue_15():
     for _ in range(600):
         out = f.step(position=follow(f, out), reference=square(f.t - t_track))
     assert out.mode == M.TRACKING
-    for _ in range(100):  # camera dropout of 1 s: altitude hold, then tracking again
-        out = f.step(camera_fresh=False, position=follow(f, out), reference=square(f.t - t_track))
-    assert out.mode == M.ALTITUDE_HOLD and out.position_drift_m >= 0.0
-    out = f.step(camera_fresh=True, reference=square(f.t - t_track))
-    assert out.mode == M.TRACKING
+    var0 = f.inputs["position_variance"]
+    for k in range(100):  # camera dropout of 1 s: altitude hold, then tracking again
+        out = f.step(
+            camera_fresh=False,
+            position=follow(f, out),
+            reference=square(f.t - t_track),
+            position_variance=var0 + 1e-4 * k,  # the filter's P_xx + P_yy grows, m²
+        )
+    t_loss = f.first(E.CAMERA_LOSS).t
+    drift = math.sqrt(1e-4 * 99 - 1e-4 * round((t_loss - (f.t - 100 * DT)) / DT))
+    assert out.mode == M.ALTITUDE_HOLD and out.position_drift_m == pytest.approx(drift)
+    out = f.step(camera_fresh=True, reference=square(f.t - t_track), position_variance=var0)
+    assert out.mode == M.TRACKING and out.position_drift_m == 0.0
+    assert f.first(E.CAMERA_REGAINED).value == pytest.approx(drift)  # the last drift
     for _ in range(int((cfg.rc_timeout_s + cfg.rc_land_delay_s) / DT) + 10):
         out = f.step(rc_fresh=False, position=follow(f, out), reference=square(f.t - t_track))
     assert out.mode == M.LAND
@@ -645,6 +655,15 @@ def test_scripted_mission_of_issue_15():
 
 
 # ============================================================================ property
+HELD_BY_MODE = {  # the module docstring's table: (x, y, z, psi) held
+    M.DISARMED: np.array([False, False, False, False]),
+    M.MANUAL: np.array([False, False, False, False]),
+    M.ALTITUDE_HOLD: np.array([False, False, True, False]),
+    M.LOITER: np.array([True, True, True, True]),
+    M.TRACKING: np.array([True, True, True, True]),
+    M.TAKEOFF: np.array([True, True, True, True]),
+    M.LAND: np.array([True, True, True, True]),
+}
 PROP_DT = 0.05  # s; a coarse law period so that the timeouts pass in a few steps
 _step = st.tuples(
     st.sampled_from([True] * 4 + [False]),  # a fresh RC frame this step (mostly)
@@ -702,6 +721,13 @@ def test_random_inputs_keep_the_invariants(blocks):
             assert -math.pi <= out.setpoint[3] < math.pi
             assert out.motors_on == (out.mode != M.DISARMED)
             assert all(e.t == inp.t for e in out.events)
+            want = HELD_BY_MODE[out.mode].copy()
+            if out.failsafes & FS_CAMERA:
+                want[:2] = False
+            np.testing.assert_array_equal(out.held, want)
+            if prev is not None:
+                changed = out.mode != prev.mode or not np.array_equal(out.held, prev.held)
+                assert out.mode_changed == changed
             valid = rc and 0 <= sw < len(cfg.switch_modes)
             moved = valid and sw != prev_pos
             if prev is not None and prev.mode == M.LAND and prev.failsafes & FS_LAND:

@@ -69,7 +69,8 @@ state's log, :func:`flight_log`; the latched ones are the bits of ``out.failsafe
   ``camera_timeout_s`` → x, y are released (not held) in every mode; LOITER and TRACKING
   fall back to ALTITUDE_HOLD. ``out.position_drift_m`` reports the 1-σ horizontal drift
   grown since the loss, ``sqrt(max(tr P_xy - tr P_xy(loss), 0))`` from the filter's
-  covariance trace (input), and ``CAMERA_REGAINED`` carries it. The fallback ends when a
+  covariance trace (input), and ``CAMERA_REGAINED`` carries its last value (from the
+  step before the sample, whose update shrinks the covariance). The fallback ends when a
   sample arrives again (PX4's mode fallback clears when the condition clears) and the
   pilot's mode is re-entered with a fresh capture (TRACKING resumes the caller's
   reference without the entry-radius check: the trajectory kept its time). MANUAL and
@@ -180,7 +181,7 @@ class FlightEventCode(IntEnum):
     4 no camera for TAKEOFF), MODE_CHANGED (the new mode), MODE_REFUSED (the requested
     mode), TAKEOFF_COMPLETE (z, m), TOUCHDOWN (z, m), RC_LOSS (age of the last frame, s),
     RC_LOSS_LAND (time since RC_LOSS, s), RC_REGAINED (outage, s), CAMERA_LOSS (age of
-    the last sample, s), CAMERA_REGAINED (drift σ at the regain, m), BATTERY_LOW and
+    the last sample, s), CAMERA_REGAINED (the drift σ of the step before, m), BATTERY_LOW and
     BATTERY_LAND (voltage, V), GEOFENCE_BREACH (distance outside the box, m),
     GEOFENCE_LAND (time since the breach, s), GEOFENCE_RETURN (time since the breach, s),
     FAILSAFE_CLEARED (the released ``FS_*`` bits), POSITION_LOSS_LAND (the escalated
@@ -579,6 +580,7 @@ class FlightModeState(NamedTuple):
     t_rc_loss: float
     t_cam_loss: float
     variance_at_loss: float
+    position_drift: float
     t_bat_low: float
     t_bat_land: float
     t_breach: float
@@ -656,6 +658,7 @@ class FlightModeMachine:
             t_rc_loss=_NO_TIME,
             t_cam_loss=_NO_TIME,
             variance_at_loss=0.0,
+            position_drift=0.0,
             t_bat_low=_NO_TIME,
             t_bat_land=_NO_TIME,
             t_breach=_NO_TIME,
@@ -786,9 +789,7 @@ class FlightModeMachine:
                 events.append((FlightEventCode.CAMERA_LOSS, t - t_cam))
             if not cam_lost and fs & FS_CAMERA:
                 fs &= ~FS_CAMERA
-                events.append(
-                    (FlightEventCode.CAMERA_REGAINED, math.sqrt(max(variance - var0, 0.0)))
-                )
+                events.append((FlightEventCode.CAMERA_REGAINED, s.position_drift))
             # ---- battery: warning, then land (latched), each debounced
             volts = float(inputs.battery_voltage)
             if volts >= c.battery_low_v:
@@ -945,6 +946,7 @@ class FlightModeMachine:
             t_rc_loss=float(t_rc_loss),
             t_cam_loss=float(t_cam_loss),
             variance_at_loss=float(var0),
+            position_drift=drift,
             t_bat_low=float(t_bat_low),
             t_bat_land=float(t_bat_land),
             t_breach=float(t_breach),
