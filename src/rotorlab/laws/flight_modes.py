@@ -560,11 +560,12 @@ class FlightModeState(NamedTuple):
 
     ``mode`` is the active mode and ``pilot_mode`` the one the pilot selected (they
     differ under a failsafe); ``held`` and ``failsafes`` are bit masks; ``t_*`` are times
-    in s (``-inf`` = none): last fresh RC frame and camera sample, RC loss, camera loss,
-    the start of the battery's low / land stretches, the breach, the mode's entry and the
-    start of the touchdown stretch. ``capture`` is the setpoint captured at the mode's
-    entry (x, y, z, ψ). The log is a ring: entry ``i`` of ``log_count`` total lives at
-    ``i % capacity``.
+    in s (``-inf`` = none): last fresh RC frame and camera sample, RC loss, the start of
+    the battery's low / land stretches, the breach, the mode's entry and the start of the
+    touchdown stretch; ``variance_at_loss`` (m²) is the covariance trace at the camera
+    loss and ``position_drift`` (m) the drift reported last step. ``capture`` is the
+    setpoint captured at the mode's entry (x, y, z, ψ). The log is a ring: entry ``i`` of
+    ``log_count`` total lives at ``i % capacity``.
     """
 
     mode: int
@@ -578,7 +579,6 @@ class FlightModeState(NamedTuple):
     t_rc: float
     t_cam: float
     t_rc_loss: float
-    t_cam_loss: float
     variance_at_loss: float
     position_drift: float
     t_bat_low: float
@@ -656,7 +656,6 @@ class FlightModeMachine:
             t_rc=_NO_TIME,
             t_cam=_NO_TIME,
             t_rc_loss=_NO_TIME,
-            t_cam_loss=_NO_TIME,
             variance_at_loss=0.0,
             position_drift=0.0,
             t_bat_low=_NO_TIME,
@@ -740,7 +739,7 @@ class FlightModeMachine:
         capture = tuple(s.capture.tolist())
         t_mode = s.t_mode
         t_touch = s.t_touch
-        t_rc_loss, t_cam_loss, var0 = s.t_rc_loss, s.t_cam_loss, s.variance_at_loss
+        t_rc_loss, var0 = s.t_rc_loss, s.variance_at_loss
         t_bat_low, t_bat_land, t_breach = s.t_bat_low, s.t_bat_land, s.t_breach
         outside = False
 
@@ -784,7 +783,6 @@ class FlightModeMachine:
             variance = float(inputs.position_variance)
             if cam_lost and not fs & FS_CAMERA:
                 fs |= FS_CAMERA
-                t_cam_loss = t
                 var0 = variance
                 events.append((FlightEventCode.CAMERA_LOSS, t - t_cam))
             if not cam_lost and fs & FS_CAMERA:
@@ -889,7 +887,7 @@ class FlightModeMachine:
         if mode == FlightMode.DISARMED:
             pilot = int(FlightMode.DISARMED)
             fs = 0
-            t_rc_loss = t_cam_loss = t_bat_low = t_bat_land = t_breach = t_touch = _NO_TIME
+            t_rc_loss = t_bat_low = t_bat_land = t_breach = t_touch = _NO_TIME
             var0 = 0.0
             outside = False
             if s.mode != FlightMode.DISARMED:
@@ -944,7 +942,6 @@ class FlightModeMachine:
             t_rc=float(t_rc),
             t_cam=float(t_cam),
             t_rc_loss=float(t_rc_loss),
-            t_cam_loss=float(t_cam_loss),
             variance_at_loss=float(var0),
             position_drift=drift,
             t_bat_low=float(t_bat_low),
