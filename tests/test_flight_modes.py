@@ -10,6 +10,7 @@ timing to one law period, against hand-computed values (ramps, clamps, drift).
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 import pytest
@@ -54,7 +55,7 @@ class Flight:
         self.state = self.machine.init()
         self.k = 0
         self.outputs: list = []
-        self.inputs = dict(
+        self.inputs: dict[str, Any] = dict(
             rc_fresh=True,
             mode_switch=SW[M.MANUAL],
             arm_switch=True,

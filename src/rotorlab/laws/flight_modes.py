@@ -422,12 +422,12 @@ class FlightModeConfig:
     @property
     def setpoint_min(self) -> np.ndarray:
         """m; the lower corner of the box every setpoint lies in (fence + margin)."""
-        return self.geofence_min_m + self.geofence_margin_m  # type: ignore[operator,no-any-return]
+        return np.asarray(self.geofence_min_m, dtype=float) + self.geofence_margin_m
 
     @property
     def setpoint_max(self) -> np.ndarray:
         """m; the upper corner of the box every setpoint lies in (fence - margin)."""
-        return self.geofence_max_m - self.geofence_margin_m  # type: ignore[operator,no-any-return]
+        return np.asarray(self.geofence_max_m, dtype=float) - self.geofence_margin_m
 
     @classmethod
     def from_table(cls, table: Mapping[str, Any], *, source: str = "table") -> FlightModeConfig:
@@ -464,6 +464,10 @@ def load_flight_mode_config(path: str | Path, table: str = "flight_modes") -> Fl
 
 
 # ============================================================================ signals
+#: A short vector: a NumPy array or a sequence of floats.
+Vector = np.ndarray | Sequence[float]
+
+
 class FlightInputs(NamedTuple):
     """What the machine reads each step (SI units, world frame).
 
@@ -497,13 +501,13 @@ class FlightInputs(NamedTuple):
     rc_fresh: bool
     mode_switch: int
     arm_switch: bool
-    position: ArrayLike
-    velocity: ArrayLike
+    position: Vector
+    velocity: Vector
     yaw: float
     camera_fresh: bool
     position_variance: float
     battery_voltage: float
-    reference: ArrayLike
+    reference: Vector
 
 
 class FlightEvent(NamedTuple):
@@ -636,10 +640,10 @@ class FlightModeMachine:
             )
         c = self.config
         # plain floats for the step (scalar arithmetic, as the C emitter will write it)
-        object.__setattr__(self, "_sp_min", tuple(float(v) for v in c.setpoint_min))
-        object.__setattr__(self, "_sp_max", tuple(float(v) for v in c.setpoint_max))
-        object.__setattr__(self, "_fence_min", tuple(float(v) for v in c.geofence_min_m))
-        object.__setattr__(self, "_fence_max", tuple(float(v) for v in c.geofence_max_m))
+        object.__setattr__(self, "_sp_min", tuple(c.setpoint_min.tolist()))
+        object.__setattr__(self, "_sp_max", tuple(c.setpoint_max.tolist()))
+        object.__setattr__(self, "_fence_min", tuple(np.asarray(c.geofence_min_m).tolist()))
+        object.__setattr__(self, "_fence_max", tuple(np.asarray(c.geofence_max_m).tolist()))
 
     def init(self) -> FlightModeState:
         """Disarmed, no RC or camera seen, the arm switch assumed on (cycle it to arm)."""
@@ -736,7 +740,7 @@ class FlightModeMachine:
         mode = s.mode
         pilot = s.pilot_mode
         fs = s.failsafes
-        capture = tuple(s.capture.tolist())
+        capture: list[float] = s.capture.tolist()
         t_mode = s.t_mode
         t_touch = s.t_touch
         t_rc_loss, var0 = s.t_rc_loss, s.variance_at_loss
@@ -902,7 +906,7 @@ class FlightModeMachine:
             held &= ~(HOLD_X | HOLD_Y)
         if mode == s.mode and held & HOLD_X and not s.held & HOLD_X:
             # the camera is back mid-mode: re-hold x, y where the vehicle is now
-            capture = (*self._clamp(est)[:2], capture[2], capture[3])
+            capture = [*self._clamp(est)[:2], capture[2], capture[3]]
         setpoint = self._setpoint(mode, held, capture, t, t_mode, est, ref)
         mode_changed = mode != s.mode or held != s.held
         if mode != s.mode:
