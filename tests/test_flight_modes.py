@@ -258,6 +258,41 @@ def test_switches_capture_the_setpoint_so_nothing_jumps():
     assert modes == [M.MANUAL, M.ALTITUDE_HOLD, M.LOITER, M.TRACKING, M.MANUAL]
 
 
+AIRBORNE = (M.MANUAL, M.ALTITUDE_HOLD, M.LOITER, M.TRACKING, M.LAND)
+
+
+@pytest.mark.parametrize(("a", "b"), [(a, b) for a in AIRBORNE for b in AIRBORNE if a != b])
+def test_every_pilot_switch_between_airborne_modes(a, b):
+    """Each pilot transition a -> b in the air: the mode, the flag, the capture of b."""
+    ref = np.array([0.9, -0.1, 1.1, 0.2])  # within the tracking entry radius
+    f = airborne(a, position=(0.8, -0.2, 1.0), reference=ref)
+    f.run(0.2, position=np.array([0.85, -0.15, 1.05]), yaw=0.3)
+    est = np.array([0.85, -0.15, 1.05, 0.3])
+    out = f.step(mode_switch=SW[b])
+    assert out.mode == b and out.mode_changed and not out.failsafes
+    assert [e.code for e in out.events] == [E.MODE_CHANGED] and out.events[0].value == b
+    want = {
+        M.MANUAL: est,
+        M.ALTITUDE_HOLD: est,
+        M.LOITER: est,
+        M.TRACKING: ref,
+        M.LAND: est,  # the descent starts at the altitude estimate
+    }[b]
+    np.testing.assert_allclose(out.setpoint, want, atol=1e-12)
+    np.testing.assert_array_equal(out.held, HELD_BY_MODE[b])
+    moved = np.array([0.7, -0.3, 0.9])
+    out = f.step(position=moved, yaw=-0.1)  # the estimate moves: what the mode keeps
+    assert not out.mode_changed
+    kept = {
+        M.MANUAL: [*moved, -0.1],
+        M.ALTITUDE_HOLD: [*moved[:2], 1.05, -0.1],
+        M.LOITER: est,
+        M.TRACKING: ref,
+        M.LAND: [0.85, -0.15, 1.05 - 0.3 * DT, 0.3],
+    }[b]
+    np.testing.assert_allclose(out.setpoint, kept, atol=1e-12)
+
+
 def test_state_is_not_mutated_and_a_replay_is_identical():
     f = airborne(M.LOITER)
     s0 = f.state
