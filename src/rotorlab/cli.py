@@ -3,8 +3,8 @@
     rotorlab list [--verbose]
     rotorlab run quad-course [--out DIR] [--seed N] [--payload KG]
                              [--controller lqr|lqi|lqg|esspc-hinf]
-                             [--estimator auto|none|kalman] [--reference steps|planned]
-                             [--course FILE] [--no-plots] [--json]
+                             [--estimator auto|none|kalman] [--reference auto|steps|planned]
+                             [--course FILE] [--settings 004|FILE] [--no-plots] [--json]
     rotorlab run heli-lqi [--dt-law S]
     rotorlab run pendulum-mpc [--params IDENTIFIED.toml]
     rotorlab montecarlo quad-course --runs N [--workers K | --scheduler ADDRESS]
@@ -102,11 +102,20 @@ _RandomCourses = Annotated[
         "course_seed is stored with the run)",
     ),
 ]
+_SETTINGS_HELP = (
+    "quad-course: settings loaded over its TOML: 004 (004 as published: Tustin at 0.05 s, "
+    "its weights and linear Kalman filter), 004-literal, 004-input-noise, or a TOML file"
+)
+# quad-course's settings, the same option on run, montecarlo and codegen
+_Settings = Annotated[str | None, typer.Option("--settings", help=_SETTINGS_HELP)]
 _CONTROLLER_HELP = (
     "quad-course: lqr, lqi, lqg or esspc-hinf (003's E-SSPC + H-inf cascade); "
     "pendulum-swingup: lqr or mpc; robust-seastates: all, esspc-hinf, lqr or lqi"
 )
-_REFERENCE_HELP = "quad-course: steps or planned; robust-track, -disturbance: step or quintic"
+_REFERENCE_HELP = (
+    "quad-course: auto (the settings': planned; 004: steps), steps or planned; "
+    "robust-track, -disturbance: step or quintic"
+)
 _ESTIMATOR_HELP = (
     "quad-course: auto, none or kalman (esspc-hinf: auto or none); pendulum-lqr, -mpc, "
     "-compare: luenberger, kalman or none"
@@ -256,6 +265,7 @@ def run(
     params: Annotated[Path | None, typer.Option(help=_PARAMS_HELP)] = None,
     course_seed: _CourseSeed = None,
     random_courses: _RandomCourses = False,
+    settings: _Settings = None,
     no_plots: Annotated[bool, typer.Option("--no-plots", help="do not draw figures")] = False,
     json_out: Annotated[
         bool, typer.Option("--json", help="print the machine-readable report on stdout")
@@ -268,6 +278,7 @@ def run(
     given["params"] = None if params is None else str(params)
     given["course_seed"] = course_seed
     given["random_courses"] = True if random_courses else None
+    given["settings"] = settings
     try:
         sc = get_scenario(scenario)
         options = _scenario_options(sc, given)
@@ -367,6 +378,7 @@ def montecarlo(
     params: Annotated[Path | None, typer.Option(help=_PARAMS_HELP)] = None,
     course_seed: _CourseSeed = None,
     random_courses: _RandomCourses = False,
+    settings: _Settings = None,
 ) -> None:
     """Run a Monte Carlo campaign of a scenario (what varies: each scenario's TOML)."""
     from rotorlab.campaign import Campaign
@@ -377,6 +389,7 @@ def montecarlo(
     given["params"] = None if params is None else str(params)
     given["course_seed"] = course_seed
     given["random_courses"] = True if random_courses else None
+    given["settings"] = settings
     created = False
     try:
         sc = get_scenario(scenario)
@@ -515,6 +528,7 @@ def codegen(
     params: Annotated[Path | None, typer.Option(help=_PARAMS_HELP)] = None,
     course_seed: _CourseSeed = None,
     random_courses: _RandomCourses = False,
+    settings: _Settings = None,
 ) -> None:
     """Generate the ANSI C89 code of a scenario's flight law, with its recorded test vectors."""
     from rotorlab.codegen import generate_c
@@ -525,6 +539,7 @@ def codegen(
     given["params"] = None if params is None else str(params)
     given["course_seed"] = course_seed
     given["random_courses"] = True if random_courses else None
+    given["settings"] = settings
     try:
         sc = get_scenario(scenario)
         options = _scenario_options(sc, given)

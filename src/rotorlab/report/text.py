@@ -111,7 +111,8 @@ def _course_text(r: Mapping[str, Any]) -> str:
     est = "estimated by a Kalman filter" if r["estimator"] == "kalman" else "measured (full state)"
     lines = [
         f"{r['scenario']}: {_CONTROLLER_TEXT.get(r['controller'], r['controller'])}, "
-        f"{r['reference']} reference, course {r['course']!r}",
+        f"{r['reference']} reference, course {r['course']!r}"
+        + (f", settings {r['settings']!r}" if r.get("settings") else ""),
         *_loss_headline(r.get("loss")),
         "",
         f"Full state vector: {est}",

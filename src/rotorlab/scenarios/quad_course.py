@@ -63,6 +63,7 @@ from rotorlab.laws import (
     RotorPriorityAllocation,
     ScheduledStateFeedback,
     StateFeedback,
+    SteadyStateKalman,
     TrackingIntegral,
     esspc_reference_of,
 )
@@ -95,8 +96,13 @@ from rotorlab.sim.reference import MappedReference
 __all__ = [
     "CONTROLLERS",
     "ESTIMATORS",
+    "INPUT_UNITS",
+    "INTEGRATORS",
+    "KALMAN_FILTERS",
+    "PROCESS_NOISE",
     "QUAD_COURSE",
     "REFERENCES",
+    "SETTINGS",
     "CourseDesign",
     "CourseRun",
     "QuadCourseConfig",
@@ -105,11 +111,14 @@ __all__ = [
     "campaign_metrics",
     "campaign_scenario",
     "check_payload",
+    "check_settings",
     "config_for",
     "course_report",
     "design_course_controllers",
     "load_config",
     "resolve_estimator",
+    "resolve_reference",
+    "rotor_input_matrix",
     "run_course",
     "weight_matrices",
     "write_outputs",
@@ -118,13 +127,38 @@ __all__ = [
 CONTROLLERS = ("lqr", "lqi", "lqg", "esspc-hinf")
 ESTIMATORS = ("auto", "none", "kalman")
 REFERENCES = MODES
+#: What ``R = w_inp I`` weighs (``[control] input_units``, :func:`weight_matrices`).
+INPUT_UNITS = ("motor_command", "rotor_thrust")
+#: What ``w_int`` weighs (``[control] integrator``, :func:`weight_matrices`).
+INTEGRATORS = ("sum", "euler")
+#: The course's Kalman filters (``[kalman] filter``) and their process noise
+#: (``[kalman] process_noise``).
+KALMAN_FILTERS = ("nonlinear", "linear")
+PROCESS_NOISE = ("state", "input")
+#: Shipped settings (``--settings NAME``): partial quad-course TOMLs in
+#: ``scenarios/data`` loaded over ``quad_course.toml`` (:func:`load_config`); a file's
+#: ``extends = "NAME"`` loads that settings first.
+SETTINGS = {
+    "004": "quad_course_004.toml",
+    "004-literal": "quad_course_004-literal.toml",
+    "004-input-noise": "quad_course_004-input-noise.toml",
+}
 _WEIGHTS = ("w_pos", "w_z", "w_angle", "w_v", "w_angv", "w_stab", "w_inp")
 _SECTIONS = {
     "course": None,
     "vehicle": {"preset", "payload_kg"},
-    "control": {"dt_s", "discretization", "anti_windup"},
+    "defaults": {"reference"},
+    "control": {"dt_s", "discretization", "anti_windup", "input_units", "integrator"},
     "weights": set(REFERENCES),
-    "kalman": {"sigma2_pos", "sigma2_ang", "sigma2_state", "sigma2_bias"},
+    "kalman": {
+        "filter",
+        "process_noise",
+        "sigma2_pos",
+        "sigma2_ang",
+        "sigma2_state",
+        "sigma2_input",
+        "sigma2_bias",
+    },
     "planner": {"intervals", "plan_radius_m", "end_speed_mps"},
     "esspc-hinf": {"dt_s", "outer_every"},
 }
@@ -241,6 +275,15 @@ class QuadCourseConfig:
     ``cascade_dt`` (s) is the esspc-hinf controller's inner (loop) period and ``cascade``
     the mapping :func:`rotorlab.scenarios.robust.cascade_law` reads: ``run.outer_every``
     and the ``esspc`` and ``hinf`` tables of ``[esspc-hinf]`` (003 sect. 4.2's weights).
+
+    ``input_units`` and ``integrator`` say what ``w_inp`` and ``w_int`` weigh
+    (:func:`weight_matrices`); ``kalman_filter`` is ``"nonlinear"``
+    (:class:`~rotorlab.laws.NonlinearPredictionKalman` with a thrust-bias state) or
+    ``"linear"`` (004's steady-state filter of the discrete linear model, eq. 16), with
+    ``process_noise`` ``"state"`` (``sigma2_state`` on every state, 004 sect. 2.3.1) or
+    ``"input"`` (``sigma2_input`` on each rotor input, ``G = B``, 004 sect. 2.3.2);
+    ``default_reference`` is the reference ``--reference auto`` flies; ``settings`` the
+    name or file of the settings loaded over the shipped TOML (None: none).
     """
 
     course: Course
@@ -260,12 +303,38 @@ class QuadCourseConfig:
     plan_settings: dict[str, PlanSettings]
     cascade_dt: float
     cascade: dict[str, Any]
+    input_units: str = "motor_command"
+    integrator: str = "sum"
+    kalman_filter: str = "nonlinear"
+    process_noise: str = "state"
+    sigma2_input: float = 3e-2
+    default_reference: str = "planned"
+    settings: str | None = None
 
     def __post_init__(self) -> None:
         if self.discretization not in ("zoh", "tustin"):
             raise ParameterError(
                 f"control.discretization must be 'zoh' or 'tustin', got {self.discretization!r}."
             )
+        for field_name, value, allowed in (
+            ("control.input_units", self.input_units, INPUT_UNITS),
+            ("control.integrator", self.integrator, INTEGRATORS),
+            ("kalman.filter", self.kalman_filter, KALMAN_FILTERS),
+            ("kalman.process_noise", self.process_noise, PROCESS_NOISE),
+            ("defaults.reference", self.default_reference, REFERENCES),
+        ):
+            if value not in allowed:
+                raise ParameterError(
+                    f"{field_name} must be one of {', '.join(map(repr, allowed))}, got {value!r}."
+                )
+        if self.process_noise == "input" and self.kalman_filter != "linear":
+            raise ParameterError(
+                "kalman.process_noise = 'input' is 004's manual filter of the linear model "
+                "(sect. 2.3.2): set kalman.filter = 'linear' (the nonlinear filter's noise "
+                "is on its states and its thrust bias)."
+            )
+        if not (math.isfinite(self.sigma2_input) and self.sigma2_input > 0.0):
+            raise ParameterError(f"kalman.sigma2_input must be > 0, got {self.sigma2_input:g}.")
         if set(self.plan_settings) != set(_CONTROLLER_TABLES):
             raise ParameterError(
                 f"plan_settings needs {list(_CONTROLLER_TABLES)}, got {sorted(self.plan_settings)}."
@@ -287,14 +356,12 @@ class QuadCourseConfig:
         return self.plan_settings[controller if controller in ("lqr", "esspc-hinf") else "lqi"]
 
 
-def load_config(path: str | Path | None = None) -> QuadCourseConfig:
-    """Read a quad-course TOML (default: the shipped ``quad_course.toml``).
-
-    Raises ParameterError naming the file and the missing, unknown or invalid field.
-    """
+def _read_toml(path: str | Path | None, shipped: str = "quad_course.toml") -> tuple[dict, str]:
+    """(data, name) of a TOML file, or of the shipped data file ``shipped`` when ``path``
+    is None (ParameterError naming the file)."""
     if path is None:
-        text = resources.files("rotorlab.scenarios").joinpath("data", "quad_course.toml")
-        src = "quad_course.toml"
+        text = resources.files("rotorlab.scenarios").joinpath("data", shipped)
+        src = shipped
         raw = text.read_text()
     else:
         src = str(path)
@@ -303,9 +370,71 @@ def load_config(path: str | Path | None = None) -> QuadCourseConfig:
         except OSError as exc:
             raise ParameterError(f"cannot read {src!r}: {exc.strerror}.") from None
     try:
-        data = tomllib.loads(raw)
+        return tomllib.loads(raw), src
     except tomllib.TOMLDecodeError as exc:
         raise ParameterError(f"{src}: not valid TOML: {exc}.") from None
+
+
+def check_settings(value: object) -> str:
+    """A settings option: a name in :data:`SETTINGS` or the path of an existing TOML
+    file (InvalidOptionError otherwise)."""
+    if isinstance(value, Path):
+        value = str(value)
+    if not isinstance(value, str) or not value or "\x00" in value:
+        raise InvalidOptionError(
+            f"settings must be one of {', '.join(SETTINGS)} or the path of a settings TOML "
+            f"file, got {value!r}."
+        )
+    if value not in SETTINGS and not Path(value).is_file():
+        raise InvalidOptionError(
+            f"settings {value!r} is neither a shipped settings ({', '.join(SETTINGS)}) nor a "
+            "TOML file; give one of those names or the path of a partial quad-course TOML."
+        )
+    return value
+
+
+def _merge(base: dict, over: dict) -> dict:
+    """``base`` with ``over``'s tables merged in (recursively) and its values replacing."""
+    out = dict(base)
+    for key, value in over.items():
+        if isinstance(value, dict) and isinstance(out.get(key), dict):
+            out[key] = _merge(out[key], value)
+        else:
+            out[key] = value
+    return out
+
+
+def _settings_data(settings: str, chain: tuple[str, ...] = ()) -> dict:
+    """The settings' tables, those of its ``extends`` chain merged under them."""
+    if settings in chain:
+        raise ParameterError(f"settings {settings!r} extends itself (chain {list(chain)}).")
+    name = check_settings(settings)
+    if name in SETTINGS:
+        data, src = _read_toml(None, SETTINGS[name])
+    else:
+        data, src = _read_toml(name)
+    base = data.pop("extends", None)
+    if base is None:
+        return data
+    if not isinstance(base, str):
+        raise ParameterError(f"{src}: extends must name a settings, got {base!r}.")
+    return _merge(_settings_data(base, (*chain, settings)), data)
+
+
+def load_config(
+    path: str | Path | None = None, *, settings: str | Path | None = None
+) -> QuadCourseConfig:
+    """Read a quad-course TOML (default: the shipped ``quad_course.toml``), with the
+    tables of ``settings`` (a name in :data:`SETTINGS`, e.g. ``"004"``, or a partial
+    quad-course TOML file) merged over it.
+
+    Raises ParameterError naming the file and the missing, unknown or invalid field.
+    """
+    data, src = _read_toml(path)
+    if settings is not None:
+        settings = check_settings(settings)
+        data = _merge(data, _settings_data(settings))
+        src = f"{src} with settings {settings!r}"
     unknown = sorted(set(data) - set(_SECTIONS))
     if unknown:
         raise ParameterError(f"{src}: unknown table(s) {unknown}; known: {sorted(_SECTIONS)}.")
@@ -347,6 +476,7 @@ def load_config(path: str | Path | None = None) -> QuadCourseConfig:
                 for k, v in table.items()
             }
     v, c, k, p = data["vehicle"], data["control"], data["kalman"], data["planner"]
+    dflt = data["defaults"]
     plan_settings = {}
     for name in _CONTROLLER_TABLES:
         table = p.get(name)
@@ -402,6 +532,13 @@ def load_config(path: str | Path | None = None) -> QuadCourseConfig:
             plan_settings=plan_settings,
             cascade_dt=_num(f"{src}: esspc-hinf.dt_s", data["esspc-hinf"]["dt_s"], positive=True),
             cascade=cascade,
+            input_units=str(c["input_units"]),
+            integrator=str(c["integrator"]),
+            kalman_filter=str(k["filter"]),
+            process_noise=str(k["process_noise"]),
+            sigma2_input=_num(f"{src}: kalman.sigma2_input", k["sigma2_input"], positive=True),
+            default_reference=str(dflt["reference"]),
+            settings=None if settings is None else str(settings),
         )
     except ParameterError as exc:
         msg = str(exc)
@@ -454,11 +591,15 @@ def generated_course(course: Course, course_seed: int) -> Course:
     return dataclasses.replace(new, name=f"generated course {seed} (planning.varied_course)")
 
 
-def config_for(course_file: str | Path | None, course_seed: int | None = None) -> QuadCourseConfig:
-    """The shipped configuration, flown on the course of ``course_file`` if given, or on
-    the course :func:`generated_course` draws from ``course_seed`` in that course's
-    volume."""
-    config = load_config()
+def config_for(
+    course_file: str | Path | None,
+    course_seed: int | None = None,
+    settings: str | Path | None = None,
+) -> QuadCourseConfig:
+    """The shipped configuration (with ``settings`` loaded over it, :func:`load_config`),
+    flown on the course of ``course_file`` if given, or on the course
+    :func:`generated_course` draws from ``course_seed`` in that course's volume."""
+    config = load_config(settings=settings)
     if course_file is not None:
         config = config.with_course(load_course(course_file))
     if course_seed is not None:
@@ -466,15 +607,34 @@ def config_for(course_file: str | Path | None, course_seed: int | None = None) -
     return config
 
 
-def course_start_state(course_file: str | None, course_seed: int) -> np.ndarray:
+def course_start_state(
+    course_file: str | None, course_seed: int, settings: str | None = None
+) -> np.ndarray:
     """Hover at the start of the generated course ``course_seed`` (a campaign run's x0)."""
-    config = config_for(course_file, course_seed)
+    config = config_for(course_file, course_seed, settings)
     return Quadrotor6DOF.preset(config.preset).hover_state(config.course.start)
 
 
 # ---------------------------------------------------------------------------- weights
+def rotor_input_matrix(model: Quadrotor6DOF, input_units: str = "motor_command") -> np.ndarray:
+    """``T`` (4, 4) with ``u = T c``: the inputs ``u = (thrust, tau_x, tau_y, tau_z)`` of
+    four rotor inputs ``c`` in ``input_units`` (:data:`INPUT_UNITS`): 004's motor commands
+    (rotor thrust ``thrust_gain c_i``) or the rotor thrusts in N."""
+    if input_units not in INPUT_UNITS:
+        raise InvalidOptionError(
+            f"input_units must be one of {', '.join(INPUT_UNITS)}, got {input_units!r}."
+        )
+    T = model.rotor_thrusts_to_inputs(np.eye(4)).T  # u = T F, F in N
+    return T * model.params.thrust_gain if input_units == "motor_command" else T
+
+
 def weight_matrices(
-    weights: dict[str, float], model: Quadrotor6DOF, *, integral: bool
+    weights: dict[str, float],
+    model: Quadrotor6DOF,
+    *,
+    integral: bool,
+    input_units: str = "motor_command",
+    integrator_period: float | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """004's Q and R from its named weights.
 
@@ -485,9 +645,17 @@ def weight_matrices(
     004 prints ``q = (w_pos, w_pos, w_pos, w_z, ...)``, 13 entries for 12 states; the
     extra ``w_pos`` is a typo (x, y, z are w_pos, w_pos, w_z, as its own names say).
 
-    ``R = w_inp I`` weights 004's four motor commands ``c_i`` (rotor thrust
-    ``thrust_gain * c_i``); with ``c = M u`` (``M`` = inverse mixer / thrust_gain) the same
-    cost on ``u = (thrust, tau_x, tau_y, tau_z)`` is ``R_u = w_inp Mᵀ M``.
+    ``R = w_inp I`` weights four rotor inputs ``c`` in ``input_units``: 004's motor
+    commands (rotor thrust ``thrust_gain * c_i``, the default) or the rotor thrusts in N
+    (``"rotor_thrust"``); with ``c = M u`` (``M`` = the inverse of
+    :func:`rotor_input_matrix`) the same cost on ``u = (thrust, tau_x, tau_y, tau_z)`` is
+    ``R_u = w_inp Mᵀ M``.
+
+    ``integrator_period`` (s), when given, is MATLAB ``lqi``'s forward-Euler integrator
+    ``xi+ = xi + Ts (r - y)``: ``w_int`` weighs ``xi = Ts z`` (m s), i.e. ``w_int Ts²`` on
+    the library's sum ``z+ = z + r - y`` (:func:`rotorlab.linear.with_integral_action`),
+    an exact change of the integrator's scale (the design's ``Kz`` is then ``Ts`` times
+    MATLAB's). None: ``w_int`` weighs the sum itself (004 eq. 13 as printed).
     """
     w = weights
     q = [
@@ -505,8 +673,15 @@ def weight_matrices(
         w["w_angv"],
     ]
     if integral:
-        q += [w["w_int"]] * 3
-    M = model.inputs_to_rotor_thrusts(np.eye(4)).T / model.params.thrust_gain
+        scale = 1.0
+        if integrator_period is not None:
+            if not (math.isfinite(integrator_period) and integrator_period > 0.0):
+                raise ParameterError(
+                    f"integrator_period must be a law period > 0 s, got {integrator_period!r}."
+                )
+            scale = integrator_period * integrator_period
+        q += [w["w_int"] * scale] * 3
+    M = np.linalg.inv(rotor_input_matrix(model, input_units))
     R = w["w_inp"] * (M.T @ M)
     return np.diag(q), R
 
@@ -516,7 +691,12 @@ def weight_matrices(
 # ---------------------------------------------------------------------------- design
 @dataclass(frozen=True, eq=False)
 class CourseDesign:
-    """Everything designed for the course: plant, linear model, gains, filter."""
+    """Everything designed for the course: plant, linear model, gains, filter.
+
+    ``kalman_filter`` is ``"nonlinear"`` (``filter_model`` is the plant with a thrust-bias
+    state, ``M`` its filter gain) or ``"linear"`` (004 eq. 16: ``filter_model`` is the
+    discrete plant, ``L_filter`` its predictor gain).
+    """
 
     model: Quadrotor6DOF
     x_eq: np.ndarray
@@ -539,6 +719,8 @@ class CourseDesign:
     anti_windup: str
     cascade: PositionAttitudeCascade
     cascade_dt: float
+    kalman_filter: str = "nonlinear"
+    L_filter: np.ndarray | None = None
 
     def law_period(self, controller: str) -> float:
         """The law period (s) ``controller`` flies at: the cascade's inner period for
@@ -604,6 +786,22 @@ class CourseDesign:
             )
         if estimator == "none":
             return ctl
+        integrate = "estimate" if controller == "lqr" else "measurement"
+        if self.kalman_filter == "linear":
+            # 004 eq. 16, the predictor x̂[k+1|k] = A x̂ + B u + L (y - C x̂ - D u) of the
+            # discrete model (004 drops D u: with Tustin's D != 0 it is kept), about hover
+            # at the course start (the linear model does not depend on the position), so
+            # that x̂[0|-1] is the start; fed the command the rotors can deliver
+            x_start = np.asarray(x0, dtype=float)
+            return OutputFeedback(
+                ctl,
+                SteadyStateKalman(self.filter_model, self.L_filter, form="predictor"),
+                integrate=integrate,
+                x_eq=x_start,
+                u_eq=self.u_eq,
+                y_eq=self.model.h(x_start, self.u_eq),
+                applied=RotorSaturation(self.model),
+            )
         # the filter of the sensors of 004 (positions and angles), with the thrust bias that
         # absorbs the unknown payload's weight, fed the command the rotors can deliver
         est = NonlinearPredictionKalman(
@@ -614,7 +812,6 @@ class CourseDesign:
             bias_inputs=("thrust",),
             x0=np.asarray(x0, dtype=float),
         )
-        integrate = "estimate" if controller == "lqr" else "measurement"
         return OutputFeedback(ctl, est, integrate=integrate, applied=RotorSaturation(self.model))
 
 
@@ -632,15 +829,32 @@ def design_course_controllers(config: QuadCourseConfig, reference: str = "planne
     if op.residual > 1e-9:
         raise DomainError(f"the hover point is not an equilibrium (residual {op.residual:g}).")
     plant = discretize(linearize(model, op), config.dt, config.discretization)  # type: ignore[arg-type]
-    Q, R = weight_matrices(config.weights[f"{reference}.lqr"], model, integral=False)
+    units = config.input_units
+    Q, R = weight_matrices(
+        config.weights[f"{reference}.lqr"], model, integral=False, input_units=units
+    )
     dl = lqr(plant, Q, R)
     tg = tracking_gains(plant, ["x", "y", "z"])
-    Qi, Ri = weight_matrices(config.weights[f"{reference}.lqi"], model, integral=True)
+    Qi, Ri = weight_matrices(
+        config.weights[f"{reference}.lqi"],
+        model,
+        integral=True,
+        input_units=units,
+        integrator_period=config.dt if config.integrator == "euler" else None,
+    )
     di = lqi(plant, Qi, Ri, ["x", "y", "z"])
     Rv = np.diag([config.sigma2_pos] * 3 + [config.sigma2_ang] * 3)
-    filt = with_input_disturbance(plant, ["thrust"])
-    Qw = np.diag([config.sigma2_state] * 12 + [config.sigma2_bias])
-    kd = kalman(filt, Qw, Rv)
+    if config.kalman_filter == "linear":
+        filt = plant
+        if config.process_noise == "input":  # 004 sect. 2.3.2: w on the rotor inputs, G = B
+            G = plant.B @ rotor_input_matrix(model, units)
+            kd = kalman(plant, config.sigma2_input * np.eye(4), Rv, G=G)
+        else:  # 004 sect. 2.3.1: w on every state
+            kd = kalman(plant, config.sigma2_state * np.eye(12), Rv)
+    else:
+        filt = with_input_disturbance(plant, ["thrust"])
+        Qw = np.diag([config.sigma2_state] * 12 + [config.sigma2_bias])
+        kd = kalman(filt, Qw, Rv)
     lo, hi = model.input_bounds
     # 003's cascade with the [esspc-hinf] settings (the wiring of robust-track, reused)
     from rotorlab.scenarios.robust import cascade_law
@@ -671,6 +885,8 @@ def design_course_controllers(config: QuadCourseConfig, reference: str = "planne
         anti_windup=config.anti_windup,
         cascade=cascade,
         cascade_dt=config.cascade_dt,
+        kalman_filter=config.kalman_filter,
+        L_filter=np.asarray(kd.L) if config.kalman_filter == "linear" else None,
     )
 
 
@@ -864,6 +1080,18 @@ def resolve_estimator(controller: str, estimator: str) -> str:
             "feedback, or --estimator kalman."
         )
     return estimator
+
+
+def resolve_reference(config: QuadCourseConfig, reference: str) -> str:
+    """The reference for the option ``reference``: ``"auto"`` is the configuration's
+    ``[defaults] reference`` (planned; settings 004: steps)."""
+    if reference == "auto":
+        return config.default_reference
+    if reference not in REFERENCES:
+        raise InvalidOptionError(
+            f"unknown reference {reference!r}; choose auto or one of {', '.join(REFERENCES)}."
+        )
+    return reference
 
 
 def run_course(
@@ -1062,10 +1290,12 @@ def campaign_scenario(
     estimator: str = "auto",
     settle: float = 1.0,
     course_seed: int | None = None,
+    settings: str | None = None,
 ) -> Any:
     """The quad-course closed loop as a :class:`rotorlab.campaign.Scenario`.
 
-    On the course of ``course_file`` (None: the shipped one), or on the course
+    With ``settings`` (:func:`load_config`) loaded over the shipped data, on the course
+    of ``course_file`` (None: the shipped one), or on the course
     :func:`generated_course` draws from ``course_seed`` in its volume (a campaign with
     ``random_courses`` passes each run's seed: its own plan, reference and stops).
     Module-level (picklable, e.g. through functools.partial) so that Dask workers can
@@ -1079,8 +1309,9 @@ def campaign_scenario(
     from rotorlab.campaign import Scenario as CampaignScenario
     from rotorlab.sim import RK4
 
-    config = config_for(course_file, course_seed)
+    config = config_for(course_file, course_seed, settings)
     est = resolve_estimator(controller, estimator)
+    reference = resolve_reference(config, reference)
     d = design_course_controllers(config, reference)
     sim_model, law, ref, sensors, _ = _closed_loop(config, d, controller, est, reference)
     # the time-optimal reference of the unloaded vehicle: a lower bound for every payload
@@ -1152,9 +1383,17 @@ def campaign_metrics(
 
 # ---------------------------------------------------------------------------- report
 def course_report(
-    run: CourseRun, *, controller: str, estimator: str, reference: str, payload_kg: float, seed: int
+    run: CourseRun,
+    *,
+    controller: str,
+    estimator: str,
+    reference: str,
+    payload_kg: float,
+    seed: int,
+    settings: str | None = None,
 ) -> dict[str, Any]:
-    """The report dict of one run (schema in :mod:`rotorlab.report.text`)."""
+    """The report dict of one run (schema in :mod:`rotorlab.report.text`; ``settings``:
+    the settings the configuration loaded, :func:`load_config`)."""
     res = run.result
     course = run.course
     model = run.model
@@ -1210,6 +1449,7 @@ def course_report(
         "plan_holds": int(run.plan_holds or 0),
         "outcome": f"{res.outcome.status}: {res.outcome.reason}",
         "loss": loss_of_control(res.outcome, n, K),
+        "settings": settings,
     }
 
 
@@ -1330,7 +1570,21 @@ class QuadCourseScenario:
                 "auto, none (full state) or kalman (not for esspc-hinf)",
                 ESTIMATORS,
             ),
-            ScenarioOption("reference", "planned", "steps (004) or planned", REFERENCES),
+            ScenarioOption(
+                "reference",
+                "auto",
+                "steps (004) or planned; auto: the settings' (planned; --settings 004: steps)",
+                ("auto", *REFERENCES),
+            ),
+            ScenarioOption(
+                "settings",
+                None,
+                "settings loaded over the shipped TOML: 004 (004 as published: Tustin at "
+                "0.05 s, its weights and linear Kalman filter, integrator and R units "
+                "corrected), 004-literal (its LQI as printed), 004-input-noise (its "
+                "manual filter), or a partial quad-course TOML file",
+                check=check_settings,
+            ),
             ScenarioOption("payload", None, "payload in kg (default from the TOML: 0.1)"),
             ScenarioOption("course", None, "course TOML file with a [course] table"),
             ScenarioOption(
@@ -1363,17 +1617,18 @@ class QuadCourseScenario:
         seed, out, plots, progress = check_run(seed=seed, out=out, plots=plots, progress=progress)
         est = resolve_estimator(opts["controller"], opts["estimator"])
         note = progress if progress is not None else (lambda _msg: None)
-        config = config_for(opts["course"], opts["course_seed"])
+        config = config_for(opts["course"], opts["course_seed"], opts["settings"])
+        reference = resolve_reference(config, opts["reference"])
         payload = config.payload_kg if opts["payload"] is None else opts["payload"]
         check_payload(Quadrotor6DOF.preset(config.preset), payload)  # before any design
         note("design")
-        design = design_course_controllers(config, opts["reference"])
+        design = design_course_controllers(config, reference)
         note("plan and fly")
         run = run_course(
             config,
             controller=opts["controller"],
             estimator=est,
-            reference=opts["reference"],
+            reference=reference,
             payload_kg=payload,
             seed=seed,
             design=design,
@@ -1382,9 +1637,10 @@ class QuadCourseScenario:
             run,
             controller=opts["controller"],
             estimator=est,
-            reference=opts["reference"],
+            reference=reference,
             payload_kg=payload,
             seed=seed,
+            settings=config.settings,
         )
         if out is not None:
             note("write report and figures")
@@ -1412,10 +1668,11 @@ class QuadCourseScenario:
             )
         payload = 0.1 if opts["payload"] is None else opts["payload"]
         resolve_estimator(opts["controller"], opts["estimator"])
-        config = config_for(opts["course"], opts["course_seed"])
+        settings = opts["settings"]
+        config = config_for(opts["course"], opts["course_seed"], settings)
         model = Quadrotor6DOF.preset(config.preset)
         check_payload(model, payload)
-        c, ref = opts["controller"], opts["reference"]
+        c, ref = opts["controller"], resolve_reference(config, opts["reference"])
         spread = ParameterSpread(
             {},
             0.0,
@@ -1430,17 +1687,24 @@ class QuadCourseScenario:
             opts["course"],
             opts["estimator"],
             course_seed=opts["course_seed"],
+            settings=settings,
         )
         campaign_id = f"quad-course-{c}-{opts['estimator']}-{ref}-{payload:g}"
+        if settings is not None:
+            campaign_id += f"-settings-{Path(settings).stem}"
         varies = f"payload U[0, {payload:g}] kg, sensor noise per run"
         if opts["course_seed"] is not None:
             campaign_id += f"-course{opts['course_seed']}"
         if not opts["random_courses"]:
             return CampaignPlan(scenario_fn, spread, campaign_id, varies, success="finished")
         return CampaignPlan(
-            scenario_fn=partial(campaign_scenario, c, ref, opts["course"], opts["estimator"]),
+            scenario_fn=partial(
+                campaign_scenario, c, ref, opts["course"], opts["estimator"], settings=settings
+            ),
             distribution=ScenarioSeeds(
-                spread, "course_seed", x0_of=partial(course_start_state, opts["course"])
+                spread,
+                "course_seed",
+                x0_of=partial(course_start_state, opts["course"], settings=settings),
             ),
             campaign_id=campaign_id + "-random-courses",
             varies=f"a generated course per run (planning.varied_course, its course_seed "
@@ -1454,6 +1718,8 @@ class QuadCourseScenario:
 
         opts = _single_course(check_options(self, options), "codegen")
         seed = check_seed(seed)
+        config = config_for(opts["course"], opts["course_seed"], opts["settings"])
+        opts["reference"] = resolve_reference(config, opts["reference"])
         if opts["controller"] == "lqr" and opts["reference"] == "planned":
             raise CapabilityError(
                 "the planned lqr is an LQR re-designed along the reference with rotor "
@@ -1461,7 +1727,6 @@ class QuadCourseScenario:
                 "board): generate 'lqg' or 'lqi', or 'lqr' with --reference steps."
             )
         est = resolve_estimator(opts["controller"], opts["estimator"])
-        config = config_for(opts["course"], opts["course_seed"])
         payload = config.payload_kg if opts["payload"] is None else opts["payload"]
         check_payload(Quadrotor6DOF.preset(config.preset), payload)  # before any design
         design = design_course_controllers(config, opts["reference"])
