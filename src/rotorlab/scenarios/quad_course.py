@@ -94,12 +94,14 @@ from rotorlab.sim.actuators import RotorSaturation
 from rotorlab.sim.reference import MappedReference
 
 __all__ = [
+    "COMPARISON_004",
     "CONTROLLERS",
     "ESTIMATORS",
     "INPUT_UNITS",
     "INTEGRATORS",
     "KALMAN_FILTERS",
     "PROCESS_NOISE",
+    "PUBLISHED_AVERAGES_004",
     "QUAD_COURSE",
     "REFERENCES",
     "SETTINGS",
@@ -116,6 +118,7 @@ __all__ = [
     "course_report",
     "design_course_controllers",
     "load_config",
+    "published_comparison",
     "resolve_estimator",
     "resolve_reference",
     "rotor_input_matrix",
@@ -1450,6 +1453,110 @@ def course_report(
         "outcome": f"{res.outcome.status}: {res.outcome.reason}",
         "loss": loss_of_control(res.outcome, n, K),
         "settings": settings,
+    }
+
+
+#: 004's printed average times per checkpoint (s) on its own (unprinted) course:
+#: (controller, payload kg) -> (time, where 004 says it). Its LQR average is a bound.
+PUBLISHED_AVERAGES_004 = {
+    ("lqr", 0.0): (2.0, "sect. 2.1: 'within a two second average'"),
+    ("lqi", 0.0): (4.46, "sect. 2.2"),
+    ("lqi", 0.1): (4.6, "sect. 2.2"),
+    ("lqg", 0.1): (3.357, "page 1, an observer-based run (sect. 2.3: 'almost no additional time')"),
+}
+
+#: The flights of :func:`published_comparison`: (controller, payload kg, settings).
+COMPARISON_004 = (
+    ("lqr", 0.0, "004"),
+    ("lqi", 0.0, "004"),
+    ("lqi", 0.1, "004"),
+    ("lqg", 0.1, "004"),
+    ("lqg", 0.1, "004-input-noise"),
+)
+
+
+def published_comparison(
+    *, course_file: str | Path | None = None, seed: int = 0, flights: Any = COMPARISON_004
+) -> dict[str, Any]:
+    """004's comparison flown on our course: each flight of ``flights`` (controller,
+    payload, settings; default :data:`COMPARISON_004`) on 004's step references, with
+    its :func:`course_report` and 004's printed average beside it
+    (:data:`PUBLISHED_AVERAGES_004`).
+
+    004 prints no course, so beside the average time per checkpoint the table gives the
+    time per metre of our path (course time / straight-line length) and each flight's
+    average over that of 004's LQR (004: its printed averages over 2.0 s). Averages of
+    unfinished flights are over the checkpoints reached. Returns a report dict (schema
+    ``rotorlab.course-comparison-004/1``) with ``flights`` and a text ``table``.
+    """
+    rows = []
+    designs: dict[str, tuple[QuadCourseConfig, CourseDesign]] = {}
+    for controller, payload, settings in flights:
+        if settings not in designs:
+            cfg = config_for(course_file, None, settings)
+            designs[settings] = (cfg, design_course_controllers(cfg, "steps"))
+        cfg, d = designs[settings]
+        est = resolve_estimator(controller, "auto")
+        run = run_course(
+            cfg,
+            controller=controller,
+            estimator=est,
+            reference="steps",
+            payload_kg=payload,
+            seed=seed,
+            design=d,
+        )
+        rep = course_report(
+            run,
+            controller=controller,
+            estimator=est,
+            reference="steps",
+            payload_kg=payload,
+            seed=seed,
+            settings=settings,
+        )
+        printed = PUBLISHED_AVERAGES_004.get((controller, payload))
+        rows.append(
+            {
+                "controller": controller,
+                "payload_kg": payload,
+                "settings": settings,
+                "checkpoints_reached": rep["checkpoints_reached"],
+                "checkpoints_total": rep["checkpoints_total"],
+                "average_time_s": rep["average_time_s"],
+                "time_per_metre_s": rep["time_per_metre_s"],
+                "outcome": rep["outcome"],
+                "published_average_s": None if printed is None else printed[0],
+                "published_where": None if printed is None else printed[1],
+            }
+        )
+    lqr = next((r for r in rows if r["controller"] == "lqr" and r["average_time_s"]), None)
+    head = (
+        f"{'flight':<40} {'reached':>7} {'s/checkpoint':>12} {'s/m':>6} {'/ LQR':>6}"
+        f" {'004 s/checkpoint':>16} {'004 / LQR':>9}"
+    )
+    lines = [head]
+    for r in rows:
+        avg, spm, pub = r["average_time_s"], r["time_per_metre_s"], r["published_average_s"]
+        name = f"{r['controller']}, {r['payload_kg']:g} kg, settings {r['settings']}"
+        rel = avg / lqr["average_time_s"] if (avg and lqr) else None
+        lines.append(
+            f"{name:<40} {r['checkpoints_reached']:>5}/{r['checkpoints_total']}"
+            + (f" {avg:>12.3f}" if avg else f" {'-':>12}")
+            + (f" {spm:>6.3f}" if spm else f" {'-':>6}")
+            + (f" {rel:>6.2f}" if rel else f" {'-':>6}")
+            + (f" {pub:>16.3f} {pub / 2.0:>9.2f}" if pub else f" {'-':>16} {'-':>9}")
+        )
+    course = designs[flights[0][2]][0].course
+    return {
+        "schema": "rotorlab.course-comparison-004/1",
+        "scenario": "quad-course",
+        "course": course.name,
+        "course_length_m": course.length,
+        "reference": "steps",
+        "seed": int(seed),
+        "flights": rows,
+        "table": "\n".join(lines) + "\n",
     }
 
 
