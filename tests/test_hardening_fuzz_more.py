@@ -436,6 +436,9 @@ _JUNK_TEXT = {
     "--course": ["", "/nonexistent/course.toml", "@dir", "@junkfile", "@emptyfile", "a\x00b"],
     "--params": ["", "/nonexistent/params.toml", "@dir", "@junkfile", "@emptyfile", "a\x00b"],
     "--course-seed": ["-1", str(2**52), str(10**30), "1.5", "nan", "", "abc"],
+    # quad-course's settings: a shipped name or a TOML file (an empty file is a valid
+    # settings that changes nothing)
+    "--settings": ["", "005", "/nonexistent/settings.toml", "@dir", "@junkfile", "a\x00b"],
     # a flag takes no value (the parser says so), and run / codegen refuse it
     "--random-courses": ["bogus", "1", ""],
 }

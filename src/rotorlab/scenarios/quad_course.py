@@ -684,7 +684,15 @@ def weight_matrices(
                 )
             scale = integrator_period * integrator_period
         q += [w["w_int"] * scale] * 3
-    M = np.linalg.inv(rotor_input_matrix(model, input_units))
+    if input_units not in INPUT_UNITS:
+        raise InvalidOptionError(
+            f"input_units must be one of {', '.join(INPUT_UNITS)}, got {input_units!r}."
+        )
+    # c = M u: the mixer's inverse as the model computes it (not inv(rotor_input_matrix):
+    # the default steps LQI flight with the payload is sensitive to gains' last digits)
+    M = model.inputs_to_rotor_thrusts(np.eye(4)).T
+    if input_units == "motor_command":
+        M = M / model.params.thrust_gain
     R = w["w_inp"] * (M.T @ M)
     return np.diag(q), R
 
