@@ -10,7 +10,11 @@ Pipeline (every gain is designed by the library, none is entered by hand):
    :func:`~rotorlab.linear.discretize` (``dt_s``) -> :func:`~rotorlab.design.lqr` /
    :func:`~rotorlab.design.lqi` with 004's Q/R construction (:func:`weight_matrices`),
    tracking gains Nx, Nu (004 eq. 10-11, :func:`~rotorlab.design.tracking_gains`), and a
-   steady-state Kalman filter (:func:`~rotorlab.design.kalman`) with 004's noise.
+   steady-state Kalman filter (:func:`~rotorlab.design.kalman`) with 004's noise: by
+   default the gain of :class:`~rotorlab.laws.NonlinearPredictionKalman` (with a thrust
+   bias), with ``[kalman] filter = "linear"`` 004's own filter of the discrete model
+   (eq. 16, :class:`~rotorlab.laws.SteadyStateKalman`), its process noise on every state
+   (004 sect. 2.3.1) or on the rotor inputs (sect. 2.3.2).
 3. Laws: ``lqr`` = :class:`~rotorlab.laws.StateFeedback` on steps; on the planned
    reference, the LQR scheduled along the reference
    (:class:`~rotorlab.laws.ScheduledStateFeedback`: the model linearized at
@@ -30,6 +34,14 @@ Pipeline (every gain is designed by the library, none is entered by hand):
    and planned so that the smoothed path passes the checkpoints; fed forward through the
    flatness map: thrust and attitude from the acceleration, as 003's U1r, uxr, uyr, body
    rates and torques from its jerk and snap). It emits "checkpoint reached" events.
+
+Settings (``--settings``, :data:`SETTINGS`, :func:`load_config`) are partial TOMLs loaded
+over the shipped ``quad_course.toml``: ``004`` is 004 as published (Tustin at Ts = 0.05 s,
+its footnote-1 LQR and footnote-3 LQI weights on step references, its linear Kalman
+filter), with two slips of 004 corrected so that its LQI flies (``data/quad_course_004.toml``
+and ``tests/test_quad_course_004.py`` say why); ``004-literal`` keeps them as printed and
+``004-input-noise`` is 004's filter with the noise on the inputs.
+:func:`published_comparison` flies 004's comparison on our course.
 
 Every law but esspc-hinf sees the reference ``r = (x_ref (12), u_ref (4))`` and commands
 ``u = u_ref - K (x - x_ref)`` (plus ``- Kz z`` with integrators); sign convention
