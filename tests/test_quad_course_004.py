@@ -374,3 +374,35 @@ def test_cli_runs_004_as_published():
     assert "Number of checkpoints reached: 7/7" in text  # 004's report format
     assert "Payload: 0 kg" in text
     assert "Average time: 1.607 s" in text  # as in the comparison
+
+
+@pytest.mark.slow
+def test_004s_lqr_with_payload_under_both_input_units():
+    # 004 sect. 2.1: with 0.1 kg its LQR saturates the actuators, does not reach the
+    # flight height and misses all checkpoints. R on newtons (settings 004): K_zz = 22.7
+    # N/m (static sag 4.3 cm) but the rotors saturate in 28 % of the samples; it reaches
+    # 3/7 and hits the floor at 4.55 s. R on motor commands (004-literal): K_zz = 0.913
+    # N/m, 1.07 m of sag, no rotor ever saturated, 0/7. Neither matches 004's sentence
+    # fully (saturation, all missed): the weaker part of the units finding.
+    for settings, kzz, reached, how in [
+        ("004", 22.72, 3, "state 'z'"),
+        ("004-literal", 0.913, 0, "reached t_final"),
+    ]:
+        c = load_config(settings=settings)
+        d = design_course_controllers(c, "steps")
+        assert d.K_lqr[0, 2] == pytest.approx(kzz, abs=5e-3)
+        run = run_course(c, controller="lqr", reference="steps", payload_kg=0.1, design=d)
+        assert _reached(run) == reached and how in run.result.outcome.reason, settings
+
+
+@pytest.mark.slow
+def test_the_corrected_lqi_also_flies_at_zoh_0_02_s():
+    # the issue's first try (004's weights in the shipped ZOH 0.02 s setup) reached 0/7:
+    # printed, the vehicle flips at 0.22 s; corrected, 7/7 in 4.720 s per checkpoint
+    base = dataclasses.replace(load_config(settings="004"), dt=0.02, discretization="zoh")
+    for units, integ, reached in [("motor_command", "sum", 0), ("rotor_thrust", "euler", 7)]:
+        c = dataclasses.replace(base, input_units=units, integrator=integ)
+        run = run_course(c, controller="lqi", reference="steps", payload_kg=0.1)
+        assert _reached(run) == reached, (units, integ)
+    times = [e.t for e in run.result.events if e.kind == "checkpoint reached"]
+    assert times[-1] / 7 == pytest.approx(4.720, abs=5e-4)
