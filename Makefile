@@ -3,7 +3,7 @@ PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
 
-.PHONY: demo test test-compiled test-slow bench lint clean
+.PHONY: demo test test-compiled test-slow bench lint docs docs-check clean
 
 # Small matrices: threaded BLAS only adds contention on a shared 2-core machine.
 export OPENBLAS_NUM_THREADS ?= 1
@@ -26,6 +26,11 @@ $(VENV)/.installed-test: pyproject.toml | $(BIN)/python
 $(VENV)/.installed-bench: pyproject.toml | $(BIN)/python
 	$(BIN)/python -m pip install --quiet -e ".[test,bench]"
 	touch $@ $(VENV)/.installed-test $(VENV)/.installed
+
+# Install with the docs extra (Sphinx, numpydoc, myst-parser).
+$(VENV)/.installed-docs: pyproject.toml | $(BIN)/python
+	$(BIN)/python -m pip install --quiet -e ".[docs]"
+	touch $@ $(VENV)/.installed
 
 demo: $(VENV)/.installed
 	$(BIN)/rotorlab run quad-course --out out
@@ -52,5 +57,16 @@ bench: $(VENV)/.installed-bench
 	@set -e; for f in bench/[!_]*.py; do echo "== $$f"; $(BIN)/python $$f; done
 	$(BIN)/python tools/bench_table.py
 
+# The API reference site, HTML in docs/_build/html. A fresh build (-E) every time, so that
+# every warning (a malformed or missing docstring) is seen, and any warning fails it.
+docs: $(VENV)/.installed-docs
+	$(BIN)/python -m sphinx -b html -E -W --keep-going -q docs docs/_build/html
+	@echo "docs: open docs/_build/html/index.html"
+
+# The built site in headless Chromium (Debian's chromium): the index and an API page load
+# with their headings; no internal link is broken; every package's __all__ is documented.
+docs-check: docs
+	$(BIN)/python tools/docs_check.py docs/_build/html
+
 clean:
-	rm -rf $(VENV) build src/*.egg-info .pytest_cache .ruff_cache .mypy_cache
+	rm -rf $(VENV) build docs/_build docs/api docs/scenarios docs/examples src/*.egg-info .pytest_cache .ruff_cache .mypy_cache

@@ -294,6 +294,8 @@ class QuaternionKalman:
     M : (n, p) array_like
         Filter gain of :func:`rotorlab.design.kalman` (``design.M``) for ``sys``.
 
+    Notes
+    -----
     The estimator measures ``y = (q_m0, q_m1, q_m2, q_m3, y_rest)``: the full attitude
     quaternion (normalized here; ``q`` and ``-q`` give the same estimate) and the other
     outputs of ``sys``; its estimate is ``x̂ = (q̂0, q̂1, q̂2, q̂3, x_rest)``, one entry more

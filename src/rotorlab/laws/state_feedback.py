@@ -26,6 +26,7 @@ __all__ = [
     "StateFeedback",
 ]
 
+#: The anti-windup modes of the laws with integral action (their ``anti_windup``).
 ANTI_WINDUP = ("none", "clamping", "back-calculation")
 
 

@@ -162,7 +162,7 @@ def is_stable_eigenvalue(
 ) -> np.ndarray:
     """Elementwise: is each eigenvalue strictly inside the stable region?
 
-    Continuous (``dt is None``): Re < 0; discrete: |lam| < 1; both with the small
+    Continuous (``dt is None``): ``Re < 0``; discrete: ``|lam| < 1``; both with the small
     margin documented in the module docstring (relative to ``scale`` and to each
     eigenvalue's ``condition`` number when given).
     """
@@ -174,7 +174,7 @@ def is_stable_eigenvalue(
 
 
 def is_stable(sys: StateSpace) -> bool:
-    """True when every pole is strictly stable (continuous Re < 0, discrete |z| < 1)."""
+    """True when every pole is strictly stable (continuous ``Re < 0``, discrete ``|z| < 1``)."""
     return bool(np.all(is_stable_eigenvalue(poles(sys), sys.dt)))
 
 

@@ -31,6 +31,7 @@ from rotorlab.linear.statespace import StateSpace, require_statespace
 __all__ = ["METHODS", "Method", "discretize"]
 
 Method = Literal["zoh", "tustin", "euler", "backward_euler"]
+#: The discretization methods :func:`discretize` accepts (its ``method``).
 METHODS: tuple[str, ...] = ("zoh", "tustin", "euler", "backward_euler")
 
 

@@ -184,7 +184,7 @@ def hinf_norm(sys: StateSpace, *, rtol: float = 1e-10) -> HinfNorm:
     Parameters
     ----------
     sys : StateSpace
-        Strictly stable (every pole Re < 0, or |z| < 1 if discrete).
+        Strictly stable (every pole ``Re < 0``, or ``|z| < 1`` if discrete).
     rtol : float, keyword-only
         Relative tolerance: the true norm lies in ``[value, (1 + 2 rtol) value]``; in
         ``[1e-14, 0.1]``.

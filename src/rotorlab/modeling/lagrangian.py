@@ -203,6 +203,7 @@ class LagrangianModel(Model):
 
     @property
     def input_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(lower, upper)`` input bounds, shape (m,) each (copies; -inf/inf when unbounded)."""
         return self._bounds[0].copy(), self._bounds[1].copy()
 
     # ------------------------------------------------------------------ evaluation

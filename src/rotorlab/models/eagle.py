@@ -161,6 +161,7 @@ class EagleParams(Params):
     Izz: float = param(_IZZ, unit="kg m^2", source=_INERTIA_SOURCE, positive=True)
 
     def check(self) -> None:
+        """Cross-field check: ``V_min < V_max`` (ParameterError otherwise)."""
         if self.V_min >= self.V_max:
             raise ParameterError(
                 f"EagleParams.V_min = {self.V_min} V must be below V_max = {self.V_max} V."

@@ -101,6 +101,7 @@ class HelicopterParams(Params):
     )
 
     def check(self) -> None:
+        """Cross-field check: ``V_min < V_max`` (ParameterError otherwise)."""
         if not self.V_min < self.V_max:
             raise ParameterError(
                 f"HelicopterParams needs V_min < V_max, got V_min = {self.V_min} V and "

@@ -154,6 +154,7 @@ class WheelPendulumParams(Params):
     )
 
     def check(self) -> None:
+        """Cross-field check: ``J1 >= m1 L1^2`` (parallel-axis theorem; else ParameterError)."""
         # Parallel-axis theorem: the inertia about O is at least m1 L1^2. The slack covers
         # the 5-significant-digit rounding of the defaults.
         if self.J1 < self.m1 * self.L1**2 * (1.0 - 1e-3):
@@ -320,8 +321,8 @@ class WheelPendulum(Model):
     def energy(self, x: ArrayLike, p: Params | None = None) -> np.ndarray:
         """Total mechanical energy T + V (002 sect. 1.1) in J, shape ``x.shape[:-1]``.
 
-        T = J1 alpha_dot^2 / 2 + m2 |r_dot|^2 / 2 and V = -m1 g L1 cos(alpha)
-        - m2 g (d cos(alpha) + L2 cos(beta)); constant along undamped, unforced motion.
+        ``T = J1 alpha_dot^2 / 2 + m2 |r_dot|^2 / 2`` and ``V = -m1 g L1 cos(alpha)
+        - m2 g (d cos(alpha) + L2 cos(beta))``; constant along undamped, unforced motion.
         """
         prm = self.resolve_params(p)
         xa = batch_array("x", x, 4)

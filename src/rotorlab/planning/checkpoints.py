@@ -361,12 +361,14 @@ class CourseFinished(StopCondition):
         return BoundCourseFinished(self)
 
     def check(self, t: float, x: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """Refused (TypeError): the progress lives in the bound form, :meth:`bind`."""
         raise TypeError(
             "CourseFinished keeps the course progress in its bound form: call bind(model) "
             "and check the result (simulate does this)."
         )
 
     def reason(self, t: float, x: np.ndarray, u: np.ndarray, i: int | None) -> str:
+        """``reason_text`` and ``t``."""
         return f"{self.reason_text} at t = {t:g} s"
 
 

@@ -332,7 +332,7 @@ def plan_time_optimal(
     radii : float or (S,) array_like
         Pass radius (m) of each checkpoint, > 0.
     u_max : float
-        Bound on the specific thrust |u| = |thrust| / mass (m/s²); must exceed g (else the
+        Bound on the specific thrust ``|u| = |thrust| / mass`` (m/s²); must exceed g (else the
         vehicle cannot hover).
     g : float
         Gravity (m/s²).

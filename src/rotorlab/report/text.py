@@ -67,6 +67,7 @@ __all__ = [
 #: Suffix of the sibling key that says why a number is null.
 REASON_SUFFIX = "_reason"
 
+#: The keys every course report (quad-course) has.
 COURSE_REPORT_FIELDS = (
     "schema",
     "scenario",

@@ -5,7 +5,7 @@ Wiring only; the parts are library ones:
 
 - plant: :class:`~rotorlab.models.Quadrotor6DOF` with 003's table 1
   (``Quadrotor6DOF.preset("003")``); 003 has no actuator model, so only the model's box
-  of inputs (thrust 0..4 F_max, |tau_x|, |tau_y| <= l F_max, |tau_z| <= 2 kappa F_max with
+  of inputs (thrust 0..4 F_max, ``|tau_x|, |tau_y| <= l F_max``, ``|tau_z| <= 2 kappa F_max`` with
   thrust-to-weight 2, assumed) clips the commands, as the loop always does. Per-rotor
   limits (:class:`~rotorlab.sim.RotorSaturation`) are left out on purpose: 003's law has
   no anti-windup, and from 003's initial yaw error (0.5 rad, a yaw torque demand of

@@ -39,6 +39,7 @@ from rotorlab.errors import DimensionError, InvalidNamesError, InvalidOptionErro
 
 __all__ = ["STATUSES", "Event", "Outcome", "SimResult"]
 
+#: How a run can end: the ``status`` of an :class:`Outcome`.
 STATUSES = ("completed", "diverged", "stopped")
 
 #: Array fields in export order, and the name group that labels their last axis.

@@ -157,10 +157,12 @@ class StateBounds(StopCondition):
         )
 
     def check(self, t: float, x: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """Boolean per run: is any bounded state outside its ``[lower, upper]``?"""
         v = x[..., list(self._idx)]
         return np.asarray(((v < self._lo) | (v > self._hi)).any(axis=-1))
 
     def reason(self, t: float, x: np.ndarray, u: np.ndarray, i: int | None) -> str:
+        """The first state of run ``i`` out of its bounds, its value, the bound and ``t``."""
         v = _at(x, i)[list(self._idx)]
         assert self._lo is not None and self._hi is not None
         for name, val, lo, hi in zip(self._names, v, self._lo, self._hi, strict=True):
@@ -269,9 +271,11 @@ class TiltLimit(StopCondition):
         )
 
     def check(self, t: float, x: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """Boolean per run: is the tilt beyond ``max_tilt_deg``?"""
         return np.asarray(self.cos_tilt(x) < math.cos(math.radians(self.max_tilt_deg)))
 
     def reason(self, t: float, x: np.ndarray, u: np.ndarray, i: int | None) -> str:
+        """The tilt of run ``i`` (deg), the limit and ``t``."""
         tilt = float(self.tilt_deg(_at(x, i)))
         return (
             f"lost control: the tilt reached {tilt:.1f} deg, beyond the {self.max_tilt_deg:g} "
@@ -290,9 +294,11 @@ class NonFinite(StopCondition):
         return NonFinite(self.status, tuple(model.states))
 
     def check(self, t: float, x: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """Boolean per run: is any state NaN or infinite?"""
         return ~np.isfinite(x).all(axis=-1)
 
     def reason(self, t: float, x: np.ndarray, u: np.ndarray, i: int | None) -> str:
+        """The non-finite states of run ``i`` by name, and ``t``."""
         v = _at(x, i)
         bad = [n for n, ok in zip(self.states, np.isfinite(v), strict=True) if not ok]
         return f"state {', '.join(repr(b) for b in bad)} became non-finite at t = {t:g} s"
@@ -319,10 +325,12 @@ class Predicate(StopCondition):
             )
 
     def check(self, t: float, x: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """``fn(t, x, u)`` broadcast to the batch shape."""
         m = np.asarray(self.fn(t, x, u), dtype=bool)
         return np.broadcast_to(m, x.shape[:-1])
 
     def reason(self, t: float, x: np.ndarray, u: np.ndarray, i: int | None) -> str:
+        """``reason_text`` and ``t``."""
         return f"{self.reason_text} at t = {t:g} s"
 
 
@@ -445,6 +453,7 @@ class EstimateDivergence(StopCondition):
         return ~np.all(self._errors(x, u) <= self._lim, axis=-1)
 
     def reason(self, t: float, x: np.ndarray, u: np.ndarray, i: int | None) -> str:
+        """The estimate error of run ``i`` furthest beyond its limit, the limit and ``t``."""
         err = self._errors(_at(x, i), _at(u, i))
         j = int(np.argmax(np.where(np.isfinite(err), err / self._lim, np.inf)))
         name, lim = self._names[j], float(self._lim[j])  # type: ignore[index]

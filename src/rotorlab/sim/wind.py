@@ -147,7 +147,7 @@ class DrydenWind:
     """Dryden turbulence plus a mean wind, as a world-frame wind velocity (m/s).
 
     ``init(rng, batch_shape) -> state``; ``sample(state, t, x=None) -> (wind, state)``
-    with ``wind`` of shape (*batch_shape, 3). Sampled at increasing times; each step
+    with ``wind`` of shape ``(*batch_shape, 3)``. Sampled at increasing times; each step
     ``h = t - t_last`` uses the exact discretization for that ``h`` (cached while ``h``
     stays the same to 1e-6 relative).
 
@@ -339,7 +339,7 @@ class DrydenWind:
         return WindState(rng, tuple(batch_shape), x, None, None, None, None)
 
     def sample(self, state: WindState, t: float, x: Any = None) -> tuple[np.ndarray, WindState]:
-        """Wind velocity (world frame, m/s) at ``t``, shape (*batch_shape, 3)."""
+        """Wind velocity (world frame, m/s) at ``t``, shape ``(*batch_shape, 3)``."""
         xs = state.x
         st = state
         if state.t_last is not None:
@@ -632,7 +632,7 @@ class WindForce:
         )
 
     def sample(self, state: Any, t: float, x: np.ndarray) -> tuple[np.ndarray, Any]:
-        """Drag force (N, world frame), shape (*batch_shape, 3)."""
+        """Drag force (N, world frame), shape ``(*batch_shape, 3)``."""
         w, state = self.wind.sample(state, t)
         v_rel = w - np.asarray(x)[..., list(self.velocity_states)] if self.relative else w
         return self.drag.force(v_rel), state
