@@ -1,17 +1,17 @@
-"""The API reference site: its generated pages (fast) and a full build plus check (slow).
+"""The API reference site's generated pages and its link checker.
 
-The fast tests call ``tools/docs_pages.py`` (what ``docs/conf.py`` runs at the start of
-a build) without Sphinx's HTML builder: a page per registered scenario with every
-option, a page per package naming every constant in its ``__all__``. The slow test is
-``make docs`` and ``make docs-check`` in one: a fresh Sphinx build with warnings as
-errors (a malformed or missing docstring fails it), then ``tools/docs_check.py``'s link,
-member and heading checks, in headless Chromium when it is installed.
+These call ``tools/docs_pages.py`` (what ``docs/conf.py`` runs at the start of a build)
+without Sphinx's HTML builder: a page per registered scenario with every option, a page
+per package naming every constant in its ``__all__``; and ``tools/docs_check.py``'s link
+checker on a two-page site. The full build is not a test: a fresh Sphinx build with
+warnings as errors costs 25-50 s of CPU (autodoc and numpydoc over about 1000 objects),
+more than a slow test may take on this 2-core machine; ``make docs`` (any warning, a
+malformed or missing docstring, fails it) and ``make docs-check`` (headless Chromium,
+links, members, headings) run it.
 """
 
 from __future__ import annotations
 
-import shutil
-import subprocess
 import sys
 from pathlib import Path
 
@@ -76,21 +76,3 @@ def test_link_checker_finds_a_broken_link_and_a_missing_fragment(tmp_path):
     assert len(failures) == 2
     assert any("missing.html" in f and "missing file" in f for f in failures)
     assert any("no id 'nowhere'" in f for f in failures)
-
-
-@pytest.mark.slow
-def test_docs_build_without_warnings_and_check(tmp_path):
-    pytest.importorskip("sphinx")
-    pytest.importorskip("numpydoc")
-    pytest.importorskip("myst_parser")
-    html = tmp_path / "html"
-    cmd = [sys.executable, "-m", "sphinx", "-b", "html", "-E", "-W", "--keep-going", "-q"]
-    res = subprocess.run(
-        [*cmd, "-d", str(tmp_path / "doctrees"), str(ROOT / "docs"), str(html)],
-        capture_output=True,
-        text=True,
-        check=False,
-    )
-    assert res.returncode == 0, res.stderr[-3000:]
-    args = [str(html)] if shutil.which("chromium") else [str(html), "--python-only"]
-    assert docs_check.main(args) == 0

@@ -55,8 +55,10 @@ def test_first_cell_states_the_document_and_its_sections(path):
 @pytest.mark.parametrize("path", EXAMPLES, ids=_ids(EXAMPLES))
 def test_docs_page_renders_cells(path):
     page = docs_pages.example_page(path)
-    n_code = sum(1 for k, _ in docs_pages.example_cells(path.read_text()) if k == "code")
-    assert page.count("```python") == n_code
+    cells = docs_pages.example_cells(path.read_text())
+    assert cells[0][1].startswith("# ---")  # the jupytext header, which the page leaves out
+    n_code = sum(1 for k, _ in cells[1:] if k == "code")
+    assert page.count("```python") == n_code and "jupytext:" not in page
     assert f"examples/{path.name}" in page
 
 

@@ -238,6 +238,9 @@ def example_page(path: Path) -> str:
     """The MyST Markdown source of the page of example ``path``: its markdown cells as
     text, its code cells as Python blocks."""
     cells = example_cells(path.read_text())
+    # the jupytext header (a YAML block in comments before the first cell) is not shown
+    if cells and cells[0][0] == "code" and cells[0][1].startswith("# ---"):
+        cells = cells[1:]
     lines = [f"({'example-' + path.stem})=", ""]
     first = True
     for kind, text in cells:
