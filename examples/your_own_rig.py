@@ -219,3 +219,21 @@ else:
     gap = float(np.max(np.abs(sil.x - runs["LQG"].x)))
     print(f"C in the loop vs Python: max |x_C - x_py| = {gap:.2e}")
     assert gap < 1e-9, gap  # round-off only
+
+# %% [markdown]
+# For the flight computer: `generate_c` writes the law with a Makefile and a test
+# program that replays vectors recorded from the Python law (here 500 steps of a noisy
+# closed loop on the linear model) and prints `N passed, N failed`.
+
+# %%
+if shutil.which("gcc") is not None:
+    from rotorlab.codegen import build, generate_c
+    from rotorlab.codegen import run as run_c_test
+
+    gen = generate_c(
+        lqg, "cartpole_lqg", out_dir=OUT / "flight", steps=500, rng=np.random.default_rng(2)
+    )
+    print("flight files:", sorted(p.name for p in gen.directory.iterdir()))
+    result = run_c_test(build(gen))
+    print(f"C test program: {result.passed} passed, {result.failed} failed")
+    assert result.failed == 0

@@ -178,7 +178,11 @@ def scenario_page(name: str) -> str:
             "     - meaning",
         ]
         for o in sc.options:
-            choices = ", ".join(_literal(c) for c in o.choices) if o.choices else "(any valid)"
+            choices = (
+                ", ".join(_literal(c) for c in o.choices)
+                if o.choices
+                else "any value the option's check accepts"
+            )
             lines += [
                 f"   * - ``--{o.name.replace('_', '-')}``",
                 f"     - {_literal(o.default)}",
