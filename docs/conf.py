@@ -1,4 +1,4 @@
-"""Sphinx configuration of rotorlab's API reference (``make docs``; docs/README in index.rst).
+"""Sphinx configuration of rotorlab's API reference site (``make docs``, ``make docs-check``).
 
 Sphinx + numpydoc, because rotorlab's docstrings are numpydoc (``Parameters`` /
 ``Returns`` / ``Attributes`` sections) and cross-reference with Sphinx roles
