@@ -251,6 +251,7 @@ class _PerRunSensor:
         self.rngs = rngs
         self.outputs = tuple(sensor.outputs)
         self.dt = getattr(sensor, "dt", None)
+        self.hold = getattr(sensor, "hold", True)
         if hasattr(sensor, "name"):
             self.name = sensor.name
 

@@ -33,6 +33,12 @@ from rotorlab.design.mpc import (
     mpc,
     prediction_matrices,
 )
+from rotorlab.design.navigation_control import (
+    AxisWeights,
+    NavigationDesign,
+    axis_model,
+    navigation_lqi,
+)
 from rotorlab.design.pd import PDDesign, pd_from_frequency
 from rotorlab.design.placement import acker, faster_poles, observer_gain, place, poles_on_arc
 from rotorlab.design.sspc import (
@@ -52,6 +58,10 @@ from rotorlab.design.tracking import (
 )
 
 __all__: list[str] = [
+    "AxisWeights",
+    "NavigationDesign",
+    "axis_model",
+    "navigation_lqi",
     "CondensedQP",
     "FiniteHorizonLQR",
     "HinfAttitudeDesign",

@@ -24,9 +24,9 @@ parameters are ``κ``, ``c_xy``, ``c_z``; ``C_T`` follows given ``m``, ``ρ``, `
 :func:`mass_from_thrust_gain`).
 
 000's navigation measurements also include the accelerations ``a^(1)`` (from the
-attitude module) and ``a^(2)`` (the IMU's accelerometer); the EAGLE model
-(:class:`~rotorlab.models.EagleQuadcopter`) has no accelerometer output, so the
-identification here uses the positions alone (camera x, y; sonar z).
+attitude module) and ``a^(2)`` (the IMU's accelerometer,
+:class:`~rotorlab.models.EagleWithIMU`); the identification here uses the positions
+alone (camera x, y; sonar z).
 
 :func:`navigation_log` builds the log from a flight: inputs ``(s_x, s_y, s_z, one)``
 (the rotor speeds squared along the thrust axis, and a constant 1 that carries gravity)
@@ -47,8 +47,8 @@ from scipy import ndimage
 from rotorlab.errors import DimensionError, ParameterError
 from rotorlab.ident.greybox import LinearGreyBox
 from rotorlab.ident.logs import ExperimentLog
+from rotorlab.laws.navigation import thrust_regressor
 from rotorlab.linear import StateSpace
-from rotorlab.rotation import qrotate
 
 __all__ = [
     "NAV_INPUTS",
@@ -181,9 +181,7 @@ def navigation_log(
         )
     if hold not in ("average", "sample"):
         raise ParameterError(f"hold must be 'average' or 'sample', got {hold!r}.")
-    qn = qa / np.linalg.norm(qa, axis=1, keepdims=True)
-    axis = qrotate(qn, np.array([0.0, 0.0, 1.0]))
-    s = np.sum(na**2, axis=1, keepdims=True) * axis
+    s = thrust_regressor(qa, na)  # the filter's a1 = κ s - g e3 uses the same one
     if hold == "average":
         s = np.vstack([0.5 * (s[:-1] + s[1:]), s[-1:]])
     u = np.hstack([s, np.ones((K, 1))])

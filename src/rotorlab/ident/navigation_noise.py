@@ -20,7 +20,9 @@ measurement group of :data:`rotorlab.laws.navigation.GROUPS`:
   the cross-covariance of ``a1`` and ``a2`` (both are rotated by the same attitude
   quaternion: its error moves both alike) and the acceleration's random-walk variance
   ``w_a`` per step: what makes a hovering vehicle's true acceleration differ from white
-  noise common to ``a1`` and ``a2``. A hover log excites little motion, so ``w_a`` is
+  noise common to ``a1`` and ``a2``. Its eigenvalues are floored at
+  :data:`IMU_EIGENVALUE_FLOOR` times the largest (ALS's semidefinite projection can leave
+  a zero one; the filter needs ``Rv`` definite). A hover log excites little motion, so ``w_a`` is
   small; fly a livelier log for a livelier filter.
 
 Units: m² (camera, sonar), (m/s²)² (imu, and ``w_a`` per step of ``dt``).
@@ -75,6 +77,19 @@ class NavigationNoise:
     imu_rest: np.ndarray
     als: NoiseCovariances
     samples: dict[str, int]
+
+
+#: Relative eigenvalue floor of the imu block (ALS projects its estimate onto the
+#: semidefinite cone, which can leave an eigenvalue at 0; the filter needs a definite Rv).
+IMU_EIGENVALUE_FLOOR = 1e-6
+
+
+def _definite(R: np.ndarray) -> np.ndarray:
+    """``R`` with its eigenvalues floored at :data:`IMU_EIGENVALUE_FLOOR` times the largest."""
+    w, V = np.linalg.eigh(R)
+    w = np.maximum(w, IMU_EIGENVALUE_FLOOR * max(float(w[-1]), 0.0))
+    out = (V * w) @ V.T
+    return 0.5 * (out + out.T)  # type: ignore[no-any-return]
 
 
 def _group_log(t: np.ndarray, y: np.ndarray, idx: tuple[int, ...], name: str) -> ExperimentLog:
@@ -133,7 +148,7 @@ def navigation_noise(t: ArrayLike, y_nav: ArrayLike, *, lags: int = 15) -> Navig
     Rv = np.zeros((9, 9))
     Rv[np.ix_(GROUPS["camera"], GROUPS["camera"])] = R_cam
     Rv[np.ix_(GROUPS["sonar"], GROUPS["sonar"])] = R_son
-    Rv[np.ix_(imu, imu)] = 0.5 * (als.Rv + als.Rv.T)
+    Rv[np.ix_(imu, imu)] = _definite(0.5 * (als.Rv + als.Rv.T))
     return NavigationNoise(
         Rv=Rv,
         accel_variance=np.maximum(np.diag(als.Qw), ACCEL_VARIANCE_FLOOR),

@@ -92,6 +92,7 @@ __all__ = [
     "navigation_measurement",
     "navigation_model",
     "thrust_acceleration",
+    "thrust_regressor",
 ]
 
 #: The 9 measurement channels y_nav = (r, a1, a2), world frame.
@@ -165,10 +166,21 @@ def thrust_acceleration(
     """
     if not (np.isfinite(thrust_gain) and thrust_gain > 0 and np.isfinite(g) and g > 0):
         raise ParameterError(f"thrust_gain and g must be positive, got {thrust_gain!r}, {g!r}.")
+    return thrust_gain * thrust_regressor(q, n) - g * _E3
+
+
+def thrust_regressor(q: ArrayLike, n: ArrayLike) -> np.ndarray:
+    """``s = Σ_i n_i² R(q) e3`` [(rev/s)², world frame], shape ``(..., 3)``.
+
+    000's propeller thrust direction times ``Σ n_i²``: the thrust acceleration is ``κ s``
+    (:func:`thrust_acceleration`) and ``s`` is the regressor of the identification log
+    (:func:`rotorlab.ident.navigation_log`). ``q`` (..., 4) body -> world, normalized
+    here; ``n`` (..., N_m) rotor speeds in rev/s.
+    """
     qa = np.asarray(q, dtype=float)
     qa = qa / np.linalg.norm(qa, axis=-1, keepdims=True)
     s = np.sum(np.asarray(n, dtype=float) ** 2, axis=-1)[..., None]
-    return thrust_gain * s * qrotate(qa, _E3) - g * _E3
+    return s * qrotate(qa, _E3)
 
 
 def navigation_measurement(

@@ -5,6 +5,7 @@ from rotorlab.models.eagle import (
     EagleAttitudeConstants,
     EagleParams,
     EagleQuadcopter,
+    EagleWithIMU,
     estimate_eagle_inertia,
 )
 from rotorlab.models.helicopter import Helicopter3DOF, HelicopterParams
@@ -21,6 +22,7 @@ __all__ = [
     "EagleAttitudeConstants",
     "EagleParams",
     "EagleQuadcopter",
+    "EagleWithIMU",
     "Helicopter3DOF",
     "HelicopterParams",
     "Model",

@@ -53,6 +53,11 @@ and a torque in the body frame (N m), both acting on the centre of mass.
 
 Outputs ``y = (x, y, z, q0, q1, q2, q3, wx, wy, wz)``: camera position (x, y), sonar
 altitude z, the IMU's attitude quaternion and gyro rates.
+
+Navigation outputs (000 section X): :class:`EagleWithIMU` adds the accelerometer's
+specific force ``f_B = R(q)ᵀ (v̇ + g e3)`` (body frame, m/s²; ``(0, 0, +g)`` level at
+rest, :meth:`EagleQuadcopter.specific_force`) and the rotor speeds ``n1..n4`` (rev/s,
+what the ESCs report), the inputs of :func:`rotorlab.laws.navigation.navigation_measurement`.
 """
 
 from __future__ import annotations
@@ -73,6 +78,7 @@ __all__ = [
     "EagleAttitudeConstants",
     "EagleParams",
     "EagleQuadcopter",
+    "EagleWithIMU",
     "eagle_derivatives",
     "estimate_eagle_inertia",
 ]
@@ -420,6 +426,28 @@ class EagleQuadcopter(Model):
         batch_array("u", u, 4)
         return xs[..., [0, 1, 2, 6, 7, 8, 9, 10, 11, 12]].copy()
 
+    def specific_force(
+        self, x: ArrayLike, u: ArrayLike, d: ArrayLike | None = None, p: Params | None = None
+    ) -> FloatArray:
+        """The accelerometer's specific force ``f_B = R(q)ᵀ (v̇ + g e3)`` [m/s², body frame].
+
+        What an ideal accelerometer at the centre of mass reads: every non-gravitational
+        force per unit mass, in the body frame (body x forward, y left, z up), so
+        ``(0, 0, +g)`` level at rest and ``(0, 0, 0)`` in free fall. ``v̇`` is the
+        velocity part of :meth:`f` at ``(x, u, d)``, so the thrust ``(0, 0, ΣT_i/m)`` and
+        the disturbance force ``R(q)ᵀ F_d / m`` both appear; ``q`` is normalized for the
+        rotation. Shape ``(..., 3)``.
+        """
+        pp = self.resolve_params(p)
+        xs = batch_array("x", x, 17)
+        vdot = self.f(xs, u, d, pp)[..., 3:6]
+        q = xs[..., 6:10] / np.linalg.norm(xs[..., 6:10], axis=-1, keepdims=True)
+        a = vdot + np.array([0.0, 0.0, pp.g])
+        # R(q)ᵀ a = q* ⊗ a ⊗ q: a' = a - q0 t + q_v × t with t = 2 q_v × a
+        qv = q[..., 1:]
+        t = 2.0 * np.cross(qv, a)
+        return a - q[..., :1] * t + np.cross(qv, t)  # type: ignore[no-any-return]
+
     @property
     def input_bounds(self) -> tuple[FloatArray, FloatArray]:
         """Relative voltages in ``[0, 1]`` (``V_min`` to ``V_max``, 000)."""
@@ -490,6 +518,20 @@ class EagleQuadcopter(Model):
         x[13:17] = self.hover_speed()
         return x
 
+    def throttle_response(self, p: Params | None = None) -> tuple[float, float]:
+        """``(b, τ_m)``: the vertical acceleration per unit common signal at hover.
+
+        Linearized at hover, a change ``δc`` of the mixer's common signal (every motor's
+        relative voltage) moves the rotor speeds by ``δṅ = (k1 δc - δn) / τ_m`` and the
+        vertical acceleration ``a_z = k_T Σ n_i² / m - g`` by ``δa_z = (2 N_m k_T n_h /
+        m) δn``, so ``δȧ_z = (b δc - δa_z) / τ_m`` with ``b = 2 N_m k_T n_h k1 / m``
+        [m/s²] (the static gain) and the motor time constant ``τ_m`` [s].
+        """
+        pp = self.resolve_params(p)
+        k_t = pp.C_T * pp.rho * pp.D**4
+        b = 2.0 * N_MOTORS * k_t * self.hover_speed(pp) * pp.k1 / pp.m
+        return b, pp.tau_m
+
     def hover_input(self) -> FloatArray:
         """The hover voltages ``v_i = n_h / k1``."""
         return np.full(4, self.hover_voltage())
@@ -552,3 +594,61 @@ class EagleQuadcopter(Model):
             k3=(dT * arm / pp.Ixx, dT * arm / pp.Iyy, dQ * N_MOTORS / pp.Izz),
             k4=(0.0, 0.0, 2.0 * math.pi * N_MOTORS * (pp.I_prop + pp.I_motor) / pp.Izz),
         )
+
+
+class EagleWithIMU(EagleQuadcopter):
+    """:class:`EagleQuadcopter` with the navigation sensors' outputs (000 section X).
+
+    Same states, inputs, disturbances, dynamics and parameters; the outputs are the
+    EAGLE's ten followed by the accelerometer and the ESC telemetry::
+
+        y = (x, y, z, q0, q1, q2, q3, wx, wy, wz, f_x, f_y, f_z, n1, n2, n3, n4, sonar_range)
+
+    ``(f_x, f_y, f_z)`` [m/s², body frame] is :meth:`EagleQuadcopter.specific_force`
+    with no disturbance force: the simulator's ``h(x, u)`` is not given the
+    disturbance (loop contract, :mod:`rotorlab.sim.loop`), so a force disturbance ``F_d``
+    moves the vehicle but is not in the reading (an accelerometer would see ``R(q)ᵀ F_d /
+    m``; the navigation filter's ``a2`` bias states absorb a constant one). ``n1..n4``
+    [rev/s] are the rotor-speed states (000's ``n̂_i``; the sensor
+    :func:`rotorlab.sim.sensors.eagle_motor_speeds` adds the telemetry noise).
+    ``sonar_range`` [m] is what a downward sonar fixed to the body reads over flat ground
+    at height ``z``: the slant range ``z̄ = z / cos σ`` along the body's -z axis, with
+    ``cos σ = u'v = q0² - q1² - q2² + q3²`` (000 slides on the tilt correction, the
+    inverse of :func:`rotorlab.rotation.tilt_corrected_altitude`); NaN when the sonar
+    points above the horizon or within 5° of it (``cos σ < sin 5°``: no echo).
+
+    The compiled loop needs an ``h`` kernel that selects states: this model's loop runs
+    in NumPy (``compiled_kernel`` says why).
+    """
+
+    outputs: ClassVar[tuple[str, ...]] = (
+        *EagleQuadcopter.outputs,
+        "f_x",
+        "f_y",
+        "f_z",
+        "n1",
+        "n2",
+        "n3",
+        "n4",
+        "sonar_range",
+    )
+    units: ClassVar[dict[str, str]] = {
+        **EagleQuadcopter.units,
+        **dict.fromkeys(("f_x", "f_y", "f_z"), "m/s^2"),
+        "sonar_range": "m",
+    }
+
+    def h(self, x: ArrayLike, u: ArrayLike, p: Params | None = None) -> FloatArray:
+        """Outputs of the class docstring, shape ``(..., 18)``."""
+        pp = self.resolve_params(p)
+        xs = batch_array("x", x, 17)
+        us = batch_array("u", u, 4)
+        base = xs[..., [0, 1, 2, 6, 7, 8, 9, 10, 11, 12]]
+        f = self.specific_force(xs, us, None, pp)
+        shape = np.broadcast_shapes(base.shape[:-1], f.shape[:-1])
+        q = xs[..., 6:10] / np.linalg.norm(xs[..., 6:10], axis=-1, keepdims=True)
+        cos_s = q[..., 0] ** 2 - q[..., 1] ** 2 - q[..., 2] ** 2 + q[..., 3] ** 2
+        ok = cos_s >= math.sin(math.radians(5.0))
+        rng = np.where(ok, xs[..., 2] / np.where(ok, cos_s, 1.0), np.nan)[..., None]
+        parts = (base, f, xs[..., 13:17], rng)
+        return np.concatenate([np.broadcast_to(a, (*shape, a.shape[-1])) for a in parts], axis=-1)

@@ -7,6 +7,16 @@ is given; it never shows a window and returns the PNG paths it wrote:
 - ``rates_motors.png``: body rates, motor speeds and the relative motor voltages;
 - ``estimates.png``: the filter's estimate errors with their ±3σ bands;
 - ``poles.png``: the controller and observer poles in the unit disc.
+
+:func:`write_hover` draws the navigation scenario (:mod:`rotorlab.scenarios.eagle_hover`,
+000 section X):
+
+- ``hover_altitude.png``: the altitude of each sonar pipeline, the setpoint, the raw
+  sonar readings (outliers at 0 m and 5 m clipped to the axes);
+- ``hover_position.png``: the top view of each pipeline's path and x, y against time;
+- ``hover_estimates.png``: the navigation filter's errors (position, velocity) with the
+  filter's own ±3σ, median + gate pipeline;
+- ``hover_motors.png``: the motor voltages of each pipeline.
 """
 
 from __future__ import annotations
@@ -19,7 +29,7 @@ import numpy as np
 
 from rotorlab.report.pyplot import agg_pyplot, save_figure
 
-__all__ = ["write"]
+__all__ = ["write", "write_hover"]
 
 
 def _unwrapped_deg(euler: np.ndarray) -> np.ndarray:
@@ -151,4 +161,112 @@ def write(
     _rates_motors(runs["lqi"], outdir / "rates_motors.png", written)
     _estimates(errors, outdir / "estimates.png", written)
     _poles(poles, outdir / "poles.png", written)
+    return written
+
+
+def _hover_altitude(runs: Mapping[str, Any], setpoint: Any, path: Path, written: list[str]) -> None:
+    plt = agg_pyplot()
+    fig, ax = plt.subplots(figsize=(8, 4.5))
+    sp = float(setpoint[2])
+    first = next(iter(runs.values()))
+    t = np.asarray(first.t)
+    y = np.asarray(first.y)[:, 2]
+    fresh = np.isfinite(y)
+    ax.plot(t[fresh], y[fresh], ".", ms=2, color="0.6", label="sonar range (raw)")
+    for name, res in runs.items():
+        ax.plot(np.asarray(res.t), np.asarray(res.x)[:, 2], lw=0.9, label=name)
+    ax.axhline(sp, color="k", ls="--", lw=0.7, label="setpoint")
+    ax.set_ylim(sp - 0.3, sp + 0.3)
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("altitude z [m]")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=7, loc="upper right", ncol=2)
+    ax.set_title("altitude hold with sonar outliers (0 m, 5 m: off the axes)")
+    save_figure(fig, path, written)
+
+
+def _hover_position(runs: Mapping[str, Any], setpoint: Any, path: Path, written: list[str]) -> None:
+    plt = agg_pyplot()
+    fig = plt.figure(figsize=(10, 5))
+    top = fig.add_subplot(1, 2, 1)
+    ax_x = fig.add_subplot(2, 2, 2)
+    ax_y = fig.add_subplot(2, 2, 4, sharex=ax_x)
+    for name, res in runs.items():
+        x = np.asarray(res.x)
+        t = np.asarray(res.t)
+        top.plot(x[:, 0], x[:, 1], lw=0.8, label=name)
+        ax_x.plot(t, x[:, 0], lw=0.8, label=name)
+        ax_y.plot(t, x[:, 1], lw=0.8, label=name)
+    top.plot([setpoint[0]], [setpoint[1]], "k+", ms=12, label="setpoint")
+    top.set_xlabel("x [m]")
+    top.set_ylabel("y [m]")
+    top.set_aspect("equal", adjustable="datalim")
+    top.grid(True, alpha=0.3)
+    top.legend(fontsize=7)
+    top.set_title("loiter: top view")
+    ax_x.set_ylabel("x [m]")
+    ax_y.set_ylabel("y [m]")
+    ax_y.set_xlabel("t [s]")
+    for a in (ax_x, ax_y):
+        a.grid(True, alpha=0.3)
+    save_figure(fig, path, written)
+
+
+def _hover_estimates(res: Any, trace: Any, path: Path, written: list[str]) -> None:
+    plt = agg_pyplot()
+    x = np.asarray(res.x)
+    n = min(len(x), len(trace.x_pred))
+    t = np.asarray(res.t)[:n]
+    err = x[:n, 0:6] - trace.x_pred[:n, 0:6]
+    sig = trace.sigma_pred[:n, 0:6]
+    fig, axes = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
+    for g, (ax, unit) in enumerate(zip(axes, ("m", "m/s"), strict=True)):
+        for i, axis in enumerate("xyz"):
+            j = 3 * g + i
+            line = ax.plot(t, err[:, j], lw=0.6, label=axis)[0]
+            ax.plot(t, 3.0 * sig[:, j], color=line.get_color(), ls="--", lw=0.6)
+            ax.plot(t, -3.0 * sig[:, j], color=line.get_color(), ls="--", lw=0.6)
+        ax.set_ylabel(f"{'position' if g == 0 else 'velocity'} error [{unit}]")
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=7, loc="upper right", ncol=3)
+        ax.set_ylim(-0.1 if g == 0 else -0.2, 0.1 if g == 0 else 0.2)
+    axes[-1].set_xlabel("t [s]")
+    axes[0].set_title("navigation filter errors x - x̂[k|k-1] (median + gate); dashed: ±3σ of P")
+    save_figure(fig, path, written)
+
+
+def _hover_motors(runs: Mapping[str, Any], path: Path, written: list[str]) -> None:
+    plt = agg_pyplot()
+    fig, axes = plt.subplots(len(runs), 1, figsize=(8, 2.2 * len(runs)), sharex=True)
+    for ax, (name, res) in zip(np.atleast_1d(axes), runs.items(), strict=True):
+        u = np.asarray(res.u)
+        t = np.asarray(res.t)[: len(u)]
+        for i in range(u.shape[1]):
+            ax.plot(t, u[:, i], lw=0.5, label=f"v{i + 1}")
+        ax.set_ylabel(f"{name} [1]", fontsize=8)
+        ax.grid(True, alpha=0.3)
+    np.atleast_1d(axes)[0].legend(fontsize=7, loc="upper right", ncol=4)
+    np.atleast_1d(axes)[0].set_title("motor voltages (0 = V_min, 1 = V_max)")
+    np.atleast_1d(axes)[-1].set_xlabel("t [s]")
+    save_figure(fig, path, written)
+
+
+def write_hover(
+    outdir: Path,
+    runs: Mapping[str, Any],
+    traces: Mapping[str, Any],
+    setpoint: Any,
+) -> list[str]:
+    """The navigation scenario's figures (module docstring); returns the paths.
+
+    ``runs``: pipeline -> SimResult; ``traces``: pipeline ->
+    :class:`rotorlab.laws.AutopilotTrace`; ``setpoint`` ``(x, y, z, psi)``.
+    """
+    outdir = Path(outdir)
+    written: list[str] = []
+    _hover_altitude(runs, setpoint, outdir / "hover_altitude.png", written)
+    _hover_position(runs, setpoint, outdir / "hover_position.png", written)
+    last = list(runs)[-1]
+    _hover_estimates(runs[last], traces[last], outdir / "hover_estimates.png", written)
+    _hover_motors(runs, outdir / "hover_motors.png", written)
     return written

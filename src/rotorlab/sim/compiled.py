@@ -130,6 +130,9 @@ def _kernels(bound: BoundLoop, ctx: KernelContext) -> _Parts | str:
     for key, parts, what in groups:
         ks = []
         for part in parts:
+            if key == "sensors" and not getattr(part, "hold", True):
+                # the generated loop holds every sensor between its samples
+                return f"sensor {type(part).__name__} has hold=False (NaN between samples)"
             k = kernel_of(part, ctx, what)
             if isinstance(k, str):
                 return k

@@ -8,6 +8,7 @@ contract; tests pin it)::
     1. d_k, dstate = disturbances.sample(dstate, t_k, x_k)     (sum; zeros if none)
     2. y_true_k = model.h(x_k, u_{k-1})                         (u_{-1} = u0)
     3. y_k = sensors.measure(y_true_k)  at their own rates, held in between
+       (NaN in between for a sensor with hold = False: only new readings are finite)
     4. r_k, rstate, events = reference.step(rstate, t_k, x_k)
     5. u_cmd_k, lstate = law.step(lstate, y_k, r_k)
     6. u_k = actuators.apply(u_cmd_k), clipped to model.input_bounds
@@ -360,10 +361,16 @@ class _NumpyLoop:
         if sensors is None:
             return y_true
         held = self.held
+        out: list[np.ndarray] = []
         for j, s in enumerate(sensors):
             if k % self.b.sensor_ratio[j] == 0:
                 held[j], self.sstates[j] = s.measure(self.sstates[j], t, y_true[..., self.s_idx[j]])
-        return held[0] if len(held) == 1 else np.concatenate(held, axis=-1)  # type: ignore[return-value,arg-type]
+                out.append(held[j])  # type: ignore[arg-type]
+            elif getattr(s, "hold", True):
+                out.append(held[j])  # type: ignore[arg-type]
+            else:  # a sensor with hold=False: not new at this step (sim.sensors, Freshness)
+                out.append(np.full_like(held[j], np.nan))  # type: ignore[arg-type]
+        return out[0] if len(out) == 1 else np.concatenate(out, axis=-1)
 
     def _actuate(self, u_cmd: np.ndarray, t: float) -> np.ndarray:
         """Step 6: the actuators in order, then the model's input bounds (with events)."""

@@ -24,6 +24,9 @@ and ``isinstance`` does not require them):
   ``needs_rng = False``; any other one makes ``simulate`` require an ``rng``.
 - ``dt`` (sensors; default None): the sample period in s, a whole multiple of the law
   period; None samples at every law step. The loop holds the output in between.
+- ``hold`` (sensors; default True): False makes the loop write NaN at the law steps
+  between the sensor's samples, so a law sees each reading once (the freshness flag of
+  :class:`~rotorlab.sim.Sensor`).
 - ``name`` (sensors): a tag for the measurement names when two sensors measure the same
   output (``"<name>.<output>"``; default ``"sensor<i>"``).
 

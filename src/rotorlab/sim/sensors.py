@@ -36,6 +36,15 @@ Units: ``y`` is in the output's unit [U] (m, rad, rad/s, ...).
   The first sample is never dropped (there is nothing to hold). ``state.dropped`` flags
   the held outputs of the latest sample.
 
+**Freshness** (``hold``). By default a sensor's reading is held between its samples
+(the loop repeats the latest one) and a dropped sample repeats the one before: a law
+cannot tell a new reading from an old one. ``hold=False`` makes the reading NaN
+whenever it is not new: at the law steps between the sensor's samples (the loop writes
+NaN there) and where a sample is dropped. A law that fuses readings once each (a
+Kalman filter with a slow camera, :class:`rotorlab.laws.NavigationFilter`, which takes
+NaN as "did not arrive") then sees each sample exactly once, at the law step it was
+taken. A delayed sample (``delay_samples``) is fresh at the step it is output.
+
 Randomness comes only from the Generator given to :meth:`Sensor.init`.
 
 Presets: :func:`sensors_004` (004's σ²_pos = 2.5e-5, σ²_ang = 7.57e-5 on
@@ -151,6 +160,9 @@ class Sensor:
         Transport delay in samples of this sensor (>= 0).
     name : str, optional
         Tag used to disambiguate measurement names when two sensors measure one output.
+    hold : bool
+        True (default): the reading is held between samples and over a dropout; False:
+        it is NaN whenever it is not new (module docstring, "Freshness").
     """
 
     outputs: tuple[str, ...]
@@ -166,6 +178,7 @@ class Sensor:
     dropout_probability: ArrayLike = 0.0
     delay_samples: int = 0
     name: str | None = None
+    hold: bool = True
     _std: np.ndarray = field(init=False, repr=False)  # sqrt(variance), per output
     _active: tuple[bool, bool, bool, bool, bool] = field(init=False, repr=False)
 
@@ -258,6 +271,9 @@ class Sensor:
         object.__setattr__(self, "delay_samples", int(ds))
         if self.name is not None and (not isinstance(self.name, str) or not self.name):
             raise ParameterError(f"Sensor name must be a non-empty string, got {self.name!r}.")
+        if not isinstance(self.hold, (bool, np.bool_)):
+            raise ParameterError(f"Sensor hold must be True or False, got {self.hold!r}.")
+        object.__setattr__(self, "hold", bool(self.hold))
         object.__setattr__(self, "_std", np.sqrt(self.variance))
         # which corruptions run at each sample: bias, walk, noise, outliers, dropout
         walk = self.bias_random_walk is not None and bool(
@@ -359,13 +375,15 @@ class Sensor:
 
         Returns
         -------
-        Kernel
-            Data the sensor's parameters and flags; state ``(N, 2k + 2 + (delay + 1) k)``:
+        Kernel or str
+            Why there is no kernel (``hold=False``), or: data the sensor's parameters and flags; state ``(N, 2k + 2 + (delay + 1) k)``:
             the random-walk bias, the latest sample time, the number of samples, the
             latest output and the delay's ring buffer (see ``sensor_measure``).
         """
         from rotorlab.sim.kernels import Kernel, readonly
 
+        if not self.hold:
+            return "hold=False (NaN between samples) has no compiled form; the NumPy loop runs"
         rngs = ctx.rngs() if generators is None else generators
         k = len(self.outputs)
         has_bias, has_walk, has_noise, has_outliers, has_dropout = self._active
@@ -453,7 +471,8 @@ class Sensor:
             assert rng is not None
             draw = rng.random((*state.batch_shape, 1))
             dropped = np.broadcast_to(draw < np.asarray(self.dropout_probability), shape)
-            out = np.where(dropped, state.last, out)
+            # a dropped reading repeats the last one (held) or is not there at all (NaN)
+            out = np.where(dropped, state.last if self.hold else np.nan, out)
         new = SensorState(
             rng=rng,
             batch_shape=state.batch_shape,
