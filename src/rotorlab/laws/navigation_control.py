@@ -173,11 +173,15 @@ class NavigationController:
         return np.array([0.0, 0.0, 0.0, self.throttle0])
 
     # ------------------------------------------------------------ protocol
-    def init(self, command: ArrayLike | None = None) -> NavigationControlState:
-        """Integrators at zero, no axis held; ``command`` the previous output (default
-        :meth:`hover_command`)."""
+    def init(
+        self, command: ArrayLike | None = None, active: ArrayLike | None = None
+    ) -> NavigationControlState:
+        """Integrators at zero; ``command`` the previous output (default
+        :meth:`hover_command`); ``active`` the axes held before the first step (default
+        all: the law starts holding; give ``[False] * 4`` to start in manual, so that the
+        first held step is transferred from ``command``)."""
         c = self.hover_command() if command is None else self._vec("command", command, 4)
-        return NavigationControlState(np.zeros(3), c, np.zeros(4, dtype=bool))
+        return NavigationControlState(np.zeros(3), c, self._active(active).copy())
 
     @staticmethod
     def _vec(name: str, value: ArrayLike, n: int) -> np.ndarray:

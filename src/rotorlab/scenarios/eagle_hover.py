@@ -22,6 +22,12 @@ accelerometer and ESCs at the law's 200 Hz; camera and sonar readings NaN when n
    (000's median filter of 5, no gate) and ``median_gate`` (median + the χ² gate of
    :class:`~rotorlab.laws.NavigationFilter`), each in :class:`~rotorlab.laws.Autopilot`.
 
+No wind: :class:`~rotorlab.models.EagleWithIMU`'s accelerometer does not see an external
+force (the simulator's ``h(x, u)`` is not given the disturbance), so neither ``a1`` nor
+``a2`` would carry a gust and the filter's bias states (``a1_z``, ``a2_xyz``, 000's
+``G_d`` choice) could not explain it. The biases it does reject are flown: the
+accelerometer's residual bias and a 3 % error of the thrust model's ``κ`` (``a1_z``).
+
 The report gives per pipeline the altitude RMS error (goal under 3 cm with median +
 gate), the horizontal (loiter) RMS error (goal under 5 cm), the outliers in the raw
 sonar stream, those the median filter removed, those that reached the filter and what
@@ -66,9 +72,10 @@ from rotorlab.scenarios.registry import (
     ScenarioOption,
     check_options,
     check_run,
+    check_seed,
     register,
 )
-from rotorlab.sim import RK4, ConstantReference, SimResult, StepDisturbance, TiltLimit, simulate
+from rotorlab.sim import RK4, ConstantReference, SimResult, TiltLimit, simulate
 from rotorlab.sim.sensors import (
     Sensor,
     eagle_accelerometer,
@@ -142,8 +149,11 @@ class HoverSetup:
 
     @property
     def thrust_gain(self) -> float:
-        """``κ = C_T ρ D⁴ / m`` of the model (:func:`rotorlab.ident.navigation_truth`)."""
-        return float(navigation_truth(self.model.params)["thrust_gain"])
+        """The auto-pilot's ``κ``: the model's ``C_T ρ D⁴ / m``
+        (:func:`rotorlab.ident.navigation_truth`) times ``1 + thrust_gain_error_pct / 100``
+        (the a1 model's error that the ``a1_z`` bias state absorbs)."""
+        k = float(navigation_truth(self.model.params)["thrust_gain"])
+        return k * (1.0 + float(self.config["sensors"]["thrust_gain_error_pct"]) / 100.0)
 
     def x0(self) -> np.ndarray:
         """Hover at the start position, trimmed rotor speeds."""
@@ -228,13 +238,6 @@ class HoverSetup:
             g=self.model.params.g,
         )
 
-    def disturbance(self) -> StepDisturbance:
-        """The gust: a constant world-frame force from ``[disturbance].start``."""
-        c = self.config["disturbance"]
-        return StepDisturbance(
-            ["F_x", "F_y", "F_z"], [float(c["start"])], [[float(v) for v in c["force_N"]]]
-        )
-
     def run(
         self, law: Any, *, duration: float | None = None, seed: int | None = None
     ) -> SimResult:
@@ -250,7 +253,6 @@ class HoverSetup:
             u0=self.trim.u,
             sensors=self.sensors(),
             reference=ConstantReference(np.asarray(c["setpoint"], dtype=float)),
-            disturbances=[self.disturbance()],
             stop=TiltLimit(60.0, angles=("q0", "q1", "q2", "q3")),
             rng=np.random.default_rng(int(c["seed"]) if seed is None else int(seed)),
             fast=False,
@@ -286,9 +288,9 @@ def _log(
     )
     y = np.asarray(res.y)
     q = np.asarray(res.estimates)[:, 0:4]  # the attitude filter's quaternion x̂[k|k-1]
-    kappa = float(navigation_truth(model.params)["thrust_gain"])
     y_nav = navigation_measurement(
-        q, y[:, 13:17], y[:, 10:13], y[:, 0:2], y[:, 2], thrust_gain=kappa, g=model.params.g
+        q, y[:, 13:17], y[:, 10:13], y[:, 0:2], y[:, 2], thrust_gain=probe.thrust_gain,
+        g=model.params.g,
     )
     return res, y_nav
 
@@ -499,21 +501,6 @@ def eagle_hover(
     return report  # type: ignore[no-any-return]
 
 
-def _duration(value: object) -> float:
-    from rotorlab.errors import ParameterError
-
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ParameterError(f"duration must be a number of seconds, got {value!r}.")
-    v = float(value)
-    dt = float(load_config()["run"]["dt_law"])
-    k = round(v / dt)
-    if not (math.isfinite(v) and 1.0 <= v <= 600.0 and abs(k * dt - v) <= 1e-9 * v):
-        raise ParameterError(
-            f"duration must be 1 to 600 s and a whole number of law periods ({dt} s), got {v!r}."
-        )
-    return v
-
-
 @dataclass(eq=False)
 class EagleHoverScenario:
     """``eagle-hover`` for :mod:`rotorlab.scenarios.registry` (``rotorlab run``)."""
@@ -523,14 +510,7 @@ class EagleHoverScenario:
         "000 section X: EAGLE altitude hold and loiter with the navigation filter, sonar "
         "outliers (raw / median / median + chi-square gate), navigation LQI"
     )
-    options: tuple[ScenarioOption, ...] = (
-        ScenarioOption(
-            "duration",
-            None,
-            "seconds of each hover run (default the data's 20 s)",
-            check=_duration,
-        ),
-    )
+    options: tuple[ScenarioOption, ...] = ()
 
     def run(
         self,
@@ -547,17 +527,18 @@ class EagleHoverScenario:
         redraws the hover runs' sensor noise and outliers.
         """
         seed, out, plots, progress = check_run(seed=seed, out=out, plots=plots, progress=progress)
-        opts = check_options(self, options)
+        check_options(self, options)
         cfg = load_config()
         if seed:
             cfg["run"] = {**cfg["run"], "seed": seed}
         if progress is not None:
             progress("eagle-hover: trim, hover log, noise covariances, design")
         S = setup(cfg)
-        return eagle_hover(S, outdir=out, plots=plots, duration=opts["duration"], progress=progress)
+        return eagle_hover(S, outdir=out, plots=plots, progress=progress)
 
     def campaign(self, **options: Any) -> Any:
         """Not offered: CapabilityError with the reason."""
+        check_options(self, options)
         raise CapabilityError(
             "eagle-hover has no Monte Carlo campaign: its navigation filter has no compiled "
             "kernel, so each 20 s run takes about a minute in the NumPy loop; rerun it with "
@@ -566,6 +547,8 @@ class EagleHoverScenario:
 
     def flight_law(self, *, seed: int = 0, **options: Any) -> Any:
         """Not offered: CapabilityError with the reason."""
+        check_seed(seed)
+        check_options(self, options)
         raise CapabilityError(
             "eagle-hover's auto-pilot (navigation filter, controller) has no C emitter yet; "
             "generate the attitude loop with rotorlab codegen eagle-attitude."
