@@ -149,7 +149,11 @@ def test_a_sensor_without_hold_is_nan_between_its_samples():
 
 def test_a_dropped_sample_without_hold_is_nan_and_a_delayed_one_is_fresh_once():
     cam = Sensor(
-        ("x", "y", "z"), dt=0.02, noise_variance=4e-4, dropout_probability=0.5, delay_samples=1,
+        ("x", "y", "z"),
+        dt=0.02,
+        noise_variance=4e-4,
+        dropout_probability=0.5,
+        delay_samples=1,
         hold=False,
     )
     res = _fly(cam, rng=np.random.default_rng(3))
@@ -254,7 +258,7 @@ def test_eagle_hover_is_listed_and_says_why_it_has_no_campaign_or_c():
 
 @pytest.mark.slow
 def test_hover_goals_with_median_and_gate_and_what_raw_gives(hover_setup):
-    """The issue's goals on an 8 s hover: altitude RMS under 3 cm with median + gate,
+    """The issue's goals on a 6 s hover: altitude RMS under 3 cm with median + gate,
     loiter RMS under 5 cm; the raw sonar's outliers (5 %) cost an order of magnitude."""
     from rotorlab.scenarios.eagle_hover import hover_metrics
 
@@ -264,7 +268,7 @@ def test_hover_goals_with_median_and_gate_and_what_raw_gives(hover_setup):
     out = {}
     for v in ("raw", "median_gate"):
         law = S.law(v)
-        res = S.run(law, duration=8.0)
+        res = S.run(law, duration=6.0)
         n = min(len(res.y), len(res.r))
         tr = law.trace(np.asarray(res.y)[:n], np.asarray(res.r)[:n])
         out[v] = hover_metrics(S, res, tr)

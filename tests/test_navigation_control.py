@@ -237,5 +237,5 @@ def test_limits_and_bad_input(ctl, design):
         NavigationController(design, 1.2)
     with pytest.raises(TypeError, match="NavigationDesign"):
         NavigationController(object(), 0.5)  # type: ignore[arg-type]
-    with pytest.raises(ParameterError, match="AxisWeights.input"):
+    with pytest.raises(ParameterError, match=r"AxisWeights\.input"):
         AxisWeights(1.0, 1.0, 0.0, 1.0, 0.0)

@@ -47,8 +47,9 @@ def test_no_module_outside_codegen_reads_a_private_attribute_of_another_object()
     assert found == []
 
 
-#: Scenarios without a Monte Carlo campaign (each refuses with its reason, tested below).
-NO_CAMPAIGN = {"pendulum-ident"}
+#: Scenarios without a Monte Carlo campaign (each refuses with its reason, tested below;
+#: eagle-hover's in tests/test_eagle_hover.py: its loop runs in NumPy only).
+NO_CAMPAIGN = {"pendulum-ident", "eagle-hover"}
 
 
 def test_pendulum_ident_says_why_it_has_no_campaign():

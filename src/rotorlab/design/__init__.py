@@ -59,9 +59,6 @@ from rotorlab.design.tracking import (
 
 __all__: list[str] = [
     "AxisWeights",
-    "NavigationDesign",
-    "axis_model",
-    "navigation_lqi",
     "CondensedQP",
     "FiniteHorizonLQR",
     "HinfAttitudeDesign",
@@ -72,6 +69,7 @@ __all__: list[str] = [
     "LQIDesign",
     "LQRDesign",
     "MPCDesign",
+    "NavigationDesign",
     "PDDesign",
     "SSPCPrediction",
     "ScaledGain",
@@ -80,6 +78,7 @@ __all__: list[str] = [
     "TrackingGains",
     "acker",
     "axis_error_model",
+    "axis_model",
     "faster_poles",
     "feedforward_gain",
     "hinf_attitude_design",
@@ -92,6 +91,7 @@ __all__: list[str] = [
     "lqr_finite",
     "mixed_sensitivity_plant",
     "mpc",
+    "navigation_lqi",
     "observer_gain",
     "pd_from_frequency",
     "place",

@@ -1,8 +1,8 @@
 """Runtime laws with explicit state: ``init() -> s``, ``step(s, ...) -> (out, s')``, pure."""
 
 from rotorlab.laws.allocation import Allocated, RotorPriorityAllocation
-from rotorlab.laws.autopilot import Autopilot, AutopilotState, AutopilotTrace
 from rotorlab.laws.attitude import QuaternionAttitudeFeedback, QuaternionKalman
+from rotorlab.laws.autopilot import Autopilot, AutopilotState, AutopilotTrace
 from rotorlab.laws.base import Controller, Estimator
 from rotorlab.laws.cascade import CascadeState, PositionAttitudeCascade
 from rotorlab.laws.differentiator import DifferentiatorState, EncoderDifferentiator
@@ -12,7 +12,7 @@ from rotorlab.laws.kalman import KalmanFilter, KalmanState, SteadyStateKalman
 from rotorlab.laws.median_filter import MedianFilter, MedianState
 from rotorlab.laws.mpc import MPC, MPCInfo, MPCState
 from rotorlab.laws.navigation import NavigationFilter, NavigationState
-from rotorlab.laws.navigation_control import NavigationControlState, NavigationController
+from rotorlab.laws.navigation_control import NavigationController, NavigationControlState
 from rotorlab.laws.nonlinear_kalman import NonlinearPredictionKalman
 from rotorlab.laws.observer import EstimatorState, Observer
 from rotorlab.laws.output_feedback import OutputFeedback, OutputFeedbackState

@@ -64,6 +64,7 @@ from rotorlab.laws import (
 )
 from rotorlab.laws.autopilot import AUTOPILOT_MEASUREMENTS, AutopilotTrace
 from rotorlab.laws.navigation import navigation_measurement
+from rotorlab.linear import observability
 from rotorlab.modeling import OperatingPoint, trim
 from rotorlab.models import EagleWithIMU
 from rotorlab.report import format_report, jsonable, write_json
@@ -77,7 +78,6 @@ from rotorlab.scenarios.registry import (
 )
 from rotorlab.sim import RK4, ConstantReference, SimResult, TiltLimit, simulate
 from rotorlab.sim.sensors import (
-    Sensor,
     eagle_accelerometer,
     eagle_camera,
     eagle_motor_speeds,
@@ -238,9 +238,7 @@ class HoverSetup:
             g=self.model.params.g,
         )
 
-    def run(
-        self, law: Any, *, duration: float | None = None, seed: int | None = None
-    ) -> SimResult:
+    def run(self, law: Any, *, duration: float | None = None, seed: int | None = None) -> SimResult:
         """Fly ``law`` at the setpoint (NumPy loop: the filter has no compiled kernel)."""
         c = self.config["run"]
         return simulate(
@@ -289,7 +287,12 @@ def _log(
     y = np.asarray(res.y)
     q = np.asarray(res.estimates)[:, 0:4]  # the attitude filter's quaternion x̂[k|k-1]
     y_nav = navigation_measurement(
-        q, y[:, 13:17], y[:, 10:13], y[:, 0:2], y[:, 2], thrust_gain=probe.thrust_gain,
+        q,
+        y[:, 13:17],
+        y[:, 10:13],
+        y[:, 0:2],
+        y[:, 2],
+        thrust_gain=probe.thrust_gain,
         g=model.params.g,
     )
     return res, y_nav
@@ -394,9 +397,7 @@ def hover_metrics(S: HoverSetup, res: SimResult, tr: AutopilotTrace) -> dict[str
             for name, v in zip(("x", "y", "z", "vx", "vy", "vz"), inside.mean(axis=0), strict=True)
         },
         "tilt_max_deg": float(
-            np.degrees(
-                np.max(np.arccos(np.clip(1 - 2 * (x[:, 7] ** 2 + x[:, 8] ** 2), -1.0, 1.0)))
-            )
+            np.degrees(np.max(np.arccos(np.clip(1 - 2 * (x[:, 7] ** 2 + x[:, 8] ** 2), -1.0, 1.0))))
         ),
     }
 
@@ -406,7 +407,19 @@ def analysis(S: HoverSetup) -> dict[str, Any]:
     d = S.design
     nz = S.noise
     nh = float(np.mean(S.trim.x[13:17]))
+    sys = S.navigation_filter(gate=True).sys
+    cam_out = sys.select(outputs=[o for o in sys.outputs if o not in ("x", "y")])
+    obs, obs_nocam = observability(sys), observability(cam_out)
     return {
+        "observability": {
+            "biases": list(S.navigation_filter(gate=True).biases),
+            "states": obs.n,
+            "rank": obs.rank,
+            "full": obs.full,
+            "rank_without_camera": obs_nocam.rank,
+            "note": "without the camera x, y (and their velocities) are not observable: "
+            "the accelerations alone fix no horizontal position",
+        },
         "trim": {
             "n_h_rev_s": nh,
             "n_h_000_rev_s": 65.51,

@@ -376,7 +376,8 @@ class Sensor:
         Returns
         -------
         Kernel or str
-            Why there is no kernel (``hold=False``), or: data the sensor's parameters and flags; state ``(N, 2k + 2 + (delay + 1) k)``:
+            Why there is no kernel (``hold=False``), or: data the sensor's parameters and
+            flags; state ``(N, 2k + 2 + (delay + 1) k)``:
             the random-walk bias, the latest sample time, the number of samples, the
             latest output and the delay's ring buffer (see ``sensor_measure``).
         """
