@@ -156,7 +156,7 @@ class Autopilot:
             raise ParameterError(f"thrust_gain must be positive, got {self.thrust_gain!r}.")
         object.__setattr__(self, "thrust_gain", k)
         object.__setattr__(self, "active", tuple(bool(a) for a in self.active))
-        self.controller._active(self.active)  # x and y held together
+        self.controller.held_axes(self.active)  # x and y held together
 
     # ------------------------------------------------------------ sizes and names
     @property

@@ -181,7 +181,7 @@ class NavigationController:
         all: the law starts holding; give ``[False] * 4`` to start in manual, so that the
         first held step is transferred from ``command``)."""
         c = self.hover_command() if command is None else self._vec("command", command, 4)
-        return NavigationControlState(np.zeros(3), c, self._active(active).copy())
+        return NavigationControlState(np.zeros(3), c, self.held_axes(active).copy())
 
     @staticmethod
     def _vec(name: str, value: ArrayLike, n: int) -> np.ndarray:
@@ -190,7 +190,9 @@ class NavigationController:
             raise DimensionError(f"{name} must have shape ({n},), got {a.shape}.")
         return a
 
-    def _active(self, active: ArrayLike | None) -> np.ndarray:
+    def held_axes(self, active: ArrayLike | None) -> np.ndarray:
+        """The held-axes flags ``(x, y, z, psi)`` as a bool array (None: all held);
+        DimensionError for a wrong shape, InvalidOptionError when x and y differ."""
         if active is None:
             return np.ones(4, dtype=bool)
         a = np.asarray(active)
@@ -246,7 +248,7 @@ class NavigationController:
         """The output of :meth:`step` without advancing the state (nor transferring)."""
         xh = self._vec("estimate", estimate, 10)
         sp = self._vec("setpoint", setpoint, 4)
-        act = self._active(active)
+        act = self.held_axes(active)
         stick = self.hover_command() if rc is None else self._vec("rc", rc, 4)
         held, _ = self._outputs(state.z, xh, sp)
         sel = np.array([act[0], act[0], act[3], act[2]])
@@ -309,7 +311,7 @@ class NavigationController:
         """
         xh = self._vec("estimate", estimate, 10)
         sp = self._vec("setpoint", setpoint, 4)
-        act = self._active(active)
+        act = self.held_axes(active)
         stick = self.hover_command() if rc is None else self._vec("rc", rc, 4)
         rising = act & ~state.active
         axes = [a for a, r in zip(("x", "y", "z"), rising[:3], strict=True) if r]

@@ -63,7 +63,7 @@ from rotorlab.laws import (
     OutputFeedback,
 )
 from rotorlab.laws.autopilot import AUTOPILOT_MEASUREMENTS, AutopilotTrace
-from rotorlab.laws.navigation import navigation_measurement
+from rotorlab.laws.navigation import GROUPS, navigation_measurement
 from rotorlab.linear import observability
 from rotorlab.modeling import OperatingPoint, trim
 from rotorlab.models import EagleWithIMU
@@ -161,10 +161,10 @@ class HoverSetup:
         x[0:3] = np.asarray(self.config["run"]["start"], dtype=float)
         return x
 
-    def sensors(self, *, outliers: bool = True) -> list[Any]:
+    def sensors(self) -> list[Any]:
         """The sensors in :data:`~rotorlab.laws.autopilot.AUTOPILOT_MEASUREMENTS` order."""
         r, s = self.config["rates"], self.config["sensors"]
-        p = float(s["sonar_outlier_probability"]) if outliers else 0.0
+        p = float(s["sonar_outlier_probability"])
         camera = dataclasses.replace(eagle_camera(float(r["camera_dt"])), hold=False)
         sonar = dataclasses.replace(
             eagle_sonar(float(r["sonar_dt"]), outlier_probability=p),
@@ -352,7 +352,7 @@ def hover_metrics(S: HoverSetup, res: SimResult, tr: AutopilotTrace) -> dict[str
     reached = passed if np.any(np.isfinite(med)) else outlier
     rejected = tr.sonar_rejected[:n]
     counts = tr.state.navigation
-    groups = S.law().navigation.groups
+    groups = tuple(GROUPS)
     xs = x[:, [0, 1, 2, 3, 4, 5]]
     err = xs - tr.x_pred[:n, 0:6]
     sig = tr.sigma_pred[:n, 0:6]
@@ -489,6 +489,25 @@ def eagle_hover(
         "altitude_rms_m": {v: report[v]["altitude_rms_m"] for v in VARIANTS},
         "loiter_rms_m": {v: report[v]["loiter_rms_m"] for v in VARIANTS},
     }
+    son = best["sonar"]
+    inside = best["inside_3sigma_pct"]
+    report["notes"] = [
+        f"median + gate: {son['outliers']} outliers in {son['samples']} sonar samples, "
+        f"{son['removed_by_median']} removed by the median filter, "
+        f"{son['gate_rejected_outliers']} rejected by the chi-square gate, "
+        f"{son['fused_outliers']} fused; the gate also rejected "
+        f"{son['gate_rejected_normal']} normal samples. An isolated outlier never passes a "
+        "median of 5; three in one window (probability ~1e-3 per sample at 5 %) do.",
+        f"raw: all {report['raw']['sonar']['outliers']} outliers fused; altitude RMS "
+        f"{report['raw']['altitude_rms_m']:.3f} m against "
+        f"{best['altitude_rms_m']:.4f} m with median + gate.",
+        f"3-sigma consistency (median + gate, after the settle time): z "
+        f"{inside['z']:.0f} %, vz {inside['vz']:.0f} %, x {inside['x']:.0f} %, "
+        f"vx {inside['vx']:.0f} %, y {inside['y']:.0f} %, vy {inside['vy']:.0f} %. The "
+        "horizontal a1 error is the attitude estimate's slow error (colored), which the "
+        "white-noise covariance identified from the hover log understates: the filter is "
+        "overconfident horizontally (its errors stay at a few mm).",
+    ]
     report["figures"] = []
     if outdir is None:
         return jsonable(report)  # type: ignore[no-any-return]
