@@ -27,7 +27,7 @@ the trim's common signal (000: "the equilibrium values u_p⁰, u_r⁰, u_t⁰"; 
 
 **Held axes.** ``active = (x, y, z, psi)`` says which axes are held; a free axis passes
 the RC stick ``rc = (roll, pitch, yaw_rate, throttle)`` through (the flight-mode machine
-of :mod:`rotorlab.laws.flight_modes` chooses). ``x`` and ``y`` are held together (the
+of ``laws/flight_modes.py`` chooses). ``x`` and ``y`` are held together (the
 horizontal command is one tilt vector). A free axis's integrator is frozen.
 
 **Bumpless transfer.** :meth:`NavigationController.transfer` sets the integrators of the
