@@ -451,6 +451,13 @@ def analysis(S: HoverSetup) -> dict[str, Any]:
             "a1_std_m_s2": [float(v) for v in np.sqrt(np.diag(nz.Rv)[3:6])],
             "a2_std_m_s2": [float(v) for v in np.sqrt(np.diag(nz.Rv)[6:9])],
             "accel_variance_per_step": [float(v) for v in nz.accel_variance],
+            "accel_variance_used": [
+                float(v) for v in S.navigation_filter(gate=True).accel_variance
+            ],
+            "accel_variance_note": "the hover log hardly moves the vehicle, so its "
+            "acceleration walk is tiny; floored at [filter].accel_variance_floor for the "
+            "closed loop (with the log's value the filter trusts a still vehicle, its gate "
+            "rejects the IMU and the loop is lost)",
             "sensor_truth": {
                 "camera_std_m": math.sqrt(float(eagle_camera().variance[0])),
                 "sonar_std_m": math.sqrt(float(eagle_sonar().variance[0])),
