@@ -159,16 +159,21 @@ def test_a_dropped_sample_without_hold_is_nan_and_a_delayed_one_is_fresh_once():
     res = _fly(cam, rng=np.random.default_rng(3))
     samples = np.arange(11) % 2 == 0
     y = res.y[samples]
-    dropped = np.isnan(y[:, 0])
-    assert dropped[1:].any() and not dropped[0]  # the first sample is never dropped
+    dropped = np.isnan(y[1:, 0])  # sample 0: still in the delay
+    assert dropped.any() and not dropped.all()  # dropout 0.5: some of the five lost
     assert np.all(np.isnan(res.y[~samples]))
     res_h = _fly(dataclasses.replace(cam, hold=True), rng=np.random.default_rng(3))
     assert np.all(np.isfinite(res_h.y))
     # the same draws: where the fresh one is finite the held one has the same sample
     ok = np.isfinite(res.y[:, 0])
     np.testing.assert_array_equal(res.y[ok], res_h.y[ok])
-    # the delay: the sample of t = 0 is output at t = 0 and again (delayed) at t = 0.02
+    # the delay of one sample: held, y_0 is output at t = 0 and again at t = 0.02; fresh,
+    # nothing has come through at t = 0 and y_0 comes at t = 0.02 (fused once)
     np.testing.assert_array_equal(res_h.y[0], res_h.y[2])
+    no_drop = dataclasses.replace(cam, dropout_probability=0.0)
+    res_d = _fly(no_drop, rng=np.random.default_rng(3))
+    assert np.all(np.isnan(res_d.y[0])) and np.all(np.isfinite(res_d.y[2::2]))
+    np.testing.assert_array_equal(res_d.y[2], res_h.y[0])
 
 
 def test_the_compiled_loop_refuses_a_sensor_without_hold():

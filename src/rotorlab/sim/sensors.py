@@ -43,7 +43,8 @@ whenever it is not new: at the law steps between the sensor's samples (the loop 
 NaN there) and where a sample is dropped. A law that fuses readings once each (a
 Kalman filter with a slow camera, :class:`rotorlab.laws.NavigationFilter`, which takes
 NaN as "did not arrive") then sees each sample exactly once, at the law step it was
-taken. A delayed sample (``delay_samples``) is fresh at the step it is output.
+taken. A delayed sample (``delay_samples``) is fresh at the step it is output; until
+the delay has filled there is none (NaN, where ``hold=True`` repeats ``y_0``).
 
 Randomness comes only from the Generator given to :meth:`Sensor.init`.
 
@@ -465,6 +466,8 @@ class Sensor:
         if self.delay_samples:
             buffer = (*state.buffer, y)[-(self.delay_samples + 1) :]
             out = buffer[0]
+            if not self.hold and state.samples < self.delay_samples:
+                out = np.full(shape, np.nan)  # nothing has come through the delay yet
         else:
             buffer, out = (), y
         dropped = state.dropped
