@@ -288,3 +288,25 @@ def test_hover_goals_with_median_and_gate_and_what_raw_gives(hover_setup):
     # the filter's ±3σ holds its own errors with median + gate (the raw one is fooled)
     assert best["inside_3sigma_pct"]["z"] > 95.0
     assert raw["inside_3sigma_pct"]["z"] < 50.0
+
+
+@pytest.mark.slow
+def test_the_report_files_and_figures(short_setup, tmp_path):
+    """The scenario's report on 0.5 s runs: JSON, text, figures, trajectories."""
+    import json
+
+    from rotorlab.scenarios.eagle_hover import VARIANTS, eagle_hover
+
+    with pytest.raises(ParameterError, match="settle"):
+        eagle_hover(short_setup, duration=0.5)
+    cfg = short_setup.config
+    S = dataclasses.replace(short_setup, config={**cfg, "run": {**cfg["run"], "settle": 0.2}})
+    rep = eagle_hover(S, outdir=tmp_path, duration=0.5)
+    data = json.loads((tmp_path / "report.json").read_text())
+    assert data["scenario"] == "eagle-hover" and set(VARIANTS) <= set(data)
+    assert len(data["figures"]) == 4 and all((tmp_path / f).exists() for f in data["figures"])
+    assert (tmp_path / "report.txt").read_text().startswith("scenario: eagle-hover")
+    assert "binomial" in rep["notes"][0]
+    obs = rep["analysis"]["observability"]
+    assert obs["full"] and obs["rank"] == 13 and obs["rank_without_camera"] == 9
+    assert rep["analysis"]["trim"]["n_h_rev_s"] == pytest.approx(65.51, abs=0.005)

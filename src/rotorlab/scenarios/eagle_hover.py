@@ -50,9 +50,10 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from scipy.stats import binom
 
 from rotorlab.design import AxisWeights, NavigationDesign, navigation_lqi
-from rotorlab.errors import CapabilityError
+from rotorlab.errors import CapabilityError, ParameterError
 from rotorlab.ident import navigation_noise, navigation_truth
 from rotorlab.ident.navigation_noise import NavigationNoise
 from rotorlab.laws import (
@@ -78,6 +79,7 @@ from rotorlab.scenarios.registry import (
 )
 from rotorlab.sim import RK4, ConstantReference, SimResult, TiltLimit, simulate
 from rotorlab.sim.sensors import (
+    SONAR_OUTLIERS_000,
     eagle_accelerometer,
     eagle_camera,
     eagle_motor_speeds,
@@ -476,6 +478,13 @@ def eagle_hover(
     progress: Callable[[str], None] | None = None,
 ) -> dict[str, Any]:
     """The whole scenario (module docstring); ``duration`` shortens the runs."""
+    settle = float(S.config["run"]["settle"])
+    run_s = float(S.config["run"]["duration"]) if duration is None else float(duration)
+    if run_s <= settle:
+        raise ParameterError(
+            f"the runs ({run_s:g} s) must last longer than [run].settle = {settle:g} s, "
+            "after which the metrics are taken."
+        )
     report: dict[str, Any] = {"scenario": "eagle-hover", "analysis": analysis(S)}
     runs: dict[str, SimResult] = {}
     traces: dict[str, AutopilotTrace] = {}
@@ -498,13 +507,21 @@ def eagle_hover(
     }
     son = best["sonar"]
     inside = best["inside_3sigma_pct"]
+    window = int(S.config["filter"]["median_window"])
+    p_out = float(S.config["sensors"]["sonar_outlier_probability"])
+    # each of 000's two readings with half the probability; the median is an outlier
+    # when at least (window + 1) / 2 samples read that same outlier
+    nv = len(SONAR_OUTLIERS_000)
+    pass_median = nv * float(binom.sf(window // 2, window, p_out / nv))
     report["notes"] = [
         f"median + gate: {son['outliers']} outliers in {son['samples']} sonar samples, "
         f"{son['removed_by_median']} removed by the median filter, "
         f"{son['gate_rejected_outliers']} rejected by the chi-square gate, "
         f"{son['fused_outliers']} fused; the gate also rejected "
-        f"{son['gate_rejected_normal']} normal samples. An isolated outlier never passes a "
-        "median of 5; three in one window (probability ~1e-3 per sample at 5 %) do.",
+        f"{son['gate_rejected_normal']} normal samples. An outlier passes the median of "
+        f"{window} only when more than half the window reads the same outlier (0 m or 5 m): "
+        f"probability {pass_median:.1e} per sample at {100 * p_out:g} % (binomial), i.e. "
+        f"{pass_median * son['samples']:.2f} expected in this run.",
         f"raw: all {report['raw']['sonar']['outliers']} outliers fused; altitude RMS "
         f"{report['raw']['altitude_rms_m']:.3f} m against "
         f"{best['altitude_rms_m']:.4f} m with median + gate.",
