@@ -33,6 +33,12 @@ from rotorlab.design.mpc import (
     mpc,
     prediction_matrices,
 )
+from rotorlab.design.navigation_control import (
+    AxisWeights,
+    NavigationDesign,
+    axis_model,
+    navigation_lqi,
+)
 from rotorlab.design.pd import PDDesign, pd_from_frequency
 from rotorlab.design.placement import acker, faster_poles, observer_gain, place, poles_on_arc
 from rotorlab.design.sspc import (
@@ -52,6 +58,7 @@ from rotorlab.design.tracking import (
 )
 
 __all__: list[str] = [
+    "AxisWeights",
     "CondensedQP",
     "FiniteHorizonLQR",
     "HinfAttitudeDesign",
@@ -62,6 +69,7 @@ __all__: list[str] = [
     "LQIDesign",
     "LQRDesign",
     "MPCDesign",
+    "NavigationDesign",
     "PDDesign",
     "SSPCPrediction",
     "ScaledGain",
@@ -70,6 +78,7 @@ __all__: list[str] = [
     "TrackingGains",
     "acker",
     "axis_error_model",
+    "axis_model",
     "faster_poles",
     "feedforward_gain",
     "hinf_attitude_design",
@@ -82,6 +91,7 @@ __all__: list[str] = [
     "lqr_finite",
     "mixed_sensitivity_plant",
     "mpc",
+    "navigation_lqi",
     "observer_gain",
     "pd_from_frequency",
     "place",

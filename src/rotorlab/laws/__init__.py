@@ -2,6 +2,7 @@
 
 from rotorlab.laws.allocation import Allocated, RotorPriorityAllocation
 from rotorlab.laws.attitude import QuaternionAttitudeFeedback, QuaternionKalman
+from rotorlab.laws.autopilot import Autopilot, AutopilotState, AutopilotTrace
 from rotorlab.laws.base import Controller, Estimator
 from rotorlab.laws.cascade import CascadeState, PositionAttitudeCascade
 from rotorlab.laws.differentiator import DifferentiatorState, EncoderDifferentiator
@@ -23,6 +24,7 @@ from rotorlab.laws.kalman import KalmanFilter, KalmanState, SteadyStateKalman
 from rotorlab.laws.median_filter import MedianFilter, MedianState
 from rotorlab.laws.mpc import MPC, MPCInfo, MPCState
 from rotorlab.laws.navigation import NavigationFilter, NavigationState
+from rotorlab.laws.navigation_control import NavigationController, NavigationControlState
 from rotorlab.laws.nonlinear_kalman import NonlinearPredictionKalman
 from rotorlab.laws.observer import EstimatorState, Observer
 from rotorlab.laws.output_feedback import OutputFeedback, OutputFeedbackState
@@ -48,6 +50,9 @@ __all__ = [
     "MPC",
     "PID",
     "Allocated",
+    "Autopilot",
+    "AutopilotState",
+    "AutopilotTrace",
     "CascadeState",
     "Controller",
     "DAQPSolver",
@@ -75,6 +80,8 @@ __all__ = [
     "MPCState",
     "MedianFilter",
     "MedianState",
+    "NavigationControlState",
+    "NavigationController",
     "NavigationFilter",
     "NavigationState",
     "NonlinearHinfAttitude",
