@@ -40,7 +40,7 @@ def fly(seed: int | None) -> dict:
     if seed is not None:
         config = config.with_course(varied_course(np.random.default_rng(seed)))
     t0 = time.perf_counter()
-    run = run_course(config)
+    run = run_course(config, fast=True)
     wall = time.perf_counter() - t0
     rep = course_report(
         run, controller="lqg", estimator="kalman", reference="planned", payload_kg=0.1, seed=0
@@ -86,6 +86,7 @@ def main() -> None:
         "time_ratio_max": float(ratios.max()),
         "default_course_time_ratio": default_run["time_ratio"],
         "max_tilt_deg_any_run": max(r["max_tilt_deg"] for r in runs),
+        "max_tilt_deg_p99_finished": float(np.percentile([r["max_tilt_deg"] for r in done], 99)),
         "min_z_m_any_run": min(r["min_z_m"] for r in runs),
         "median_wall_s_per_course": float(np.median([r["wall_s"] for r in runs])),
     }
@@ -99,6 +100,10 @@ def main() -> None:
             for r in failures
         ],
         "default_course": default_run,
+        "runs": [
+            {k: r[k] for k in ("seed", "reached", "time_ratio", "max_tilt_deg", "wall_s")}
+            for r in runs
+        ],
     }
     OUT.parent.mkdir(exist_ok=True)
     OUT.write_text(json.dumps(result, indent=2) + "\n")

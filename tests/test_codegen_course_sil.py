@@ -131,16 +131,19 @@ def test_cli_codegen_quad_course(tmp_path):
 
 
 def test_the_scheduled_planned_lqr_has_no_c_generator(course, tmp_path):
-    """The planned lqr (rotor allocation around an LQR re-designed along the reference)
-    has no emitter: the error lists the kinds that have one."""
+    """The planned lqr (rotor allocation around an LQR re-designed along the reference):
+    the allocation has an emitter, the scheduled LQR none; the error names it and lists
+    the controller kinds that have one."""
     from rotorlab.codegen import registered_kinds
+    from rotorlab.codegen.registry import ControllerEmitter
     from rotorlab.errors import InvalidOptionError
 
     cfg, d, _, _ = course
     law = qc.build_controller(cfg, controller="lqr", reference="planned", design=d)
-    with pytest.raises(InvalidOptionError, match="cannot generate C for Allocated") as err:
+    msg = "cannot generate C for ScheduledStateFeedback as the controller of an Allocated"
+    with pytest.raises(InvalidOptionError, match=msg) as err:
         generate_c(law, "lqr", out_dir=tmp_path, steps=5)
-    assert all(k in str(err.value) for k in registered_kinds())
+    assert all(k in str(err.value) for k in registered_kinds(ControllerEmitter))
 
 
 def _random_course_inputs(d, cfg, T, seed, full_state=False):

@@ -235,13 +235,13 @@ def test_plan_settings_errors_name_the_table(tmp_path):
 
 
 def test_planned_lqr_without_payload_flies_most_random_courses(designs):
-    # 8 random valid courses (seed 2026; the default lqg flight on harder ones is
-    # test_loss_guard's varied courses): measured 8/8 with no miss (24 courses: 24/24,
-    # median 1.41x, at most 1.50x; one needed the planner's SLSQP fallback start);
-    # require 7 of 8
+    # 4 random valid courses (seed 2026; the default lqg flight on harder ones is
+    # test_loss_guard's varied courses and bench/courses.py): the first 8 measured 8/8
+    # with no miss (24 courses: 24/24, median 1.41x, at most 1.50x; one needed the
+    # planner's SLSQP fallback start); require all 4 (8 took 30 s of make test)
     rng = np.random.default_rng(2026)
     ok = 0
-    for _ in range(8):
+    for _ in range(4):
         c = random_course(rng, time_limit=20.0)
         run = run_course(
             CONFIG.with_course(c),
@@ -251,7 +251,7 @@ def test_planned_lqr_without_payload_flies_most_random_courses(designs):
             design=designs["planned"],
         )
         ok += _reached(run) == 7
-    assert ok >= 7
+    assert ok == 4
 
 
 # ---------------------------------------------------------------------------- report

@@ -249,6 +249,12 @@ class Allocated:
     def nout(self) -> int:
         return 4
 
+    @property
+    def measured_index(self) -> Any:
+        """The inner controller's ``measured_index`` (None if it has none): where its
+        integrated outputs sit in the measurement (:meth:`step_measured`)."""
+        return getattr(self.inner, "measured_index", None)
+
     def init(self) -> Any:
         return self.inner.init()
 

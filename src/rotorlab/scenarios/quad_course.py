@@ -557,6 +557,15 @@ class CourseDesign:
         up to 50° of tilt, where the hover gains and per-rotor clipping flip the vehicle.
         On steps it is 004's fixed-gain LQR.
 
+        ``lqi`` and ``lqg`` are 004's LQI about the reference
+        (:class:`~rotorlab.laws.TrackingIntegral`); on the planned reference followed by
+        the same rotor allocation. Near full collective thrust (a climb or a brake with
+        the unknown payload) clipping each rotor on its own wipes out the roll and pitch
+        torques that were to stop a rotation: on issue 21's hard courses this, not the
+        hover gains, flipped the vehicle (11 of 200 varied courses lost, all 11 flown
+        7/7 with the allocation). A feasible command passes unchanged, so the default
+        course's flight is the same.
+
         ``esspc-hinf`` is 003's cascade (:class:`~rotorlab.laws.PositionAttitudeCascade`
         of :class:`~rotorlab.laws.ESSPC` and :class:`~rotorlab.laws.NonlinearHinfAttitude`)
         on the true state; it takes :data:`~rotorlab.laws.ESSPC_REFERENCES`
@@ -602,6 +611,8 @@ class CourseDesign:
                 anti_windup=self.anti_windup,
                 measured_index=(0, 1, 2),
             )
+            if self.reference == "planned":
+                ctl = Allocated(ctl, RotorPriorityAllocation.for_model(self.model))
         if estimator == "none":
             return ctl
         # the filter of the sensors of 004 (positions and angles), with the thrust bias that
@@ -877,6 +888,7 @@ def run_course(
     design: CourseDesign | None = None,
     settle: float = 1.0,
     law: Any = None,
+    fast: bool | None = None,
 ) -> CourseRun:
     """Fly the course once and compute the report data (see :mod:`rotorlab.report`).
 
@@ -903,6 +915,9 @@ def run_course(
     law : Controller, optional
         Fly this law instead of the designed one (e.g. its compiled C, software in the
         loop); it must take the same inputs.
+    fast : bool, optional
+        :func:`rotorlab.sim.simulate`'s backend choice (None: automatic; True: the
+        compiled loop, compiled on first use, for many flights in one process).
     """
     from rotorlab.sim import RK4, simulate
     from rotorlab.sim.disturbances import PayloadChange
@@ -942,6 +957,7 @@ def run_course(
         rng=rng,
         integrator=RK4(dt=dt),
         stop=[CourseFinished(course, settle), *loss_guard(course, est)],
+        fast=fast,
     )
     holds = None
     if reference == "planned":

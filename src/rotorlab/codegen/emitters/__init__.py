@@ -4,6 +4,7 @@
 module                 registers
 =====================  ===============================================================
 ``state_feedback``     StateFeedback, IntegralStateFeedback
+``allocation``         Allocated (a controller, then RotorPriorityAllocation)
 ``pid``                PID
 ``estimators``         Observer, SteadyStateKalman, KalmanFilter
 ``differentiator``     EncoderDifferentiator
@@ -22,6 +23,7 @@ module                 registers
 
 from rotorlab.codegen.emitters import (
     actuators,
+    allocation,
     attitude,
     differentiator,
     ekf,
@@ -39,6 +41,7 @@ from rotorlab.codegen.emitters import (
 
 __all__ = [
     "actuators",
+    "allocation",
     "attitude",
     "differentiator",
     "ekf",
