@@ -29,6 +29,7 @@ import numpy as np
 from _common import machine
 
 OUT = Path(__file__).resolve().parent / "results" / "courses.json"
+PARTIAL = OUT.with_suffix(".partial.jsonl")  # the courses flown so far (not committed)
 
 
 def fly(seed: int | None) -> dict:
@@ -71,7 +72,12 @@ def main() -> None:
     t0 = time.perf_counter()
     with ProcessPoolExecutor(args.workers) as pool:
         default = pool.submit(fly, None)
-        runs = list(pool.map(fly, range(args.n), chunksize=4))
+        runs = []
+        with PARTIAL.open("w") as log:  # one line per course as it lands (a long run)
+            for r in pool.map(fly, range(args.n), chunksize=4):
+                runs.append(r)
+                log.write(json.dumps(r) + "\n")
+                log.flush()
         default_run = default.result()
     elapsed = time.perf_counter() - t0
     done = [r for r in runs if r["finished"]]
