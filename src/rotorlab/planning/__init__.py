@@ -1,6 +1,6 @@
-"""Reference trajectories: checkpoint courses, time-optimal point-mass plans, minimum-jerk
-(quintic) transfers, and the course as a stateful reference for a quadrotor law (through
-its flatness map)."""
+"""Reference trajectories: checkpoint courses, time-optimal point-mass plans, the certified
+time-optimal reference (with its lower bound), minimum-jerk (quintic) transfers, and the
+course as a stateful reference for a quadrotor law (through its flatness map)."""
 
 from rotorlab.planning.checkpoints import (
     MODES,
@@ -23,6 +23,11 @@ from rotorlab.planning.point_mass import (
     rest_to_rest_accel,
 )
 from rotorlab.planning.quintic import QuinticReference, QuinticTransfer
+from rotorlab.planning.time_optimal import (
+    TimeOptimalReference,
+    cached_time_optimal_reference,
+    time_optimal_reference,
+)
 
 __all__ = [
     "MODES",
@@ -33,6 +38,8 @@ __all__ = [
     "QuinticReference",
     "QuinticTransfer",
     "RefState",
+    "TimeOptimalReference",
+    "cached_time_optimal_reference",
     "course_from_dict",
     "load_course",
     "plan_smoothed",
@@ -40,5 +47,6 @@ __all__ = [
     "random_course",
     "rest_to_rest_accel",
     "smoothed_reference",
+    "time_optimal_reference",
     "varied_course",
 ]

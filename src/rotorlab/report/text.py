@@ -16,7 +16,11 @@ Course report schema (``schema = "rotorlab.course-report/1"``; JSON types in bra
                                   reached checkpoint
 ``average_time_s`` [float|null]   mean of ``segment_times_s``
 ``total_time_s`` [float|null]     time (s) at which the last checkpoint was reached (null if not)
-``reference_time_s`` [float]      time-optimal point-mass reference time (s)
+``reference_time_s`` [float]      time-optimal point-mass reference time (s): the minimum of
+                                  the point mass with the plant's drag through the checkpoint
+                                  spheres (an upper bound, planning.time_optimal)
+``reference_lower_bound_s``       its certified lower bound (s) [float]
+``reference_gap_percent``         ``100 (reference - lower bound) / lower bound`` [float]
 ``time_ratio`` [float|null]       ``total_time_s / reference_time_s``
 ``planned_time_s`` [float|null]   duration of the tracked plan (``planned`` only)
 ``course_length_m`` [float]       polyline length start -> checkpoints (m)
@@ -82,6 +86,8 @@ COURSE_REPORT_FIELDS = (
     "average_time_s",
     "total_time_s",
     "reference_time_s",
+    "reference_lower_bound_s",
+    "reference_gap_percent",
     "time_ratio",
     "planned_time_s",
     "course_length_m",
@@ -132,7 +138,13 @@ def _course_text(r: Mapping[str, Any]) -> str:
     else:
         lines.append("Total time: not finished within the time limit")
     ratio = "" if r["time_ratio"] is None else f"; course time / reference = {r['time_ratio']:.2f}"
-    lines.append(f"Time-optimal reference: {r['reference_time_s']:.3f} s{ratio}")
+    bound = ""
+    if r.get("reference_lower_bound_s") is not None:
+        bound = (
+            f" (lower bound {r['reference_lower_bound_s']:.3f} s, gap "
+            f"{r['reference_gap_percent']:.3f} %)"
+        )
+    lines.append(f"Time-optimal reference: {r['reference_time_s']:.3f} s{bound}{ratio}")
     if r.get("planned_time_s") is not None:
         lines.append(f"Planned trajectory: {r['planned_time_s']:.3f} s")
     lines.append(f"Maximum tilt: {r['max_tilt_deg']:.1f} deg")

@@ -43,6 +43,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import tomllib
+from collections.abc import Callable
 from dataclasses import dataclass
 from functools import partial
 from importlib import resources
@@ -80,6 +81,7 @@ from rotorlab.planning import (
     plan_smoothed,
     varied_course,
 )
+from rotorlab.planning.time_optimal import TimeOptimalReference, cached_time_optimal_reference
 from rotorlab.scenarios.registry import (
     CampaignPlan,
     FlightLaw,
@@ -109,6 +111,7 @@ __all__ = [
     "course_report",
     "design_course_controllers",
     "load_config",
+    "optimum_reference",
     "resolve_estimator",
     "run_course",
     "weight_matrices",
@@ -747,6 +750,31 @@ def plan_for(
     )
 
 
+def optimum_reference(
+    config: QuadCourseConfig, model: Quadrotor6DOF, *, mass: float
+) -> TimeOptimalReference:
+    """The report's denominator: the time-optimal point-mass reference of ``config.course``
+    (:func:`~rotorlab.planning.time_optimal.time_optimal_reference`, cached per course):
+    full thrust ``u_max = 4 F_max / mass``, the plant's drag ``drag / mass``, each
+    checkpoint's sphere, inside :func:`plan_volume`, with its lower bound."""
+    c = config.course
+    pp = model.params
+    return cached_time_optimal_reference(
+        c.start,
+        c.checkpoints,
+        c.radii,
+        u_max=4.0 * pp.max_rotor_thrust / mass,
+        g=pp.g,
+        drag_rate=pp.drag / mass,
+        volume=plan_volume(c),
+    )
+
+
+def _optimum_time(config: QuadCourseConfig, model: Quadrotor6DOF) -> float:
+    """:func:`optimum_reference`'s time (s) for the unloaded vehicle (a campaign's)."""
+    return float(optimum_reference(config, model, mass=model.params.m).total_time)
+
+
 def plan_volume(course: Course) -> tuple[np.ndarray, np.ndarray]:
     """The box (lo, hi) the planned path keeps inside (m): the flight volume shrunk by
     :data:`PLAN_FLOOR_MARGIN_M` above the floor and :data:`PLAN_VOLUME_MARGIN_M` on the
@@ -829,7 +857,7 @@ class CourseRun:
     """One flight of the course: the simulation, the plans and the report data."""
 
     result: Any
-    reference_path: PlannedPath
+    reference_path: TimeOptimalReference
     planned_path: PlannedPath | None
     course: Course
     model: Quadrotor6DOF
@@ -919,9 +947,7 @@ def run_course(
     check_payload(model, payload)
     course = config.course
     # the time-optimal reference: full thrust, the true (loaded) mass
-    ref_path = plan_for(
-        config, model, margin=1.0, mass=pp.m + payload, radius=course.radii, brake_in_volume=False
-    )
+    ref_path = optimum_reference(config, model, mass=pp.m + payload)
     sim_model, designed, ref, sensors, plan = _closed_loop(config, d, controller, est, reference)
     law = designed if law is None else law
     x0 = model.hover_state(course.start)
@@ -1083,15 +1109,9 @@ def campaign_scenario(
     est = resolve_estimator(controller, estimator)
     d = design_course_controllers(config, reference)
     sim_model, law, ref, sensors, _ = _closed_loop(config, d, controller, est, reference)
-    # the time-optimal reference of the unloaded vehicle: a lower bound for every payload
-    optimum = plan_for(
-        config,
-        d.model,
-        margin=1.0,
-        mass=d.model.params.m,
-        radius=config.course.radii,
-        brake_in_volume=False,
-    )
+    # the time-optimal reference of the unloaded vehicle, computed when a run finishes
+    # (only a finished run has a time ratio) and once per course (cached)
+    optimum = partial(_optimum_time, config, d.model)
     dt = d.law_period(controller)
     return CampaignScenario(
         model=sim_model,
@@ -1101,7 +1121,7 @@ def campaign_scenario(
         metrics=partial(
             campaign_metrics,
             n_checkpoints=config.course.n_checkpoints,
-            reference_time_s=float(optimum.total_time),
+            reference_time_s=optimum,
         ),
         integrator=RK4(dt=dt),
         sensors=sensors,
@@ -1120,7 +1140,10 @@ def _tilt_deg(x: np.ndarray) -> np.ndarray:
 
 
 def campaign_metrics(
-    result: Any, *, n_checkpoints: int, reference_time_s: float | None = None
+    result: Any,
+    *,
+    n_checkpoints: int,
+    reference_time_s: float | Callable[[], float] | None = None,
 ) -> dict[str, float]:
     """checkpoints_reached, finished (0/1), max_tilt_deg; total_time_s and time_ratio if
     finished.
@@ -1129,8 +1152,9 @@ def campaign_metrics(
     :func:`course_report`'s), or over the whole run when the course was not finished, so
     it does not depend on how long the run goes on after the finish. ``time_ratio`` is
     the course time over ``reference_time_s`` (the campaign's: the time-optimal reference
-    of the unloaded vehicle, a lower bound whatever a run's payload, so slightly above
-    the report's ratio, which plans for the loaded mass).
+    of the unloaded vehicle, :func:`optimum_reference`, a lower bound whatever a run's
+    payload, so slightly above the report's ratio, which plans for the loaded mass); a
+    callable is called only when the run finished.
     """
     times = [e.t for e in result.events if e.kind == "checkpoint reached"]
     x = np.asarray(result.x)
@@ -1146,7 +1170,8 @@ def campaign_metrics(
     if finished:
         out["total_time_s"] = float(times[-1])
         if reference_time_s is not None:
-            out["time_ratio"] = float(times[-1]) / float(reference_time_s)
+            ref_t = reference_time_s() if callable(reference_time_s) else reference_time_s
+            out["time_ratio"] = float(times[-1]) / float(ref_t)
     return out
 
 
@@ -1198,6 +1223,8 @@ def course_report(
         "average_time_s": float(np.mean(seg)) if n else None,
         "total_time_s": total,
         "reference_time_s": ref_t,
+        "reference_lower_bound_s": float(run.reference_path.lower_bound),
+        "reference_gap_percent": float(run.reference_path.gap_percent),
         "time_ratio": None if total is None else total / ref_t,
         "planned_time_s": None if run.planned_path is None else run.planned_path.total_time,
         "course_length_m": length,
