@@ -157,9 +157,10 @@ def test_the_campaign_builds_and_one_run_flies_the_default_course():
     NumPy loop, the cascade has no compiled kernel; a re-plan after a miss and the braking
     re-plan).
 
-    Measured (this code): 7/7 in 9.23 s, time ratio 2.47 (over the unloaded vehicle's
-    time-optimal 3.75 s), max tilt 43.9 deg; ``rotorlab run quad-course --controller
-    esspc-hinf`` (0.1 kg): 7/7 in 9.218 s, ratio 2.185, beside the LQG's 6.28 s, 1.489.
+    Measured (this code): 7/7 in 9.23 s, time ratio 2.45 (over the unloaded vehicle's
+    time-optimal 3.768 s; 2.47 over the 3.745 s of the cube-and-4-intervals reference
+    before issue 18), max tilt 43.9 deg; ``rotorlab run quad-course --controller
+    esspc-hinf`` (0.1 kg): 7/7 in 9.218 s, ratio 2.172, beside the LQG's 6.28 s, 1.480.
     Margins: the loop is deterministic but its torques saturate a quarter of the time
     (rounding of another BLAS moves the flight): +-0.5 s (5 %) on the course time, +-0.15
     on the ratio; the tilt between the law's 28.6 deg clip and 55 deg.
@@ -177,6 +178,6 @@ def test_the_campaign_builds_and_one_run_flies_the_default_course():
     m = row.metrics
     assert m["checkpoints_reached"] == 7.0 and m["finished"] == 1.0
     assert m["total_time_s"] == pytest.approx(9.23, abs=0.5)
-    assert m["time_ratio"] == pytest.approx(2.47, abs=0.15)
-    assert m["time_ratio"] > 6.3 / 3.745  # slower than the LQG's 6.28-6.30 s
+    assert m["time_ratio"] == pytest.approx(2.45, abs=0.15)
+    assert m["time_ratio"] > 6.3 / 3.768  # slower than the LQG's 6.28-6.30 s
     assert 28.6 < m["max_tilt_deg"] < 55.0

@@ -185,16 +185,8 @@ def test_a_random_courses_run_records_its_course_and_time_ratio():
 
 def _unloaded_optimum(seed: int) -> float:
     from rotorlab.models import Quadrotor6DOF
-    from rotorlab.scenarios.quad_course import config_for, plan_for
+    from rotorlab.scenarios.quad_course import config_for, optimum_reference
 
     config = config_for(None, seed)
     model = Quadrotor6DOF.preset(config.preset)
-    path = plan_for(
-        config,
-        model,
-        margin=1.0,
-        mass=model.params.m,
-        radius=config.course.radii,
-        brake_in_volume=False,
-    )
-    return float(path.total_time)
+    return float(optimum_reference(config, model, mass=model.params.m).total_time)

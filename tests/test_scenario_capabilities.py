@@ -128,6 +128,15 @@ def _numbers(obj, path=""):
     return out
 
 
+#: Report numbers that come from an optimizer's tolerance (quad-course's reference).
+_OPTIMIZED = {
+    "/reference_time_s",
+    "/reference_lower_bound_s",
+    "/reference_gap_percent",
+    "/time_ratio",
+}
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize(
     "name",
@@ -155,7 +164,11 @@ def test_reports_equal_those_before_the_parts_moved_to_the_library(name):
     quad-course was re-recorded at issue 21, whose flight changed on purpose: the planned
     path stays inside the flight volume and ends with a velocity the vehicle can brake
     inside it, so the sixth segment takes 0.02 s longer (total 6.26 -> 6.28 s), and the
-    report gained ``loss`` (null: not lost)."""
+    report gained ``loss`` (null: not lost). At issue 18 its denominator changed on
+    purpose (planning.time_optimal: the spheres, the drag, a refined grid): reference
+    4.2183 -> 4.2446 s, ratio 1.4888 -> 1.4795, and the report gained the reference's
+    lower bound and gap; those numbers come from an optimizer's tolerance (1e-9 on the
+    time), so they are compared to 1e-6."""
     before = json.loads(BASELINE.read_text())[name]
     after = _numbers(get_scenario(name).run(seed=0, plots=False))
     # issue 19: a number that does not exist was NaN, it is now null with a "<key>_reason"
@@ -168,6 +181,8 @@ def test_reports_equal_those_before_the_parts_moved_to_the_library(name):
     for k, v in before.items():
         if isinstance(v, float) and math.isnan(v):
             assert after[k] is None, k
+        elif isinstance(v, float) and k in _OPTIMIZED:
+            assert after[k] == pytest.approx(v, rel=1e-6), k
         elif isinstance(v, float):
             assert after[k] == pytest.approx(v, rel=1e-9, abs=1e-12, nan_ok=True), k
         else:

@@ -182,7 +182,8 @@ def test_lqr_with_payload_on_the_planned_reference_falls_back_to_the_safe_plan(d
 
 def test_issue_5_goals_on_the_default_course(designs):
     # issue 5: planned + lqr without payload within 1.4x the time-optimal reference;
-    # measured 1.378 (5.16 s against 3.745 s): scheduled LQR, roll/pitch-priority
+    # measured 1.370 (5.16 s against 3.768 s; 1.378 against the 3.745 s of the reference
+    # before issue 18): scheduled LQR, roll/pitch-priority
     # allocation, a 0.9-thrust 50-degree plan smoothed over 0.35 s. Without the payload
     # the plan is followed without a miss.
     run = run_course(
@@ -274,8 +275,9 @@ def test_report_schema_and_text_come_from_the_same_data(designs, tmp_path):
     assert report["time_ratio"] == pytest.approx(
         report["total_time_s"] / report["reference_time_s"], rel=1e-12
     )
-    # issue 5's goal is 1.6; measured 1.484 (0.65-thrust 35-degree plan, smoothed and
-    # compensated for the smoothing; was 1.598 with the box-smoothed raw plan)
+    # issue 5's goal is 1.6; measured 1.480 over issue 18's reference 4.2446 s (1.489 over
+    # the 4.2183 s before it; 0.65-thrust 35-degree plan, smoothed and compensated for the
+    # smoothing; was 1.598 with the box-smoothed raw plan)
     assert report["time_ratio"] <= 1.6
     assert 0.0 <= report["saturation_fraction"] <= 1.0
     assert 0.0 < report["max_tilt_deg"] < 90.0

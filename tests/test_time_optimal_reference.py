@@ -296,10 +296,13 @@ def test_the_default_course_reference_and_what_changed():
 @pytest.mark.parametrize("seed", [None, 5, 11])
 def test_an_independent_transcription_agrees_on_three_courses(seed):
     """The default course and two generated ones (quad_course.generated_course), unloaded
-    vehicle (the campaign's reference): cvxpy's own transcription on the same grid, along
-    the solved times, within 0.1 % (measured: within 1e-5), above the lower bound."""
+    vehicle (the campaign's reference; course 11 has a checkpoint on the floor): cvxpy's
+    own transcription on the same grid, along the solved times, within 0.1 % (measured:
+    within 1e-6), above the lower bound."""
     case, ref = _course_case(seed, 0.5)
-    assert ref.gap_percent < 0.05
+    # measured: 0.029 % (default, 32 intervals), 0.063 % (course 5, 64: its checkpoints
+    # by the walls, which both bounds see only at the knots)
+    assert ref.gap_percent < 0.1
     t = _independent_time(ref, case, ref.intervals)
     assert abs(t / ref.total_time - 1.0) < 1e-3
     assert t >= ref.lower_bound

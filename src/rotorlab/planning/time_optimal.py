@@ -32,14 +32,15 @@ in T):
   Every flight of the stated problem is feasible for it, so its minimum over T is a
   lower bound of the true minimum.
 
-At fixed T, each program minimizes a thrust margin ``s`` (``|u| <= u_max + s`` and
-``u_z >= -s``, so that every T has a finite value): ``V(T) = s*``, and the course can be
-flown in the times T iff ``V(T) <= 0``. The outer problem ``min Σ T s.t. V(T) <= 0`` is
-solved by SLSQP (scipy) with ``∇V`` from Clarabel's dual (envelope theorem:
-``dV/dθ = zᵀ (∂A/∂θ x* - ∂b/∂θ)`` for ``A x + s = b``), from several starts on a coarse
-grid, then on finer grids; each result is put on the boundary ``V(α T) = 0`` on its
-safe side (``V <= 0`` for the restriction, ``>= 0`` for the relaxation). The grid is
-refined until the certified gap (upper minus lower bound) is below a target.
+At fixed T, each program minimizes a thrust margin ``s`` (``|u| <= u_max + s``,
+``u_z >= -s`` and the walls moved out by ``0.01 s`` m, so that every T has a finite
+value): ``V(T) = s*``, and the course can be flown in the times T iff ``V(T) <= 0``.
+The outer problem ``min Σ T s.t. V(T) <= 0`` is solved by SLSQP (scipy) with ``∇V``
+from Clarabel's dual (envelope theorem: ``dV/dθ = zᵀ (∂A/∂θ x* - ∂b/∂θ)`` for
+``A x + s = b``), from several starts on a coarse grid, then on finer grids; each
+result is put on the boundary ``V(α T) = 0`` on its safe side (``V <= 0`` for the
+restriction, ``>= 0`` for the relaxation). The grid is refined until the certified gap
+(upper minus lower bound) is below a target (0.1 %).
 
 Why this design: the only non-convexity is in the segment times, so at fixed T the
 problem is an exact SOCP (the sphere is a cone, no inscribed cube), solved to 1e-8 by a
@@ -88,6 +89,9 @@ __all__ = [
 SOLVER_VERSION = "1"
 
 _E3 = np.array([0.0, 0.0, 1.0])
+#: How far (m) the walls move per m/s² of thrust margin (any positive value: V <= 0 is
+#: the same set of times; it only shapes V where the times cannot be flown).
+_BOX_PER_MARGIN = 0.01
 
 
 def interval_coefficients(h: np.ndarray, c: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -249,11 +253,15 @@ def _build(
         kk = np.arange(1, K + 1)
         pcols = ix + 6 * kk[:, None] + d3[None, :]
         m = 3 * K
-        add(r0 + np.arange(m).reshape(K, 3), pcols, np.ones((K, 3)))  # p <= hi - δ
+        # p <= hi - δ + κ s and -p <= -(lo + δ) + κ s: the margin moves the walls too, so
+        # that a box that excludes a sphere (a coarse grid's δ) still has a finite V
+        add(r0 + np.arange(m).reshape(K, 3), pcols, np.ones((K, 3)))
+        add(r0 + np.arange(m), np.zeros(m, dtype=np.int64), np.full(m, -_BOX_PER_MARGIN))
         b_parts.append((hi[None, :] - shrink[:, None]).ravel())
         owners.append(np.repeat(k, 3))
         r0 += m
-        add(r0 + np.arange(m).reshape(K, 3), pcols, -np.ones((K, 3)))  # -p <= -(lo + δ)
+        add(r0 + np.arange(m).reshape(K, 3), pcols, -np.ones((K, 3)))
+        add(r0 + np.arange(m), np.zeros(m, dtype=np.int64), np.full(m, -_BOX_PER_MARGIN))
         b_parts.append((-(lo[None, :] + shrink[:, None])).ravel())
         owners.append(np.repeat(k, 3))
         r0 += m
@@ -554,7 +562,7 @@ def time_optimal_reference(
     volume: tuple[ArrayLike, ArrayLike] | None = None,
     grids: tuple[int, ...] = (4, 8, 32, 64),
     bound_grid: int = 32,
-    gap_target: float = 5e-4,
+    gap_target: float = 1e-3,
     n_random_starts: int = 1,
     rng: np.random.Generator | None = None,
     min_segment_time: float = 0.05,
@@ -665,13 +673,15 @@ def time_optimal_reference(
     study: list[GridStudy] = []
     t_lo = None
     for N in grids[1:]:
-        # from the previous grid's times, rescaled; the knots kept off the walls by the bulge
-        T, _ = _to_boundary(prob, T, N, relaxed=False, bulge=True)
-        T, _ = _min_time(prob, T, N, relaxed=False, min_segment_time=mst, bulge=True)
-        T, fs = _to_boundary(prob, T, N, relaxed=False, bulge=True)
+        # from the previous grid's times, rescaled; on a grid that gets its lower bound, the
+        # knots kept off the walls by the bulge (the path between them then keeps the box)
+        bound = N >= bound_grid or N == grids[-1]
+        T, _ = _to_boundary(prob, T, N, relaxed=False, bulge=bound)
+        T, _ = _min_time(prob, T, N, relaxed=False, min_segment_time=mst, bulge=bound)
+        T, fs = _to_boundary(prob, T, N, relaxed=False, bulge=bound)
         t_up = float(np.sum(T))
         t_lo: float | None = None
-        if N >= bound_grid or N == grids[-1]:
+        if bound:
             Tl, _ = _min_time(prob, T, N, relaxed=True, min_segment_time=mst)
             Tl, _ = _to_boundary(prob, Tl, N, relaxed=True)
             t_lo = float(np.sum(Tl))

@@ -854,14 +854,24 @@ def loss_guard(course: Course, estimator: str = "none") -> list[Any]:
 # ---------------------------------------------------------------------------- one run
 @dataclass(frozen=True, eq=False)
 class CourseRun:
-    """One flight of the course: the simulation, the plans and the report data."""
+    """One flight of the course: the simulation, the plans and the report data.
+
+    ``reference`` makes the time-optimal reference (:func:`optimum_reference`) when the
+    report first asks for it (:attr:`reference_path`): a flight alone does not pay its
+    solve (several seconds on a new course; cached per course afterwards).
+    """
 
     result: Any
-    reference_path: TimeOptimalReference
+    reference: Callable[[], TimeOptimalReference]
     planned_path: PlannedPath | None
     course: Course
     model: Quadrotor6DOF
     plan_holds: int | None = None
+
+    @property
+    def reference_path(self) -> TimeOptimalReference:
+        """The time-optimal reference of the course, for the flown (loaded) mass."""
+        return self.reference()
 
 
 def resolve_estimator(controller: str, estimator: str) -> str:
@@ -947,7 +957,7 @@ def run_course(
     check_payload(model, payload)
     course = config.course
     # the time-optimal reference: full thrust, the true (loaded) mass
-    ref_path = optimum_reference(config, model, mass=pp.m + payload)
+    ref_path = partial(optimum_reference, config, model, mass=pp.m + payload)
     sim_model, designed, ref, sensors, plan = _closed_loop(config, d, controller, est, reference)
     law = designed if law is None else law
     x0 = model.hover_state(course.start)
@@ -974,7 +984,7 @@ def run_course(
         holds = sum(1 for e in result.events if e.kind == "plan hold")
     return CourseRun(
         result=result,
-        reference_path=ref_path,
+        reference=ref_path,
         planned_path=plan,
         course=course,
         model=model,
