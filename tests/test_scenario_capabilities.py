@@ -182,7 +182,8 @@ def test_reports_equal_those_before_the_parts_moved_to_the_library(name):
         if isinstance(v, float) and math.isnan(v):
             assert after[k] is None, k
         elif isinstance(v, float) and k in _OPTIMIZED:
-            assert after[k] == pytest.approx(v, rel=1e-6), k
+            # the gap (%) is a difference of two such times: 1e-4 % is 4e-6 s of 4.24 s
+            assert after[k] == pytest.approx(v, rel=1e-6, abs=1e-4 if "gap" in k else 0.0), k
         elif isinstance(v, float):
             assert after[k] == pytest.approx(v, rel=1e-9, abs=1e-12, nan_ok=True), k
         else:
