@@ -9,9 +9,12 @@ The problem (the "stated problem" of the course report's denominator)::
                 lo <= p(t) <= hi                                (an optional flight box)
 
 with the final velocity free. ``u_z >= 0`` is the vehicle that does not fly upside down.
+(A start outside the box, e.g. on the floor, is allowed: the box then holds from the
+first knot of the thrust grid on.)
 The drag is the plant's linear drag (``Quadrotor6DOF``: force ``-drag v``), so the
 reference is the minimum of the plant's translational dynamics with its attitude made
-instantaneous: a lower bound for any flight of the plant that keeps its tilt below 90°.
+instantaneous: a lower bound for any flight of the plant that keeps its tilt below 90°
+and stays in the box.
 
 Two convex programs at fixed segment times T (second-order cone programs, solved with
 Clarabel, the interior-point conic solver that cvxpy ships; its dual gives the gradient
@@ -453,7 +456,9 @@ def _path_in_box(prob: _Problem, f: FixedTimeSolution, T: np.ndarray, N: int) ->
     need = np.linalg.norm(a0, axis=1) * h * h / 8.0
     inside = np.minimum(f.states[:, :3] - prob.box_lo, prob.box_hi - f.states[:, :3]).min(axis=1)
     room = np.minimum(inside[:-1], inside[1:])  # the chord's distance to the walls
-    return bool(np.all(need <= room + 1e-12))
+    # from rest the first interval is the straight line p0 + γ(τ) a0 to knot 1: inside
+    # whenever the start is (a start outside the box, e.g. on the floor, is allowed)
+    return bool(np.all(need[1:] <= room[1:] + 1e-12))
 
 
 @dataclass(frozen=True)
