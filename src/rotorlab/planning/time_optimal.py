@@ -89,7 +89,7 @@ __all__ = [
 ]
 
 #: Bumped whenever the algorithm or its defaults change (it keys the disk cache).
-SOLVER_VERSION = "1"
+SOLVER_VERSION = "2"
 
 _E3 = np.array([0.0, 0.0, 1.0])
 #: How far (m) the walls move per m/s² of thrust margin (any positive value: V <= 0 is
@@ -565,7 +565,7 @@ def time_optimal_reference(
     g: float = 9.81,
     drag_rate: float = 0.0,
     volume: tuple[ArrayLike, ArrayLike] | None = None,
-    grids: tuple[int, ...] = (4, 8, 32, 64),
+    grids: tuple[int, ...] = (4, 8, 32, 64, 128),
     bound_grid: int = 32,
     gap_target: float = 1e-3,
     n_random_starts: int = 1,
