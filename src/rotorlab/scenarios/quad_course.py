@@ -55,6 +55,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import tomllib
+from collections.abc import Callable
 from dataclasses import dataclass
 from functools import partial
 from importlib import resources
@@ -93,6 +94,7 @@ from rotorlab.planning import (
     plan_smoothed,
     varied_course,
 )
+from rotorlab.planning.time_optimal import TimeOptimalReference, cached_time_optimal_reference
 from rotorlab.scenarios.registry import (
     CampaignPlan,
     FlightLaw,
@@ -130,6 +132,7 @@ __all__ = [
     "course_report",
     "design_course_controllers",
     "load_config",
+    "optimum_reference",
     "published_comparison",
     "resolve_estimator",
     "resolve_reference",
@@ -997,6 +1000,31 @@ def plan_for(
     )
 
 
+def optimum_reference(
+    config: QuadCourseConfig, model: Quadrotor6DOF, *, mass: float
+) -> TimeOptimalReference:
+    """The report's denominator: the time-optimal point-mass reference of ``config.course``
+    (:func:`~rotorlab.planning.time_optimal.time_optimal_reference`, cached per course):
+    full thrust ``u_max = 4 F_max / mass``, the plant's drag ``drag / mass``, each
+    checkpoint's sphere, inside :func:`plan_volume`, with its lower bound."""
+    c = config.course
+    pp = model.params
+    return cached_time_optimal_reference(
+        c.start,
+        c.checkpoints,
+        c.radii,
+        u_max=4.0 * pp.max_rotor_thrust / mass,
+        g=pp.g,
+        drag_rate=pp.drag / mass,
+        volume=plan_volume(c),
+    )
+
+
+def _optimum_time(config: QuadCourseConfig, model: Quadrotor6DOF) -> float:
+    """:func:`optimum_reference`'s time (s) for the unloaded vehicle (a campaign's)."""
+    return float(optimum_reference(config, model, mass=model.params.m).total_time)
+
+
 def plan_volume(course: Course) -> tuple[np.ndarray, np.ndarray]:
     """The box (lo, hi) the planned path keeps inside (m): the flight volume shrunk by
     :data:`PLAN_FLOOR_MARGIN_M` above the floor and :data:`PLAN_VOLUME_MARGIN_M` on the
@@ -1076,14 +1104,24 @@ def loss_guard(course: Course, estimator: str = "none") -> list[Any]:
 # ---------------------------------------------------------------------------- one run
 @dataclass(frozen=True, eq=False)
 class CourseRun:
-    """One flight of the course: the simulation, the plans and the report data."""
+    """One flight of the course: the simulation, the plans and the report data.
+
+    ``reference`` makes the time-optimal reference (:func:`optimum_reference`) when the
+    report first asks for it (:attr:`reference_path`): a flight alone does not pay its
+    solve (several seconds on a new course; cached per course afterwards).
+    """
 
     result: Any
-    reference_path: PlannedPath
+    reference: Callable[[], TimeOptimalReference]
     planned_path: PlannedPath | None
     course: Course
     model: Quadrotor6DOF
     plan_holds: int | None = None
+
+    @property
+    def reference_path(self) -> TimeOptimalReference:
+        """The time-optimal reference of the course, for the flown (loaded) mass."""
+        return self.reference()
 
 
 def resolve_estimator(controller: str, estimator: str) -> str:
@@ -1185,9 +1223,7 @@ def run_course(
     check_payload(model, payload)
     course = config.course
     # the time-optimal reference: full thrust, the true (loaded) mass
-    ref_path = plan_for(
-        config, model, margin=1.0, mass=pp.m + payload, radius=course.radii, brake_in_volume=False
-    )
+    ref_path = partial(optimum_reference, config, model, mass=pp.m + payload)
     sim_model, designed, ref, sensors, plan = _closed_loop(config, d, controller, est, reference)
     law = designed if law is None else law
     x0 = model.hover_state(course.start)
@@ -1215,7 +1251,7 @@ def run_course(
         holds = sum(1 for e in result.events if e.kind == "plan hold")
     return CourseRun(
         result=result,
-        reference_path=ref_path,
+        reference=ref_path,
         planned_path=plan,
         course=course,
         model=model,
@@ -1353,15 +1389,9 @@ def campaign_scenario(
     reference = resolve_reference(config, reference)
     d = design_course_controllers(config, reference)
     sim_model, law, ref, sensors, _ = _closed_loop(config, d, controller, est, reference)
-    # the time-optimal reference of the unloaded vehicle: a lower bound for every payload
-    optimum = plan_for(
-        config,
-        d.model,
-        margin=1.0,
-        mass=d.model.params.m,
-        radius=config.course.radii,
-        brake_in_volume=False,
-    )
+    # the time-optimal reference of the unloaded vehicle, computed when a run finishes
+    # (only a finished run has a time ratio) and once per course (cached)
+    optimum = partial(_optimum_time, config, d.model)
     dt = d.law_period(controller)
     return CampaignScenario(
         model=sim_model,
@@ -1371,7 +1401,7 @@ def campaign_scenario(
         metrics=partial(
             campaign_metrics,
             n_checkpoints=config.course.n_checkpoints,
-            reference_time_s=float(optimum.total_time),
+            reference_time_s=optimum,
         ),
         integrator=RK4(dt=dt),
         sensors=sensors,
@@ -1390,7 +1420,10 @@ def _tilt_deg(x: np.ndarray) -> np.ndarray:
 
 
 def campaign_metrics(
-    result: Any, *, n_checkpoints: int, reference_time_s: float | None = None
+    result: Any,
+    *,
+    n_checkpoints: int,
+    reference_time_s: float | Callable[[], float] | None = None,
 ) -> dict[str, float]:
     """checkpoints_reached, finished (0/1), max_tilt_deg; total_time_s and time_ratio if
     finished.
@@ -1399,8 +1432,9 @@ def campaign_metrics(
     :func:`course_report`'s), or over the whole run when the course was not finished, so
     it does not depend on how long the run goes on after the finish. ``time_ratio`` is
     the course time over ``reference_time_s`` (the campaign's: the time-optimal reference
-    of the unloaded vehicle, a lower bound whatever a run's payload, so slightly above
-    the report's ratio, which plans for the loaded mass).
+    of the unloaded vehicle, :func:`optimum_reference`, a lower bound whatever a run's
+    payload, so slightly above the report's ratio, which plans for the loaded mass); a
+    callable is called only when the run finished.
     """
     times = [e.t for e in result.events if e.kind == "checkpoint reached"]
     x = np.asarray(result.x)
@@ -1416,7 +1450,8 @@ def campaign_metrics(
     if finished:
         out["total_time_s"] = float(times[-1])
         if reference_time_s is not None:
-            out["time_ratio"] = float(times[-1]) / float(reference_time_s)
+            ref_t = reference_time_s() if callable(reference_time_s) else reference_time_s
+            out["time_ratio"] = float(times[-1]) / float(ref_t)
     return out
 
 
@@ -1476,6 +1511,8 @@ def course_report(
         "average_time_s": float(np.mean(seg)) if n else None,
         "total_time_s": total,
         "reference_time_s": ref_t,
+        "reference_lower_bound_s": float(run.reference_path.lower_bound),
+        "reference_gap_percent": float(run.reference_path.gap_percent),
         "time_ratio": None if total is None else total / ref_t,
         "planned_time_s": None if run.planned_path is None else run.planned_path.total_time,
         "course_length_m": length,
