@@ -63,6 +63,7 @@ _NULL_ALLOWED = {
     "time_ratio",
     "time_per_metre_s",
     "loss",
+    "settings",
 }
 
 

@@ -134,6 +134,11 @@ class RotorPriorityAllocation:
         M = np.asarray(to_inputs(np.eye(4))).T
         return cls(M, params.max_rotor_thrust)
 
+    @property
+    def inverse_mixer(self) -> np.ndarray:
+        """``M⁻¹`` (4, 4), read-only: rotor thrusts (N) of a command (the C emitter's)."""
+        return self._Minv
+
     def rotor_thrusts(self, u: ArrayLike) -> np.ndarray:
         """``F = M⁻¹ u`` (N), shape ``(..., 4)``, without limits."""
         us = _command(u)

@@ -8,6 +8,8 @@ Course report schema (``schema = "rotorlab.course-report/1"``; JSON types in bra
 ``controller`` [str]              ``lqr``, ``lqi`` or ``lqg``
 ``estimator`` [str]               ``none`` (full state fed back) or ``kalman``
 ``reference`` [str]               ``steps`` or ``planned``
+``settings`` [str|null]           the ``--settings`` loaded over quad_course.toml (``004``, ...
+                                  or a file); null for the shipped settings
 ``payload_kg`` [float]            payload the controller does not know (kg)
 ``seed`` [int]                    measurement-noise seed
 ``checkpoints_reached`` [int]     checkpoints reached within the time limit

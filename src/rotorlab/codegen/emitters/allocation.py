@@ -35,7 +35,7 @@ __all__ = ["AllocatedEmitter"]
 def _allocation_function(unit: Unit, alloc: RotorPriorityAllocation, c: str) -> str:
     """Emit ``<P>_<c>allocate(const S *v, S *u)`` and return its name."""
     S, P, Z = unit.S, unit.P, unit.Z
-    Minv = unit.param(f"{c}Minv", alloc._Minv, "M^-1: rotor thrusts (N) of a command")
+    Minv = unit.param(f"{c}Minv", alloc.inverse_mixer, "M^-1: rotor thrusts (N) of a command")
     M = unit.param(f"{c}M", alloc.mixer, "M: the command of rotor thrusts (N)")
     fm = unit.lit(alloc.f_max)
     one = unit.lit(1.0)
