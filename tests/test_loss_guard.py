@@ -64,6 +64,68 @@ def test_tilt_limit_check_reason_and_compiled_kernel_agree():
     np.testing.assert_array_equal(lq.check(0.0, xq, None), [False, True])
 
 
+def _ahead(dt=0.02, alpha=None):
+    pp = QUAD.params
+    a = 1.5 * pp.l * pp.max_rotor_thrust / pp.Ixx if alpha is None else alpha
+    return TiltLimit(80.0, never_deg=90.0, horizon_s=dt, max_angular_accel=a).bind(QUAD)
+
+
+def test_tilt_look_ahead_check_reason_and_compiled_kernel_agree():
+    lim = _ahead()
+    x = np.zeros((5, 12))
+    x[:, 6] = np.radians([70.0, 70.0, 85.0, 20.0, 70.0])
+    x[:, 9] = [5.0, 17.0, 0.0, 40.0, float("nan")]  # p (rad/s)
+    hit = lim.check(0.0, x, np.zeros((5, 4)))
+    # 70 + 5.7 + 2.1 < 90; 70 + 19.5 + 2.1 >= 90; 85 beyond 80; 20 + 45.8 + 2.1 < 90; NaN no
+    np.testing.assert_array_equal(hit, [False, True, True, False, False])
+    assert "could reach 91.6 deg before the next check" in lim.reason(2.0, x, None, 1)
+    assert "85.0 deg, beyond the 80 deg limit" in lim.reason(2.0, x, None, 2)
+    k = lim.compiled_kernel(KernelContext(n_runs=5, dt=0.02, u0=None, x0=x, rng=None))
+    out = np.zeros(5, dtype=np.bool_)
+    tilt_check(k.data, 0.0, x, np.zeros((5, 4)), out)
+    np.testing.assert_array_equal(out, hit)
+    with pytest.raises(InvalidOptionError, match="never_deg must lie in"):
+        TiltLimit(80.0, never_deg=70.0, horizon_s=0.02, max_angular_accel=1.0)
+    with pytest.raises(InvalidOptionError, match="horizon_s must be a positive"):
+        TiltLimit(80.0, never_deg=90.0, max_angular_accel=1.0)
+    with pytest.raises(InvalidNamesError, match="wx"):
+        TiltLimit(
+            80.0, never_deg=90.0, rates=("wx", "wy"), horizon_s=0.02, max_angular_accel=1.0
+        ).bind(QUAD)
+
+
+def test_tilt_look_ahead_is_a_bound_until_the_next_check():
+    """Independent check (issue 21, "no run ever exceeds 90°"): from random attitudes and
+    body rates, the nonlinear quadrotor integrated by scipy's solve_ivp (dense, rtol 1e-10)
+    over one law period with any constant torque the rotors can give: whenever the
+    look-ahead does not trigger at the start, the tilt stays below 90° over the period."""
+    from scipy.integrate import solve_ivp
+
+    dt = 0.02
+    lim = _ahead(dt)
+    pp = QUAD.params
+    tmax = pp.l * pp.max_rotor_thrust
+    rng = np.random.default_rng(21)
+    checked = near = 0
+    for _ in range(150):
+        x0 = np.zeros(12)
+        x0[2] = 1.5
+        x0[6:9] = rng.uniform([-1.6, -1.6, -np.pi], [1.6, 1.6, np.pi])
+        x0[9:12] = rng.uniform(-20.0, 20.0, 3) * [1.0, 1.0, 0.2]
+        u = np.array([rng.uniform(0, 4 * pp.max_rotor_thrust), *rng.uniform(-tmax, tmax, 2), 0])
+        if lim.check(0.0, x0, u):
+            continue
+        sol = solve_ivp(
+            lambda t, x: QUAD.f(x, u), (0.0, dt), x0, rtol=1e-10, atol=1e-12, dense_output=True
+        )
+        xs = sol.sol(np.linspace(0.0, dt, 41)).T
+        peak = float(lim.tilt_deg(xs).max())
+        assert peak < 90.0, (x0, u, peak)
+        checked += 1
+        near += peak > 80.0
+    assert checked > 60 and near > 0  # some passes came within 10 deg of the bound
+
+
 def test_tilt_limit_refuses_bad_settings():
     for bad in (0.0, 180.0, -5.0, float("nan"), "80", True):
         with pytest.raises(InvalidOptionError):

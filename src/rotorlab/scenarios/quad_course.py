@@ -158,6 +158,16 @@ MEASURED = ("x", "y", "z", "phi", "theta", "psi")
 #: attitude loop, linearized at hover, no longer recovers (a flip follows).
 LOSS_TILT_DEG = 80.0
 
+#: Issue 21: no run may ever pass this tilt (deg). The guard checks only at law samples
+#: (0.02 s), and a flipping vehicle turns at up to ~15 rad/s (17 deg per sample; one run of
+#: 200 went from below 80 to 95.3 deg between two checks), so it also ends the run when the
+#: tilt could reach LOSS_NEVER_TILT_DEG before the next check (:class:`~rotorlab.sim.TiltLimit`
+#: ``never_deg``): tilt + (body rate about x, y) dt + α dt² / 2, with α the rotors' largest
+#: roll or pitch torque over the inertia times ANGULAR_ACCEL_MARGIN (the gyroscopic and drag
+#: torques, which the rotors' torque bound leaves out).
+LOSS_NEVER_TILT_DEG = 90.0
+ANGULAR_ACCEL_MARGIN = 1.5
+
 #: Loss guard on the Kalman filter's estimate (:func:`loss_guard`): the run ends when the
 #: estimated position is off by more than LOSS_ESTIMATE_M (m) on an axis, or an estimated
 #: angle by more than LOSS_ESTIMATE_DEG (deg). Fixed bounds, not multiples of the filter's
@@ -802,10 +812,19 @@ def braking_end_velocity(
     return v_lo, v_hi
 
 
-def loss_guard(course: Course, estimator: str = "none") -> list[Any]:
+def loss_guard(
+    course: Course,
+    estimator: str = "none",
+    *,
+    model: Quadrotor6DOF | None = None,
+    dt: float | None = None,
+) -> list[Any]:
     """The stop conditions that end a run whose vehicle is lost (outcome ``"diverged"``).
 
-    - the tilt beyond :data:`LOSS_TILT_DEG` (:class:`~rotorlab.sim.TiltLimit`);
+    - the tilt beyond :data:`LOSS_TILT_DEG` (:class:`~rotorlab.sim.TiltLimit`); with the
+      ``model`` and the law period ``dt``, also a tilt that could reach
+      :data:`LOSS_NEVER_TILT_DEG` before the next check (``never_deg``: the look-ahead
+      with the body rates and the rotors' largest angular acceleration);
     - the vehicle below the flight volume's floor (``z < volume_min[2]``): it hit the
       floor (:class:`~rotorlab.sim.StateBounds`);
     - with ``estimator = "kalman"``: the filter's estimate of a position beyond
@@ -820,7 +839,19 @@ def loss_guard(course: Course, estimator: str = "none") -> list[Any]:
     from rotorlab.sim import EstimateDivergence, StateBounds, TiltLimit
 
     floor = float(np.asarray(course.volume_min)[2])
-    guard: list[Any] = [TiltLimit(LOSS_TILT_DEG, ("phi", "theta")), StateBounds(lower={"z": floor})]
+    tilt = TiltLimit(LOSS_TILT_DEG, ("phi", "theta"))
+    if model is not None and dt is not None:
+        pp = model.params
+        torque = pp.l * pp.max_rotor_thrust  # N m: one rotor at F_max, its opposite at 0
+        tilt = TiltLimit(
+            LOSS_TILT_DEG,
+            ("phi", "theta"),
+            never_deg=LOSS_NEVER_TILT_DEG,
+            rates=("p", "q"),
+            horizon_s=float(dt),
+            max_angular_accel=ANGULAR_ACCEL_MARGIN * torque / min(pp.Ixx, pp.Iyy),
+        )
+    guard: list[Any] = [tilt, StateBounds(lower={"z": floor})]
     if estimator == "kalman":
         angle = math.radians(LOSS_ESTIMATE_DEG)
         guard.append(
@@ -956,7 +987,7 @@ def run_course(
         reference=ref,
         rng=rng,
         integrator=RK4(dt=dt),
-        stop=[CourseFinished(course, settle), *loss_guard(course, est)],
+        stop=[CourseFinished(course, settle), *loss_guard(course, est, model=model, dt=dt)],
         fast=fast,
     )
     holds = None
@@ -1125,7 +1156,7 @@ def campaign_scenario(
         reference=ref,
         stop=[
             CourseFinished(config.course, settle, status="completed"),
-            *loss_guard(config.course, est),
+            *loss_guard(config.course, est, model=d.model, dt=dt),
         ],
     )
 

@@ -68,9 +68,10 @@ def bounds_check(p, t, X, U, HIT):  # type: ignore[no-untyped-def]
 
 @_jit
 def tilt_check(p, t, X, U, HIT):  # type: ignore[no-untyped-def]
-    """:class:`~rotorlab.sim.TiltLimit`: ``cos(tilt) < cos(limit)`` (``p = (idx, cos_limit)``:
-    two Euler angles or four quaternion entries, scalar first)."""
-    idx, c_lim = p
+    """:class:`~rotorlab.sim.TiltLimit`: ``cos(tilt) < cos(limit)`` (``p = (idx, cos_limit,
+    ahead, rate_idx, h, margin, never)``: two Euler angles or four quaternion entries,
+    scalar first; with ``ahead`` also ``tilt + hypot(rates) h + margin >= never``, rad)."""
+    idx, c_lim, ahead, ridx, h, margin, never = p
     for i in range(X.shape[0]):
         if idx.shape[0] == 2:
             c = np.cos(X[i, idx[0]]) * np.cos(X[i, idx[1]])
@@ -80,7 +81,12 @@ def tilt_check(p, t, X, U, HIT):  # type: ignore[no-untyped-def]
             q2 = X[i, idx[2]]
             q3 = X[i, idx[3]]
             c = (q0 * q0 - q1 * q1 - q2 * q2 + q3 * q3) / (q0 * q0 + q1 * q1 + q2 * q2 + q3 * q3)
-        HIT[i] = c < c_lim
+        hit = c < c_lim
+        if ahead:
+            w = np.hypot(X[i, ridx[0]], X[i, ridx[1]])
+            cc = min(max(c, -1.0), 1.0) if c == c else c
+            hit = hit or np.arccos(cc) + w * h + margin >= never
+        HIT[i] = hit
 
 
 @_jit

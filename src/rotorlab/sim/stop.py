@@ -24,7 +24,7 @@ from __future__ import annotations
 import math
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any, ClassVar
 
 import numpy as np
@@ -200,6 +200,25 @@ class TiltLimit(StopCondition):
         The state names of the attitude (two Euler angles or four quaternion entries).
     status : {"diverged", "stopped"}
         Outcome status (default ``"diverged"``).
+    never_deg : float, optional
+        A tilt (deg) the vehicle must not reach before the next check, ``horizon_s``
+        later (the loop checks only at its law samples). With it the condition also
+        triggers when ``tilt + ω_xy h + α h² / 2 >= never_deg``, where ``ω_xy =
+        sqrt(ω_x² + ω_y²)`` is the body rate about the horizontal body axes (the tilt
+        changes no faster: the body z axis turns at ``|ω × e3| = ω_xy``), ``h`` is
+        ``horizon_s`` and ``α`` is ``max_angular_accel``, a bound on ``|dω_xy/dt|``.
+        If the bound holds, a run the condition did not stop at a check stays below
+        ``never_deg`` until the next one. Needs ``rates``, ``horizon_s`` and
+        ``max_angular_accel``.
+    rates : tuple of str
+        The state names of the body rates about body x and y (rad/s), default
+        ``("p", "q")``; used with ``never_deg``.
+    horizon_s : float
+        Time (s) to the next check (the law period), with ``never_deg``.
+    max_angular_accel : float
+        Bound on the angular acceleration about the horizontal body axes (rad/s²), with
+        ``never_deg`` (e.g. the rotors' largest roll torque over Ixx, with a margin for
+        the gyroscopic terms).
 
     A NaN attitude does not trigger it (:class:`NonFinite` does).
     """
@@ -207,7 +226,12 @@ class TiltLimit(StopCondition):
     max_tilt_deg: float = 80.0
     angles: tuple[str, ...] = _EULER
     status: str = "diverged"
+    never_deg: float | None = None
+    rates: tuple[str, ...] = ("p", "q")
+    horizon_s: float = 0.0
+    max_angular_accel: float = 0.0
     _idx: tuple[int, ...] = field(default=(), repr=False)
+    _rate_idx: tuple[int, ...] = field(default=(), repr=False)
 
     def __post_init__(self) -> None:
         v = self.max_tilt_deg
@@ -226,19 +250,61 @@ class TiltLimit(StopCondition):
             )
         object.__setattr__(self, "angles", angles)
         _check_status("TiltLimit", self.status)
+        if self.never_deg is not None:
+            nv = self.never_deg
+            if isinstance(nv, bool) or not isinstance(nv, (int, float, np.floating, np.integer)):
+                raise InvalidOptionError(f"TiltLimit never_deg must be a number, got {nv!r}.")
+            if not self.max_tilt_deg <= float(nv) <= 180.0:
+                raise InvalidOptionError(
+                    f"TiltLimit never_deg must lie in [max_tilt_deg, 180] = "
+                    f"[{self.max_tilt_deg:g}, 180] degrees, got {float(nv):g}."
+                )
+            object.__setattr__(self, "never_deg", float(nv))
+            for name in ("horizon_s", "max_angular_accel"):
+                v = getattr(self, name)
+                ok = not isinstance(v, bool) and isinstance(v, (int, float, np.floating))
+                if not ok or not (math.isfinite(float(v)) and float(v) > 0.0):
+                    raise InvalidOptionError(
+                        f"TiltLimit {name} must be a positive number with never_deg, got {v!r}."
+                    )
+                object.__setattr__(self, name, float(v))
+            rates = tuple(self.rates)
+            if len(rates) != 2 or not all(isinstance(a, str) for a in rates):
+                raise InvalidOptionError(
+                    "TiltLimit rates must name the two body rates about body x and y, got "
+                    f"{self.rates!r}."
+                )
+            object.__setattr__(self, "rates", rates)
 
     def bind(self, model: Any) -> TiltLimit:
         states = tuple(model.states)
-        unknown = [a for a in self.angles if a not in states]
+        names = self.angles + (self.rates if self.never_deg is not None else ())
+        unknown = [a for a in names if a not in states]
         if unknown:
             raise InvalidNamesError(
-                f"TiltLimit angles {unknown} are not states of {type(model).__name__}; its "
-                f"states are {list(states)} (give angles=(roll, pitch) or the quaternion's "
-                "four names)."
+                f"TiltLimit angles or rates {unknown} are not states of "
+                f"{type(model).__name__}; its states are {list(states)} (give "
+                "angles=(roll, pitch) or the quaternion's four names, and rates=(about x, "
+                "about y) with never_deg)."
             )
-        b = TiltLimit(self.max_tilt_deg, self.angles, self.status)
+        b = replace(self)
         object.__setattr__(b, "_idx", tuple(states.index(a) for a in self.angles))
+        if self.never_deg is not None:
+            object.__setattr__(b, "_rate_idx", tuple(states.index(a) for a in self.rates))
         return b
+
+    def _margin(self) -> float:
+        """``α h² / 2`` (rad) of the look-ahead."""
+        return 0.5 * self.max_angular_accel * self.horizon_s * self.horizon_s
+
+    def look_ahead_deg(self, x: np.ndarray) -> np.ndarray:
+        """``tilt + ω_xy h + α h² / 2`` in degrees (the bound on the tilt until the next
+        check) of the state(s) ``x`` of the bound model; needs ``never_deg``."""
+        if not self._rate_idx:
+            raise TypeError("TiltLimit.look_ahead_deg() needs never_deg and a bound condition.")
+        w = np.hypot(x[..., self._rate_idx[0]], x[..., self._rate_idx[1]])
+        tilt = np.arccos(np.clip(self.cos_tilt(x), -1.0, 1.0))
+        return np.degrees(tilt + w * self.horizon_s + self._margin())
 
     def cos_tilt(self, x: np.ndarray) -> np.ndarray:
         """``cos(tilt)`` of the state(s) ``x`` (..., n) of the bound model."""
@@ -261,21 +327,47 @@ class TiltLimit(StopCondition):
 
         idx = np.array(self._idx, dtype=np.int64)
         idx.setflags(write=False)
+        ahead = self.never_deg is not None
+        ridx = np.array(self._rate_idx if ahead else (0, 0), dtype=np.int64)
+        ridx.setflags(write=False)
         return Kernel(
             functions={"check": "rotorlab.sim.part_kernels:tilt_check"},
-            data=(idx, math.cos(math.radians(self.max_tilt_deg))),
+            data=(
+                idx,
+                math.cos(math.radians(self.max_tilt_deg)),
+                ahead,
+                ridx,
+                self.horizon_s,
+                self._margin(),
+                math.radians(self.never_deg) if ahead else 0.0,
+            ),
             state=np.zeros((ctx.n_runs, 0)),
             label="TiltLimit",
         )
 
+    def _ahead_hit(self, x: np.ndarray) -> np.ndarray:
+        w = np.hypot(x[..., self._rate_idx[0]], x[..., self._rate_idx[1]])
+        tilt = np.arccos(np.clip(self.cos_tilt(x), -1.0, 1.0))
+        return tilt + w * self.horizon_s + self._margin() >= math.radians(self.never_deg)  # type: ignore[arg-type]
+
     def check(self, t: float, x: np.ndarray, u: np.ndarray) -> np.ndarray:
-        return np.asarray(self.cos_tilt(x) < math.cos(math.radians(self.max_tilt_deg)))
+        hit = self.cos_tilt(x) < math.cos(math.radians(self.max_tilt_deg))
+        if self.never_deg is not None:
+            hit = hit | self._ahead_hit(x)
+        return np.asarray(hit)
 
     def reason(self, t: float, x: np.ndarray, u: np.ndarray, i: int | None) -> str:
-        tilt = float(self.tilt_deg(_at(x, i)))
+        xi = _at(x, i)
+        tilt = float(self.tilt_deg(xi))
+        if tilt > self.max_tilt_deg or self.never_deg is None:
+            return (
+                f"lost control: the tilt reached {tilt:.1f} deg, beyond the "
+                f"{self.max_tilt_deg:g} deg limit, at t = {t:g} s"
+            )
+        ahead = float(self.look_ahead_deg(xi))
         return (
-            f"lost control: the tilt reached {tilt:.1f} deg, beyond the {self.max_tilt_deg:g} "
-            f"deg limit, at t = {t:g} s"
+            f"lost control: the tilt of {tilt:.1f} deg could reach {ahead:.1f} deg before the "
+            f"next check ({self.horizon_s:g} s), beyond {self.never_deg:g} deg, at t = {t:g} s"
         )
 
 
