@@ -116,7 +116,7 @@ def test_tilt_look_ahead_is_a_bound_until_the_next_check():
         if lim.check(0.0, x0, u):
             continue
         sol = solve_ivp(
-            lambda t, x: QUAD.f(x, u), (0.0, dt), x0, rtol=1e-10, atol=1e-12, dense_output=True
+            lambda t, x, u=u: QUAD.f(x, u), (0.0, dt), x0, rtol=1e-10, atol=1e-12, dense_output=True
         )
         xs = sol.sol(np.linspace(0.0, dt, 41)).T
         peak = float(lim.tilt_deg(xs).max())
