@@ -9,6 +9,7 @@ from rotorlab.scenarios import heli as _heli  # noqa: F401  (registers)
 from rotorlab.scenarios import pendulum as _pendulum  # noqa: F401  (registers)
 from rotorlab.scenarios import pendulum_ident as _pendulum_ident  # noqa: F401  (registers)
 from rotorlab.scenarios import quad_course as _quad_course  # noqa: F401  (registers)
+from rotorlab.scenarios import quad_steps as _quad_steps  # noqa: F401  (registers)
 from rotorlab.scenarios import robust as _robust  # noqa: F401  (registers)
 from rotorlab.scenarios import swingup as _swingup  # noqa: F401  (registers)
 from rotorlab.scenarios.registry import (

@@ -1,0 +1,109 @@
+"""Figures of the documents' side studies (Agg canvas: no pyplot, no window).
+
+- :func:`step_pair_figure`: 004 figure 2, the linear and nonlinear step responses side
+  by side (one row per stepped input, positions and angles).
+- :func:`delay_figure`: 002's laws against a computation delay (spectral radius of the
+  linear loop and the simulated outcome per delay).
+- :func:`observer_poles_figure`: 001's observer-pole study (noise amplification and the
+  step responses per sigma).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+__all__ = ["delay_figure", "observer_poles_figure", "step_pair_figure"]
+
+
+def _figure(rows: int, cols: int, title: str, size: tuple[float, float]) -> tuple[Any, Any]:
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=size, layout="constrained")
+    FigureCanvasAgg(fig)
+    ax = np.atleast_2d(np.asarray(fig.subplots(rows, cols, squeeze=False), dtype=object))
+    if title:
+        fig.suptitle(title)
+    return fig, ax
+
+
+def _save(fig: Any, path: str | Path) -> None:
+    p = Path(path)
+    p.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(p, dpi=110)
+
+
+def step_pair_figure(path: str | Path, responses: Sequence[Any], *, title: str = "") -> None:
+    """Write one row per response (a :class:`rotorlab.scenarios.quad_steps.StepResponse`):
+    left x, y, z (m), right phi, theta, psi (deg); nonlinear solid, linear dashed."""
+    fig, ax = _figure(len(responses), 2, title, (11, 2.4 * len(responses)))
+    colors = ("tab:blue", "tab:orange", "tab:green")
+    for i, r in enumerate(responses):
+        for col, (sl, scale, unit) in enumerate(
+            ((slice(0, 3), 1.0, "m"), (slice(3, 6), 180.0 / np.pi, "deg"))
+        ):
+            a = ax[i, col]
+            for c, j in zip(colors, range(sl.start, sl.stop), strict=True):
+                a.plot(r.t, r.y_nonlinear[:, j] * scale, color=c, label=r.outputs[j])
+                a.plot(r.t, r.y_linear[:, j] * scale, color=c, ls="--")
+            a.set_ylabel(unit)
+            a.set_title(f"{r.input} step {r.amount:g}", fontsize=9)
+            a.grid(True, alpha=0.3)
+            a.legend(fontsize=7, loc="upper left")
+    for a in ax[-1]:
+        a.set_xlabel("t (s)")
+    _save(fig, path)
+
+
+def delay_figure(
+    path: str | Path, rows: Mapping[str, Sequence[Mapping[str, Any]]], *, title: str = ""
+) -> None:
+    """Per law: the linear loop's spectral radius against the delay (in samples), with the
+    simulated nonlinear runs marked stable (o) or not (x)."""
+    fig, ax = _figure(1, 1, title, (8, 4.5))
+    a = ax[0, 0]
+    for law, pts in rows.items():
+        d = np.array([p["delay_samples"] for p in pts], dtype=float)
+        rho = np.array([p["spectral_radius"] for p in pts], dtype=float)
+        (line,) = a.plot(d, rho, marker=".", label=f"{law}: linear loop")
+        ok = np.array([bool(p["simulated_stable"]) for p in pts])
+        a.plot(
+            d[ok], rho[ok], "o", mfc="none", color=line.get_color(), label=f"{law}: simulated, held"
+        )
+        a.plot(d[~ok], rho[~ok], "x", color=line.get_color(), label=f"{law}: simulated, lost")
+    a.axhline(1.0, color="k", lw=0.8, ls=":")
+    a.set_xlabel("computation delay (samples)")
+    a.set_ylabel("spectral radius of the closed loop")
+    a.grid(True, alpha=0.3)
+    a.legend(fontsize=8)
+    _save(fig, path)
+
+
+def observer_poles_figure(
+    path: str | Path,
+    studies: Sequence[Mapping[str, Any]],
+    *,
+    title: str = "",
+) -> None:
+    """Left: each observer's estimated rate against time on the noisy encoders; right:
+    its step response (estimate vs true). ``studies``: dicts with ``label``, ``t``,
+    ``rate_estimate``, ``rate_true``, ``rate_name``."""
+    fig, ax = _figure(len(studies), 2, title, (11, 2.3 * len(studies)))
+    for i, s in enumerate(studies):
+        a, b = ax[i, 0], ax[i, 1]
+        a.plot(s["t_noise"], np.degrees(s["noise_estimate"]), lw=0.7)
+        a.set_ylabel(f"{s['rate_name']} (deg/s)")
+        a.set_title(f"{s['label']}: estimate at rest, noisy encoders", fontsize=9)
+        b.plot(s["t"], np.degrees(s["rate_true"]), color="k", lw=1.0, label="true")
+        b.plot(s["t"], np.degrees(s["rate_estimate"]), color="tab:red", lw=0.8, label="estimate")
+        b.set_title(f"{s['label']}: step response", fontsize=9)
+        b.legend(fontsize=7)
+        for c in (a, b):
+            c.grid(True, alpha=0.3)
+    for c in ax[-1]:
+        c.set_xlabel("t (s)")
+    _save(fig, path)
