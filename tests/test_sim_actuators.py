@@ -15,6 +15,7 @@ from rotorlab.sim import simulate
 from rotorlab.sim.actuators import (
     ActuatorChain,
     DeadZone,
+    Delay,
     FirstOrderLag,
     InputOffset,
     RateLimit,
@@ -197,3 +198,42 @@ def test_rate_limited_lagged_thrust_in_the_loop():
     m = model.params.m
     vz = 0.01 * np.cumsum(np.array(want) - hover[0]) / m
     np.testing.assert_allclose(res.x[1:, 5], vz[:-1], rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("d", [0, 1, 3])
+def test_delay_shifts_the_commands_by_whole_periods_per_input_and_batch(d):
+    rng = np.random.default_rng(3)
+    cmds = rng.normal(size=(8, 2, 3))  # 8 samples, a batch of 2, 3 inputs
+    u0 = np.full((2, 3), 0.5)
+    y = run(Delay(d), u0, cmds, 0.01)
+    # closed form: u_k = u_cmd[k - d], u0 before the line has filled
+    expect = np.concatenate([np.broadcast_to(u0, (d, 2, 3)), cmds[: 8 - d]])
+    np.testing.assert_array_equal(y, expect)
+
+
+def test_delay_in_a_chain_before_the_saturation():
+    chain = ActuatorChain(Delay(2), Saturation(-1.0, 1.0))
+    y = run(chain, [0.0], [[3.0], [-0.5], [-4.0], [0.2]], 0.01)
+    np.testing.assert_array_equal(y[:, 0], [0.0, 0.0, 1.0, -0.5])
+
+
+@pytest.mark.parametrize("bad", [-1, 1.5, True, "2", None])
+def test_delay_refuses_a_non_whole_or_negative_number_of_periods(bad):
+    with pytest.raises(ParameterError, match="whole number of law periods"):
+        Delay(bad)
+
+
+def test_delay_in_the_loop_delays_the_applied_input():
+    """The loop's applied input is the command of d periods before (NumPy path)."""
+    from rotorlab.laws import StateFeedback
+    from rotorlab.sim import FullStateOutput
+
+    model = Quadrotor6DOF.preset("004")
+    x0 = model.hover_state()
+    x0[6] = 0.05  # a roll offset: the law's command changes every sample
+    law = StateFeedback(np.eye(4, 12) * 0.1, x_eq=model.hover_state(), u_eq=model.hover_input())
+    kw = dict(x0=x0, t_final=0.1, dt_law=0.01, u0=model.hover_input(), fast=False)
+    res = simulate(FullStateOutput(model), law, actuators=[Delay(2)], **kw)
+    u, uc = np.asarray(res.u), np.asarray(res.u_cmd)
+    np.testing.assert_array_equal(u[2:], uc[:-2])
+    np.testing.assert_array_equal(u[:2], np.tile(model.hover_input(), (2, 1)))

@@ -25,6 +25,7 @@ from rotorlab.sim import RK4, FullStateOutput, bind, simulate
 from rotorlab.sim.actuators import (
     ActuatorChain,
     DeadZone,
+    Delay,
     FirstOrderLag,
     InputOffset,
     RateLimit,
@@ -208,6 +209,8 @@ def actuator_cases() -> dict[str, list[Any]]:
         "lag_start": [FirstOrderLag((0.02, 0.03, 0.03, 0.05), output="start")],
         "lag_end": [FirstOrderLag(0.05, output="end")],
         "input_offset": [InputOffset((0.3, 0.002, -0.001, 0.0005))],
+        "delay": [Delay(3)],
+        "delay_then_rotors": [Delay(1), RotorSaturation(MODEL)],
         "chain": [
             ActuatorChain(
                 RateLimit((60.0, 2.0, 2.0, 1.0)),

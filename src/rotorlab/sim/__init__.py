@@ -17,6 +17,7 @@ and :class:`BoundStopCondition`). Sensors and disturbances that are not random d
 from rotorlab.sim.actuators import (
     ActuatorChain,
     DeadZone,
+    Delay,
     FirstOrderLag,
     InputOffset,
     RateLimit,
@@ -93,6 +94,7 @@ __all__ = [
     "ConstantDisturbance",
     "ConstantReference",
     "DeadZone",
+    "Delay",
     "Disturbance",
     "DormandPrince",
     "DrydenWind",

@@ -17,6 +17,8 @@ dimensions pass through unchanged.
   ``B (u + d)`` for models that have no input-disturbance channel (000's constant ``d``
   on the input; see :mod:`rotorlab.sim.disturbances`).
 - :class:`RotorSaturation` per-rotor thrust limits of a quadrotor, through its mixer.
+- :class:`Delay` ``u_k = u_cmd_{k-d}``: a computation (transport) delay of ``d`` law
+  periods on the command path (``u0`` until it has filled).
 - :class:`ActuatorChain` applies stages in order.
 
 The memoryless ones (:class:`Saturation`, :class:`RotorSaturation`) also offer the pure
@@ -38,6 +40,8 @@ from rotorlab.errors import DimensionError, InvalidOptionError, ParameterError
 __all__ = [
     "ActuatorChain",
     "DeadZone",
+    "Delay",
+    "DelayState",
     "FirstOrderLag",
     "InputOffset",
     "RateLimit",
@@ -467,6 +471,80 @@ class FirstOrderLag:
             data=data,
             state=np.array(ctx.u0, dtype=float),
             label="FirstOrderLag",
+        )
+
+
+class DelayState(NamedTuple):
+    """State of :class:`Delay`: the ``samples`` latest commands, oldest first, each (..., m)."""
+
+    pending: tuple[np.ndarray, ...]
+
+
+@dataclass(frozen=True, eq=False)
+class Delay:
+    """A delay of whole law periods on the command path: ``u_k = u_cmd_{k - samples}``.
+
+    The command the law computes from the measurement at ``t_k`` reaches the plant at
+    ``t_{k + samples}`` and is held one period, as on a controller whose computation (or
+    bus transfer) takes ``samples`` periods; before the delay has filled the plant keeps
+    the initial input ``u0``. ``samples = 0`` passes the command through. A law that feeds
+    its estimator its own command (:class:`~rotorlab.laws.OutputFeedback`) does not know
+    of the delay: that is the mismatch a computation delay causes on a rig. (Sensor
+    transport delay is :class:`~rotorlab.sim.Sensor`'s ``delay_samples``.)
+
+    Parameters
+    ----------
+    samples : int
+        Delay ``d`` in law periods (>= 0); the delay in seconds is ``d * dt_law``.
+    """
+
+    samples: int
+
+    def __post_init__(self) -> None:
+        d = self.samples
+        if isinstance(d, bool) or not isinstance(d, (int, np.integer)) or d < 0:
+            raise ParameterError(
+                f"Delay.samples must be a whole number of law periods >= 0, got {d!r}; "
+                "a delay in seconds is samples = round(delay_s / dt_law)."
+            )
+        object.__setattr__(self, "samples", int(d))
+
+    def init(self, u0: np.ndarray) -> DelayState:
+        """The delay line filled with ``u0``."""
+        u = np.array(u0, dtype=float)
+        return DelayState(tuple(u.copy() for _ in range(self.samples)))
+
+    def apply(
+        self, state: DelayState, u_cmd: np.ndarray, dt: float
+    ) -> tuple[np.ndarray, DelayState]:
+        """The command of ``samples`` periods ago; ``u_cmd`` joins the line."""
+        _dt(dt)
+        u = np.array(u_cmd, dtype=float)
+        if not self.samples:
+            return u, state
+        return state.pending[0], DelayState((*state.pending[1:], u))
+
+    def compiled_kernel(self, ctx: Any) -> Any:
+        """The compiled delay line (:func:`rotorlab.sim.part_kernels.delay_apply`).
+
+        Parameters
+        ----------
+        ctx : KernelContext
+            The bound loop's context; the state ``(N, samples * m)`` (oldest command
+            first) starts filled with ``ctx.u0``.
+
+        Returns
+        -------
+        Kernel
+        """
+        from rotorlab.sim.kernels import Kernel
+
+        u0 = np.asarray(ctx.u0, dtype=float)
+        return Kernel(
+            functions={"apply": "rotorlab.sim.part_kernels:delay_apply"},
+            data=(self.samples,),
+            state=np.tile(u0, (1, self.samples)),
+            label="Delay",
         )
 
 

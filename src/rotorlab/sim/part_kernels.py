@@ -334,6 +334,25 @@ def first_order_lag_apply(p, S, U, OUT, dt):  # type: ignore[no-untyped-def]
 
 
 @_jit
+def delay_apply(p, S, U, OUT, dt):  # type: ignore[no-untyped-def]
+    """:class:`~rotorlab.sim.Delay`: ``u = u_cmd[k - d]`` through a shift register.
+
+    ``p = (d,)``; ``S`` (N, d m) the ``d`` pending commands, oldest first (starts ``u0``).
+    """
+    d = p[0]
+    m = U.shape[1]
+    for i in range(U.shape[0]):
+        for j in range(m):
+            if d == 0:
+                OUT[i, j] = U[i, j]
+                continue
+            OUT[i, j] = S[i, j]
+            for s in range(d - 1):
+                S[i, s * m + j] = S[i, (s + 1) * m + j]
+            S[i, (d - 1) * m + j] = U[i, j]
+
+
+@_jit
 def input_offset_apply(p, S, U, OUT, dt):  # type: ignore[no-untyped-def]
     """:class:`~rotorlab.sim.InputOffset`: ``u_cmd + offset`` (``p = (offset (m,),)``)."""
     offset = p[0]
