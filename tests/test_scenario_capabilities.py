@@ -48,7 +48,8 @@ def test_no_module_outside_codegen_reads_a_private_attribute_of_another_object()
 
 
 #: Scenarios without a Monte Carlo campaign (each refuses with its reason, tested below).
-NO_CAMPAIGN = {"pendulum-ident", "quad-steps"}  # quad-steps: tests/test_scenario_quad_steps.py
+#: (quad-steps, pendulum-delay: their refusals are tested in their own test files.)
+NO_CAMPAIGN = {"pendulum-ident", "quad-steps", "pendulum-delay"}
 
 
 def test_pendulum_ident_says_why_it_has_no_campaign():

@@ -111,7 +111,7 @@ _ESTIMATOR_HELP = (
     "quad-course: auto, none or kalman (esspc-hinf: auto or none); pendulum-lqr, -mpc, "
     "-compare: luenberger, kalman or none"
 )
-_EQUILIBRIUM_HELP = "pendulum-lqr, -mpc, -compare: down-down, up-down, down-up or up-up"
+_EQUILIBRIUM_HELP = "pendulum-lqr, -mpc, -compare, -delay: down-down, up-down, down-up or up-up"
 _TASK_HELP = "pendulum-lqr, -mpc, -compare: regulate or track"
 _PARAMS_HELP = (
     "pendulum-lqr, -mpc, -compare: parameter TOML (rotorlab identify's identified.toml) "

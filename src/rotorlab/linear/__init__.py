@@ -17,6 +17,7 @@ from rotorlab.linear.analysis import (
     stability_margin,
 )
 from rotorlab.linear.augment import (
+    with_input_delay,
     with_input_disturbance,
     with_integral_action,
     with_output_disturbance,
@@ -50,6 +51,7 @@ __all__ = [
     "poles",
     "stability_margin",
     "to_control",
+    "with_input_delay",
     "with_input_disturbance",
     "with_integral_action",
     "with_output_disturbance",

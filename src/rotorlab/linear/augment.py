@@ -18,10 +18,15 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from rotorlab.errors import InvalidNamesError
+from rotorlab.errors import DomainError, InvalidNamesError, ParameterError
 from rotorlab.linear.statespace import StateSpace
 
-__all__ = ["with_input_disturbance", "with_integral_action", "with_output_disturbance"]
+__all__ = [
+    "with_input_delay",
+    "with_input_disturbance",
+    "with_integral_action",
+    "with_output_disturbance",
+]
 
 
 def with_integral_action(sys: StateSpace, outputs: Sequence[str] | None = None) -> StateSpace:
@@ -128,6 +133,58 @@ def with_input_disturbance(sys: StateSpace, inputs: Sequence[str] | None = None)
         sys.D,
         sys.dt,
         states=[*sys.states, *(f"d_{u}" for u in names)],
+        inputs=sys.inputs,
+        outputs=sys.outputs,
+    )
+
+
+def with_input_delay(sys: StateSpace, samples: int) -> StateSpace:
+    """Delay every input of a discrete system by ``samples`` periods (a computation delay).
+
+    The plant receives ``u[k - d]``: ``d`` states per input hold the pending commands,
+    oldest first, ``z_1 = u[k-d], ..., z_d = u[k-1]``::
+
+        x+ = A x + B z_1,   z_i+ = z_{i+1},   z_d+ = u,   y = C x + D z_1
+
+    (``d = 0`` returns ``sys``). The states are named ``<input>_delay<j>`` with ``j`` the
+    samples the command still waits, the last one ``1`` (``rotorlab.sim.Delay`` is the
+    same line in the simulator).
+
+    Raises
+    ------
+    DomainError
+        For a continuous system (a delay of whole periods needs ``dt``).
+    ParameterError
+        For a ``samples`` that is not a whole number >= 0.
+    """
+    if isinstance(samples, bool) or not isinstance(samples, (int, np.integer)) or samples < 0:
+        raise ParameterError(f"samples must be a whole number of periods >= 0, got {samples!r}.")
+    if sys.dt is None:
+        raise DomainError(
+            "with_input_delay needs a discrete system (a delay of whole periods); "
+            "discretize it first (rotorlab.linear.discretize)."
+        )
+    d = int(samples)
+    if d == 0:
+        return sys
+    n, m = sys.nstates, sys.ninputs
+    nz = d * m
+    A = np.zeros((n + nz, n + nz))
+    A[:n, :n] = sys.A
+    A[:n, n : n + m] = sys.B
+    A[n : n + nz - m, n + m :] = np.eye(nz - m)
+    B = np.zeros((n + nz, m))
+    B[n + nz - m :, :] = np.eye(m)
+    C = np.hstack([sys.C, sys.D, np.zeros((sys.noutputs, nz - m))])
+    D = np.zeros((sys.noutputs, m))
+    delayed = [f"{u}_delay{d - i}" for i in range(d) for u in sys.inputs]
+    return StateSpace(
+        A,
+        B,
+        C,
+        D,
+        sys.dt,
+        states=[*sys.states, *delayed],
         inputs=sys.inputs,
         outputs=sys.outputs,
     )
