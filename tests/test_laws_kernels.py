@@ -501,7 +501,7 @@ def test_heli_scenario_law_with_the_encoder_differentiator() -> None:
     from rotorlab.scenarios import heli
 
     S = heli.setup()
-    law = heli._lqr_law(S, S.differentiator())
+    law = heli.lqr_law(S, S.differentiator())
     x0 = np.radians([5.0, 0.0, 3.0, 0.0, -4.0, 0.0])
     kw: dict[str, Any] = {
         "x0": x0,

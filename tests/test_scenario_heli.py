@@ -171,7 +171,7 @@ def test_observer_error_converges_on_the_nonlinear_plant(S):
     """001 section 5.2's circle of radius 20 with the LQR, from a wrong initial estimate."""
     pol = poles_on_arc(6, 20.0, math.pi / 2)
     obs = heli.observer_from_continuous(S.lin, observer_gain(S.lin, pol), S.dt)
-    law = heli._lqr_law(S, obs)
+    law = heli.lqr_law(S, obs)
     x0 = np.radians([5.0, 0.0, 3.0, 0.0, -4.0, 0.0])
     res = S.run(law, S.profile().reference(), 2.0, x0=x0)
     assert res.outcome.status == "completed"

@@ -4,8 +4,8 @@
   by side (one row per stepped input, positions and angles).
 - :func:`delay_figure`: 002's laws against a computation delay (spectral radius of the
   linear loop and the simulated outcome per delay).
-- :func:`observer_poles_figure`: 001's observer-pole study (noise amplification and the
-  step responses per sigma).
+- :func:`observer_poles_figure`: 001's observer-pole study (the true and estimated rate
+  over the pitch step, per pattern and sigma).
 """
 
 from __future__ import annotations
@@ -89,21 +89,20 @@ def observer_poles_figure(
     *,
     title: str = "",
 ) -> None:
-    """Left: each observer's estimated rate against time on the noisy encoders; right:
-    its step response (estimate vs true). ``studies``: dicts with ``label``, ``t``,
-    ``rate_estimate``, ``rate_true``, ``rate_name``."""
-    fig, ax = _figure(len(studies), 2, title, (11, 2.3 * len(studies)))
+    """One panel per observer: the true and the estimated rate (deg/s) over the run.
+    ``studies``: dicts with ``label``, ``t`` (s), ``rate_true`` and ``rate_estimate``
+    (rad/s)."""
+    cols = 2
+    rows = (len(studies) + cols - 1) // cols
+    fig, ax = _figure(rows, cols, title, (11, 2.3 * rows))
     for i, s in enumerate(studies):
-        a, b = ax[i, 0], ax[i, 1]
-        a.plot(s["t_noise"], np.degrees(s["noise_estimate"]), lw=0.7)
-        a.set_ylabel(f"{s['rate_name']} (deg/s)")
-        a.set_title(f"{s['label']}: estimate at rest, noisy encoders", fontsize=9)
-        b.plot(s["t"], np.degrees(s["rate_true"]), color="k", lw=1.0, label="true")
-        b.plot(s["t"], np.degrees(s["rate_estimate"]), color="tab:red", lw=0.8, label="estimate")
-        b.set_title(f"{s['label']}: step response", fontsize=9)
-        b.legend(fontsize=7)
-        for c in (a, b):
-            c.grid(True, alpha=0.3)
-    for c in ax[-1]:
-        c.set_xlabel("t (s)")
+        a = ax[i // cols, i % cols]
+        a.plot(s["t"], np.degrees(s["rate_estimate"]), color="tab:red", lw=0.6, label="estimate")
+        a.plot(s["t"], np.degrees(s["rate_true"]), color="k", lw=1.0, label="true")
+        a.set_title(s["label"], fontsize=9)
+        a.set_ylabel("deg/s")
+        a.grid(True, alpha=0.3)
+        a.legend(fontsize=7, loc="upper right")
+    for a in ax[-1]:
+        a.set_xlabel("t (s)")
     _save(fig, path)

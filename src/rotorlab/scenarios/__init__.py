@@ -6,6 +6,7 @@ the command-line face of the same call. Scenario modules register themselves on 
 
 from rotorlab.scenarios import eagle as _eagle  # noqa: F401  (registers)
 from rotorlab.scenarios import heli as _heli  # noqa: F401  (registers)
+from rotorlab.scenarios import heli_observer_poles as _heli_observer_poles  # noqa: F401  (registers)
 from rotorlab.scenarios import pendulum as _pendulum  # noqa: F401  (registers)
 from rotorlab.scenarios import pendulum_delay as _pendulum_delay  # noqa: F401  (registers)
 from rotorlab.scenarios import pendulum_ident as _pendulum_ident  # noqa: F401  (registers)

@@ -111,7 +111,9 @@ __all__ = [
     "heli_pd",
     "load_config",
     "lqi_design",
+    "lqi_law",
     "lqr_design",
+    "lqr_law",
     "observer_from_continuous",
     "pd_table",
     "sampled_data_error",
@@ -723,7 +725,8 @@ def lqr_design(S: HeliSetup) -> tuple[Any, np.ndarray]:
     return d, P
 
 
-def _lqr_law(S: HeliSetup, estimator: Any, measured: Sequence[str] | None = None) -> Any:
+def lqr_law(S: HeliSetup, estimator: Any, measured: Sequence[str] | None = None) -> Any:
+    """The LQR + P of :func:`lqr_design` fed by ``estimator`` (:meth:`HeliSetup.law`)."""
     d, P = lqr_design(S)
     ctl = S.state_feedback(S.embed(d.K, _PE_STATES), S.to_fb(P))
     return S.law(estimator, ctl, measured=measured)
@@ -739,7 +742,8 @@ def lqi_design(S: HeliSetup) -> Any:
     return lqi(S.pe, Q, np.diag(c["R"]), outputs=("p", "e_dot"))
 
 
-def _lqi_law(S: HeliSetup, estimator: Any) -> OutputFeedback:
+def lqi_law(S: HeliSetup, estimator: Any) -> OutputFeedback:
+    """The LQI + P of :func:`lqi_design` fed by ``estimator`` (:meth:`HeliSetup.law`)."""
     d = lqi_design(S)
     _, P = lqr_design(S)
     Cs = np.eye(6)[[0, 3], :]  # tracked (p, e_dot) from the 6-state estimate
@@ -783,7 +787,7 @@ def heli_lqr(
     S = setup() if S is None else S
     d, P = lqr_design(S)
     res = S.run(
-        _lqr_law(S, S.differentiator()), S.profile().reference(), float(S.config["lqr"]["duration"])
+        lqr_law(S, S.differentiator()), S.profile().reference(), float(S.config["lqr"]["duration"])
     )
     st = _steady(S, res)
     p_m, e_m = math.radians(st["mean_pitch_deg"]), math.radians(st["mean_elevation_deg"])
@@ -821,8 +825,8 @@ def heli_lqi(
     T = float(S.config["lqi"]["duration"])
     window = tuple(S.config["lqr"]["steady_window"])
     ref = S.profile().reference()
-    res_lqr = S.run(_lqr_law(S, S.differentiator()), ref, T)
-    res = S.run(_lqi_law(S, S.differentiator()), ref, T)
+    res_lqr = S.run(lqr_law(S, S.differentiator()), ref, T)
+    res = S.run(lqi_law(S, S.differentiator()), ref, T)
     st_lqr, st = _steady(S, res_lqr), _steady(S, res)
     dev_lqr = abs(st_lqr["elevation_rate_error_deg_s"] or 0.0)  # None: no steady window
     dev = abs(st["elevation_rate_error_deg_s"] or math.nan)
@@ -940,7 +944,7 @@ def heli_observer(
         "smallest_singular_value": rep.smallest_singular_value,
         "unobservable_modes": [_c(z) for z in rep.modes],
     }
-    for which, make in (("circle", _lqr_law), ("sector", _lqi_law)):
+    for which, make in (("circle", lqr_law), ("sector", lqi_law)):
         pol = _observer_poles(c, which)
         L = observer_gain(sys, pol)
         obs = observer_from_continuous(sys, L, S.dt)
@@ -975,7 +979,7 @@ def heli_observer(
     for sigma in c["sigma_sweep"]:
         pol = poles_on_arc(6, float(sigma), math.radians(float(c["sector_half_angle_deg"])))
         obs = observer_from_continuous(sys, observer_gain(sys, pol), S.dt)
-        res = S.run(_lqr_law(S, obs), ref, Ts)
+        res = S.run(lqr_law(S, obs), ref, Ts)
         dv = S.model.to_sum_difference(res.u) - np.array([np.sum(S.u_trim), 0.0])
         jit = np.std(np.diff(dv, axis=0), axis=0) / math.sqrt(2.0)
         est = _estimation_metrics(res)
@@ -1030,7 +1034,7 @@ def heli_observer_2(
     results = {}
     for label, outputs in (("3 measurements", ("p", "e", "lam")), ("2 measurements", ("e", "lam"))):
         obs = build_two_measurement_observer(S, outputs, pol)
-        res = S.run(_lqr_law(S, obs, outputs), ref, T, x0=x0)
+        res = S.run(lqr_law(S, obs, outputs), ref, T, x0=x0)
         results[label] = res
         out[label] = {
             "outputs": list(outputs),
@@ -1143,21 +1147,21 @@ def flagship(S: HeliSetup, name: str) -> tuple[OutputFeedback, Any, float, np.nd
         ref = StepReference([float(cfg["step_time"])], [[amp, 0.0]], initial=[0.0, 0.0])
         return _pd_law(S, float(frac) * math.pi), ref, float(cfg["step_duration"]), zero
     if name == "heli-lqr":
-        return _lqr_law(S, S.differentiator()), prof, float(S.config["lqr"]["duration"]), zero
+        return lqr_law(S, S.differentiator()), prof, float(S.config["lqr"]["duration"]), zero
     if name in ("heli-lqi", "heli-all"):
-        return _lqi_law(S, S.differentiator()), prof, float(S.config["lqi"]["duration"]), zero
+        return lqi_law(S, S.differentiator()), prof, float(S.config["lqi"]["duration"]), zero
     c = S.config["observer"]
     x0 = np.radians(np.asarray(c["initial_offset_deg"], dtype=float))
     if name == "heli-observer":
         obs = observer_from_continuous(
             S.lin, observer_gain(S.lin, _observer_poles(c, "circle")), S.dt
         )
-        return _lqr_law(S, obs), prof, float(c["duration"]), x0
+        return lqr_law(S, obs), prof, float(c["duration"]), x0
     if name == "heli-observer-2":
         c2 = S.config["observer2"]
         pol = poles_on_arc(6, float(c2["radius"]), math.radians(float(c2["half_angle_deg"])))
         obs = build_two_measurement_observer(S, ("e", "lam"), pol)
-        return _lqr_law(S, obs, ("e", "lam")), prof, float(c2["duration"]), x0
+        return lqr_law(S, obs, ("e", "lam")), prof, float(c2["duration"]), x0
     raise InvalidOptionError(f"no helicopter scenario named {name!r}.")
 
 
