@@ -48,9 +48,15 @@ def test_no_module_outside_codegen_reads_a_private_attribute_of_another_object()
 
 
 #: Scenarios without a Monte Carlo campaign (each refuses with its reason, tested below).
-#: (quad-steps, pendulum-delay, heli-observer-poles: their refusals are tested in their
-#: own test files.)
-NO_CAMPAIGN = {"pendulum-ident", "quad-steps", "pendulum-delay", "heli-observer-poles"}
+#: (the studies quad-steps, pendulum-delay, pendulum-spectrum, heli-observer-poles: their
+#: refusals are tested in their own test files.)
+NO_CAMPAIGN = {
+    "pendulum-ident",
+    "quad-steps",
+    "pendulum-delay",
+    "pendulum-spectrum",
+    "heli-observer-poles",
+}
 
 
 def test_pendulum_ident_says_why_it_has_no_campaign():

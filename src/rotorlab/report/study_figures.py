@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["delay_figure", "observer_poles_figure", "step_pair_figure"]
+__all__ = ["delay_figure", "observer_poles_figure", "spectrum_figure", "step_pair_figure"]
 
 
 def _figure(rows: int, cols: int, title: str, size: tuple[float, float]) -> tuple[Any, Any]:
@@ -105,4 +105,34 @@ def observer_poles_figure(
         a.legend(fontsize=7, loc="upper right")
     for a in ax[-1]:
         a.set_xlabel("t (s)")
+    _save(fig, path)
+
+
+def spectrum_figure(
+    path: str | Path,
+    traces: Mapping[str, Any],
+    *,
+    cutoff: float,
+    title: str = "",
+) -> None:
+    """002 fig. 3.2: amplitude spectra of the raw and filtered estimate (log-log) and the
+    filters' magnitude responses. ``traces``: ``w`` (rad/s), ``raw``, ``filtered``
+    (order -> spectrum), ``response`` (order -> |H|)."""
+    fig, ax = _figure(2, 1, title, (9, 7))
+    a, b = ax[0, 0], ax[1, 0]
+    w = np.asarray(traces["w"])
+    keep = w > 0
+    a.loglog(w[keep], np.asarray(traces["raw"])[keep], lw=0.7, label="estimate")
+    for order, spec in traces["filtered"].items():
+        a.loglog(w[keep], np.asarray(spec)[keep], lw=0.7, label=f"filtered, order {order}")
+        b.loglog(
+            w[keep], np.asarray(traces["response"][order])[keep], label=f"Butterworth order {order}"
+        )
+    for c in (a, b):
+        c.axvline(cutoff, color="k", ls=":", lw=0.8)
+        c.grid(True, which="both", alpha=0.3)
+        c.legend(fontsize=8)
+    a.set_ylabel("|X| (rad/s)")
+    b.set_ylabel("|H|")
+    b.set_xlabel("ω (rad/s)")
     _save(fig, path)

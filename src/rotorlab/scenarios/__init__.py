@@ -10,6 +10,7 @@ from rotorlab.scenarios import heli_observer_poles as _heli_observer_poles  # no
 from rotorlab.scenarios import pendulum as _pendulum  # noqa: F401  (registers)
 from rotorlab.scenarios import pendulum_delay as _pendulum_delay  # noqa: F401  (registers)
 from rotorlab.scenarios import pendulum_ident as _pendulum_ident  # noqa: F401  (registers)
+from rotorlab.scenarios import pendulum_spectrum as _pendulum_spectrum  # noqa: F401  (registers)
 from rotorlab.scenarios import quad_course as _quad_course  # noqa: F401  (registers)
 from rotorlab.scenarios import quad_steps as _quad_steps  # noqa: F401  (registers)
 from rotorlab.scenarios import robust as _robust  # noqa: F401  (registers)
