@@ -23,6 +23,8 @@ pytestmark = pytest.mark.skipif(shutil.which("gcc") is None, reason="needs gcc")
 
 # refuse with their reason (tests/test_scenario_capabilities.py, tests/test_scenario_robust.py)
 NO_C = {"pendulum-swingup", "robust-seastates", "pendulum-ident"}
+# the studies refuse too (their own test files): they fly no law of their own
+NO_C |= {"quad-steps", "pendulum-delay", "pendulum-spectrum", "heli-observer-poles"}
 WITH_C = [n for n in scenario_names() if n not in NO_C]
 
 

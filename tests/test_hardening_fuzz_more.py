@@ -285,10 +285,11 @@ def no_work():
     import rotorlab.campaign
     import rotorlab.codegen
     import rotorlab.sim
-    from rotorlab.scenarios import eagle, heli, pendulum, swingup
+    from rotorlab.scenarios import eagle, heli, pendulum, pendulum_delay, quad_steps, swingup
 
     with pytest.MonkeyPatch.context() as mp:
-        for mod in (rotorlab.sim, eagle, heli, pendulum, swingup):
+        # (heli-observer-poles and pendulum-spectrum simulate through heli and pendulum)
+        for mod in (rotorlab.sim, eagle, heli, pendulum, pendulum_delay, quad_steps, swingup):
             mp.setattr(mod, "simulate", _no_work)
         mp.setattr(rotorlab.campaign, "Campaign", _no_work)
         mp.setattr(rotorlab.codegen, "generate_c", _no_work)

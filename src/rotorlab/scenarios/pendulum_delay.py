@@ -224,12 +224,14 @@ def _text(report: Mapping[str, Any]) -> str:
             f"samples (linear loop) / {r['first_unstable_delay_simulated_samples']} samples "
             "(nonlinear simulation)"
         )
-        lines.append("  d  delay_s  spectral_radius  simulated")
+        lines.append("  d  delay_s  spectral_radius  simulated (max angle error, last window)")
         for row in r["rows"]:
+            err = row["max_error_last_window_rad"]
             lines.append(
                 f"  {row['delay_samples']:<2d} {row['delay_s']:<8.3f} "
                 f"{row['spectral_radius']:<16.5f} "
-                f"{'held' if row['simulated_stable'] else 'lost'} ({row['outcome']})"
+                f"{'held' if row['simulated_stable'] else 'lost'} "
+                + (f"({err:.4f} rad)" if err is not None else f"({row['outcome']})")
             )
     if "files" in report:
         lines.append("files: " + ", ".join(sorted(report["files"].values())))
