@@ -372,3 +372,14 @@ def test_swingup_scenario_writes_its_files(tmp_path) -> None:
     json.dumps(rep)
     assert rep["captured"] and rep["mode_switches"] == 1
     assert (tmp_path / "swingup.png").stat().st_size > 0
+
+
+def test_peak_errors_per_push_window_closed_form():
+    """002's peak overshoot per push: the largest error from a push to the next."""
+    from rotorlab.scenarios.pendulum import peak_errors
+
+    t = np.arange(0.0, 3.0, 0.01)
+    err = np.exp(-((t - 1.2) ** 2) / 0.01) * 0.3 + np.exp(-((t - 2.4) ** 2) / 0.01) * 0.1
+    peaks = peak_errors(t, err, [1.0, 2.0])
+    assert peaks == pytest.approx([0.3, 0.1], rel=1e-6)  # each window's own bump
+    assert peak_errors(t, err, [5.0]) == [None]  # a push after the run: no window

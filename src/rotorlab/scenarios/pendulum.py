@@ -26,9 +26,11 @@ Metrics per run (true states, trapezoidal rule on the 0.01 s grid): IAE, ISE and
 ``e_alpha = alpha - alpha_ref`` and ``e_beta = beta - beta_eq``; peak ``|u|`` commanded and
 applied; the time the applied input sits at the bound; for each pulse the recovery time
 from its start until the errors (both for regulation; beta only for tracking, whose alpha
-error is a tracking lag) stay below ``recovery_band`` up to the next pulse; the per-step
-latency of the law (replayed on the recorded measurements, which also checks that the
-replay reproduces the recorded commands).
+error is a tracking lag) stay below ``recovery_band`` up to the next pulse (002's
+settling time) and the largest of those errors until then (002's peak overshoot,
+``peak_error_after_push_rad``, :func:`peak_errors`); the per-step latency of the law
+(replayed on the recorded measurements, which also checks that the replay reproduces the
+recorded commands).
 """
 
 from __future__ import annotations
@@ -91,6 +93,7 @@ __all__ = [
     "format_compare_table",
     "load_config",
     "output_feedback",
+    "peak_errors",
     "pendulum_setup",
     "recovery_times",
     "reference_for",
@@ -359,6 +362,19 @@ def recovery_times(
     return out
 
 
+def peak_errors(t: ArrayLike, err: ArrayLike, starts: Sequence[float]) -> list[float | None]:
+    """Per pulse: the largest ``err`` from its start to the next pulse's start (or the
+    end), the "peak overshoot" 002 (sect. 5) rates its laws by; None for a window
+    without samples. (002's other metric, the settling time, is :func:`recovery_times`.)"""
+    tt = np.asarray(t, dtype=float)
+    e = np.asarray(err, dtype=float)
+    out: list[float | None] = []
+    for s, nxt in zip(starts, [*list(starts[1:]), np.inf], strict=True):
+        win = (tt >= s - 1e-9) & (tt < nxt - 1e-9)
+        out.append(float(np.max(e[win])) if np.any(win) else None)
+    return out
+
+
 def step_latency_us(law: Any, result: SimResult, *, repeats: int = 1) -> dict[str, float]:
     """Median and 99th percentile of the law's step time (µs), replayed on ``result``.
 
@@ -407,7 +423,8 @@ def run_metrics(
     dc = cfg["disturbance"]
     band = float(cfg["run"]["recovery_band"])
     err = np.abs(e_b) if task == "track" else np.maximum(np.abs(e_a), np.abs(e_b))
-    rec = recovery_times(t, err, [float(s) for s in dc["starts"]], float(dc["duration"]), band)
+    starts = [float(s) for s in dc["starts"]]
+    rec = recovery_times(t, err, starts, float(dc["duration"]), band)
     return {
         "iae_alpha": iae(t, e_a),
         "ise_alpha": ise(t, e_a),
@@ -424,6 +441,7 @@ def run_metrics(
         "clipped_fraction": float(np.sum(held * (np.abs(u_cmd - u_app) > 1e-9)[:-1]) / span),
         "recovery_band_rad": band,
         "recovery_s": rec,
+        "peak_error_after_push_rad": peak_errors(t, err, starts),
     }
 
 
