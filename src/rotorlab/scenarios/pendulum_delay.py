@@ -71,7 +71,7 @@ def delay_settings(cfg: Mapping[str, Any]) -> dict[str, Any]:
     """The ``[delay]`` table, checked (ParameterError naming the entry otherwise)."""
     try:
         dc = cfg["delay"]
-        out = {
+        out: dict[str, Any] = {
             "max_samples": int(dc["max_samples"]),
             "t_final": float(dc["t_final"]),
             "offset": np.asarray(dc["offset"], dtype=float),

@@ -35,7 +35,7 @@ from typing import Any
 import numpy as np
 import scipy.signal as sps
 
-from rotorlab.errors import CapabilityError, ParameterError
+from rotorlab.errors import CapabilityError, DomainError, ParameterError
 from rotorlab.ident.simulation import simulate_lti
 from rotorlab.linear import StateSpace, discretize
 from rotorlab.scenarios.pendulum import load_config, run_pendulum
@@ -72,6 +72,8 @@ def butterworth(order: int, cutoff: float, dt: float) -> StateSpace:
 
 def dc_group_delay(filt: StateSpace) -> float:
     """The discrete filter's group delay at DC in s (``scipy.signal.group_delay``)."""
+    if filt.dt is None:
+        raise DomainError("dc_group_delay needs a discrete filter (butterworth(...) is one).")
     b, a = sps.ss2tf(filt.A, filt.B, filt.C, filt.D)
     _, gd = sps.group_delay((np.ravel(b), np.ravel(a)), w=[1e-6])
     return float(gd[0]) * float(filt.dt)
