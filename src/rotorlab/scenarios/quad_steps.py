@@ -199,6 +199,30 @@ def steps_report(responses: list[StepResponse]) -> dict[str, Any]:
     return out
 
 
+def _text(report: Mapping[str, Any]) -> str:
+    lines = [
+        f"scenario: {report['scenario']} (004 figure 2; {report['t_final_s']:g} s from hover, "
+        "one input stepped at a time)",
+        "size   input  step        output  nonlinear(end)  linear(end)   max |diff|  "
+        "rel. to motion",
+    ]
+    for size, inputs in report["steps"].items():
+        for name, row in inputs.items():
+            step = f"{row['step']:g} {row['unit']}"
+            for out, v in row.items():
+                if not isinstance(v, dict):
+                    continue
+                rel = v.get("relative_difference")
+                lines.append(
+                    f"{size:<6} {name:<6} {step:<11} {out:<7} {v['final_nonlinear']:<15.6g} "
+                    f"{v['final_linear']:<13.6g} {v['max_abs_difference']:<11.3g} "
+                    + ("(linear: no motion)" if rel is None else f"{rel:.3g}")
+                )
+    if "files" in report:
+        lines.append("files: " + ", ".join(sorted(report["files"].values())))
+    return "\n".join(lines) + "\n"
+
+
 @dataclass(eq=False)
 class QuadStepsScenario:
     """``quad-steps`` for the registry (module docstring)."""
@@ -208,6 +232,10 @@ class QuadStepsScenario:
         "004 figure 2: open-loop input steps of the linear and nonlinear quadcopter side by side"
     )
     options: tuple[ScenarioOption, ...] = ()
+
+    def text(self, report: Mapping[str, Any]) -> str:
+        """One line per stepped input and output that moves."""
+        return _text(report)
 
     def campaign(self, **options: Any) -> CampaignPlan:
         """Refused: a deterministic model comparison (see the message)."""
@@ -237,7 +265,7 @@ class QuadStepsScenario:
     ) -> dict[str, Any]:
         """Run every step; files only under ``out``: report.json, report.txt and
         (``plots``) quad_steps_small.png, quad_steps_large.png."""
-        from rotorlab.report import format_report, jsonable, write_json
+        from rotorlab.report import jsonable, write_json
 
         check_options(self, options)
         seed, out, plots, progress = check_run(seed=seed, out=out, plots=plots, progress=progress)
@@ -273,7 +301,7 @@ class QuadStepsScenario:
             files["report_text"] = str(outp / "report.txt")
             report["files"] = files
             write_json(report, outp / "report.json")
-            (outp / "report.txt").write_text(format_report(report), encoding="utf-8")
+            (outp / "report.txt").write_text(_text(report), encoding="utf-8")
         return report
 
 
