@@ -48,8 +48,17 @@ def test_no_module_outside_codegen_reads_a_private_attribute_of_another_object()
 
 
 #: Scenarios without a Monte Carlo campaign (each refuses with its reason, tested below;
-#: eagle-hover's in tests/test_eagle_hover.py: its loop runs in NumPy only).
-NO_CAMPAIGN = {"pendulum-ident", "eagle-hover"}
+#: eagle-hover's in tests/test_eagle_hover.py: its loop runs in NumPy only; the studies
+#: quad-steps, pendulum-delay, pendulum-spectrum, heli-observer-poles: their refusals are
+#: tested in their own test files).
+NO_CAMPAIGN = {
+    "pendulum-ident",
+    "eagle-hover",
+    "quad-steps",
+    "pendulum-delay",
+    "pendulum-spectrum",
+    "heli-observer-poles",
+}
 
 
 def test_pendulum_ident_says_why_it_has_no_campaign():
