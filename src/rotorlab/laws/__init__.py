@@ -2,7 +2,7 @@
 
 from rotorlab.laws.allocation import Allocated, RotorPriorityAllocation
 from rotorlab.laws.attitude import QuaternionAttitudeFeedback, QuaternionKalman
-from rotorlab.laws.autopilot import Autopilot, AutopilotState, AutopilotTrace
+from rotorlab.laws.autopilot import Autopilot, AutopilotState, AutopilotTrace, NavigationStep
 from rotorlab.laws.base import Controller, Estimator
 from rotorlab.laws.cascade import CascadeState, PositionAttitudeCascade
 from rotorlab.laws.differentiator import DifferentiatorState, EncoderDifferentiator
@@ -18,6 +18,12 @@ from rotorlab.laws.flight_modes import (
     FlightOutput,
     flight_log,
     load_flight_mode_config,
+)
+from rotorlab.laws.flight_stack import (
+    FLIGHT_RECORD,
+    PILOT_SIGNALS,
+    FlightStack,
+    FlightStackState,
 )
 from rotorlab.laws.hinf_attitude import HinfAttitudeState, NonlinearHinfAttitude
 from rotorlab.laws.kalman import KalmanFilter, KalmanState, SteadyStateKalman
@@ -47,8 +53,10 @@ __all__ = [
     "ANTI_WINDUP",
     "ESSPC",
     "ESSPC_REFERENCES",
+    "FLIGHT_RECORD",
     "MPC",
     "PID",
+    "PILOT_SIGNALS",
     "Allocated",
     "Autopilot",
     "AutopilotState",
@@ -70,6 +78,8 @@ __all__ = [
     "FlightModeMachine",
     "FlightModeState",
     "FlightOutput",
+    "FlightStack",
+    "FlightStackState",
     "HandoverRule",
     "HinfAttitudeState",
     "IntegralState",
@@ -84,6 +94,7 @@ __all__ = [
     "NavigationController",
     "NavigationFilter",
     "NavigationState",
+    "NavigationStep",
     "NonlinearHinfAttitude",
     "NonlinearPredictionKalman",
     "OSQPSolver",

@@ -40,7 +40,13 @@ from rotorlab.laws.navigation_control import NavigationController
 from rotorlab.laws.output_feedback import OutputFeedback
 from rotorlab.rotation import to_euler
 
-__all__ = ["AUTOPILOT_MEASUREMENTS", "Autopilot", "AutopilotState", "AutopilotTrace"]
+__all__ = [
+    "AUTOPILOT_MEASUREMENTS",
+    "Autopilot",
+    "AutopilotState",
+    "AutopilotTrace",
+    "NavigationStep",
+]
 
 #: The measurement vector of :class:`Autopilot`, in order.
 AUTOPILOT_MEASUREMENTS = (
@@ -72,6 +78,21 @@ class AutopilotState(NamedTuple):
     navigation: Any
     controller: Any
     median: Any
+
+
+class NavigationStep(NamedTuple):
+    """What :meth:`Autopilot.navigate` returns for one measurement.
+
+    ``estimate`` (10,): the controller's input ``(x, y, z, vx, vy, vz, ax, ay, az, psi)``
+    from x̂[k|k] and the attitude filter's yaw; ``x_nav`` (n,): the filter's x̂[k|k];
+    ``y_nav`` (9,): the fused measurement (NaN where not arrived); ``sonar_median``: the
+    median filter's output (the raw range without a median; NaN without a sample).
+    """
+
+    estimate: np.ndarray
+    x_nav: np.ndarray
+    y_nav: np.ndarray
+    sonar_median: float
 
 
 class AutopilotTrace(NamedTuple):
@@ -225,16 +246,42 @@ class Autopilot:
         u, new, _ = self._step(state, ya, np.asarray(r, dtype=float))
         return u, new
 
-    def _step(
-        self, state: AutopilotState, y: np.ndarray, r: np.ndarray
-    ) -> tuple[np.ndarray, AutopilotState, tuple[np.ndarray, np.ndarray, float]]:
+    def navigate(
+        self, state: AutopilotState, y: np.ndarray
+    ) -> tuple[NavigationStep, AutopilotState]:
+        """First half of :meth:`step`: the sonar median, the tilt-corrected measurement and
+        the fusion filter for measurement ``y`` (17,); the state with the median and the
+        filter advanced (the attitude loop and the controller not yet: :meth:`control`)."""
         y_nav, (med, q), zm = self._measure(state, y)
         xn, nav = self.navigation.step(state.navigation, y_nav)
         psi = float(to_euler(q)[2])
         est = np.concatenate([xn[:9], [psi]])
-        rc, ctl = self.controller.step(state.controller, est, r, self.active)
-        u, att = self.attitude.step(state.attitude, y, rc)
-        return u, AutopilotState(att, nav, ctl, med), (xn, y_nav, zm)
+        return NavigationStep(est, xn, y_nav, zm), state._replace(navigation=nav, median=med)
+
+    def control(
+        self,
+        state: AutopilotState,
+        y: np.ndarray,
+        estimate: np.ndarray,
+        setpoint: np.ndarray,
+        active: ArrayLike | None = None,
+        rc: ArrayLike | None = None,
+    ) -> tuple[np.ndarray, AutopilotState]:
+        """Second half of :meth:`step`: the navigation controller on ``estimate``
+        (:data:`~rotorlab.laws.navigation_control.CONTROL_ESTIMATE`, from
+        :meth:`navigate`) toward ``setpoint`` with the held axes ``active`` (default
+        :attr:`active`) and the sticks ``rc`` of the free axes, then the attitude loop."""
+        act = self.active if active is None else active
+        cmd, ctl = self.controller.step(state.controller, estimate, setpoint, act, rc)
+        u, att = self.attitude.step(state.attitude, y, cmd)
+        return u, state._replace(attitude=att, controller=ctl)
+
+    def _step(
+        self, state: AutopilotState, y: np.ndarray, r: np.ndarray
+    ) -> tuple[np.ndarray, AutopilotState, tuple[np.ndarray, np.ndarray, float]]:
+        nv, s = self.navigate(state, y)
+        u, s = self.control(s, y, nv.estimate, r)
+        return u, s, (nv.x_nav, nv.y_nav, nv.sonar_median)
 
     def trace(self, y: ArrayLike, r: ArrayLike) -> AutopilotTrace:
         """Replay the law over recorded measurements ``y`` (K, 17) and setpoints ``r``

@@ -355,6 +355,21 @@ class OutputFeedback:
             ua = ua - self.u_eq
         return u, OutputFeedbackState(est.predict(state.estimator, ye, ua), cs)
 
+    def coast(
+        self, state: OutputFeedbackState, y: np.ndarray, u_applied: np.ndarray
+    ) -> OutputFeedbackState:
+        """Advance the estimator on measurement ``y`` with a command ``u_applied`` that
+        this law did not choose (the motors stopped, another law in charge), keeping the
+        controller's state as it is: the estimate stays that of the plant, so a later
+        :meth:`step` starts from it (``u_eq`` is subtracted as in :meth:`step`)."""
+        ye = self._y(np.asarray(y, dtype=float))
+        ua = np.asarray(u_applied, dtype=float)
+        if self.u_eq is not None:
+            ua = ua - self.u_eq
+        return OutputFeedbackState(
+            self.estimator.predict(state.estimator, ye, ua), state.controller
+        )
+
 
 # The compiled OutputFeedback.step (rotorlab.sim.kernels templates): p = (own data,
 # estimator data, controller data[, applied data]); the state is [estimator | controller].

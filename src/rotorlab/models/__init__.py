@@ -3,6 +3,7 @@
 from rotorlab.models.base import Model, ParamInfo, Params, param
 from rotorlab.models.eagle import (
     EagleAttitudeConstants,
+    EagleOnFloor,
     EagleParams,
     EagleQuadcopter,
     EagleWithIMU,
@@ -20,6 +21,7 @@ from rotorlab.models.quadrotor import (
 __all__ = [
     "QUADROTOR_PRESETS",
     "EagleAttitudeConstants",
+    "EagleOnFloor",
     "EagleParams",
     "EagleQuadcopter",
     "EagleWithIMU",

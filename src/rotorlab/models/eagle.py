@@ -76,6 +76,7 @@ from rotorlab.models.base import Model, Params, batch_array, param, rig_kernel
 
 __all__ = [
     "EagleAttitudeConstants",
+    "EagleOnFloor",
     "EagleParams",
     "EagleQuadcopter",
     "EagleWithIMU",
@@ -653,3 +654,43 @@ class EagleWithIMU(EagleQuadcopter):
         rng = np.where(ok, xs[..., 2] / np.where(ok, cos_s, 1.0), np.nan)[..., None]
         parts = (base, f, xs[..., 13:17], rng)
         return np.concatenate([np.broadcast_to(a, (*shape, a.shape[-1])) for a in parts], axis=-1)
+
+
+class EagleOnFloor(EagleWithIMU):
+    """:class:`EagleWithIMU` standing on a floor whose reaction its accelerometer reads.
+
+    The floor's force is applied by the simulator as a disturbance
+    (:class:`rotorlab.sim.GroundContact` on ``F_x, F_y, F_z``, sampled at the law
+    steps); the simulator's ``h(x, u)`` is not given the disturbance, so without this
+    class the accelerometer would read free fall on the floor (``f_B = ΣT/m``, 0 with the
+    motors off). Here ``(f_x, f_y, f_z)`` add ``R(q)ᵀ F_floor(x) / m`` computed from
+    the state by the same ``floor`` object: ``(0, 0, +g)`` at rest on the floor with the
+    motors off, as a real accelerometer reads. Everything else is
+    :class:`EagleWithIMU`'s.
+
+    Parameters
+    ----------
+    floor : object with ``force(x) -> (..., 3)``
+        The floor's world-frame reaction [N] (a :class:`rotorlab.sim.GroundContact`).
+    params : EagleParams, optional
+    """
+
+    def __init__(self, floor: Any, params: Params | None = None) -> None:
+        if not callable(getattr(floor, "force", None)):
+            raise TypeError(
+                "floor must have force(x) -> (..., 3) [N, world], e.g. rotorlab.sim.GroundContact."
+            )
+        super().__init__(params)
+        self.floor = floor
+
+    def h(self, x: ArrayLike, u: ArrayLike, p: Params | None = None) -> FloatArray:
+        """:meth:`EagleWithIMU.h` with the floor's reaction in the specific force."""
+        pp = self.resolve_params(p)
+        y = np.array(super().h(x, u, p), dtype=float)
+        xs = batch_array("x", x, 17)
+        a = np.asarray(self.floor.force(xs), dtype=float) / pp.m
+        q = xs[..., 6:10] / np.linalg.norm(xs[..., 6:10], axis=-1, keepdims=True)
+        qv = q[..., 1:]
+        t = 2.0 * np.cross(qv, a)
+        y[..., 10:13] += a - q[..., :1] * t + np.cross(qv, t)
+        return y  # type: ignore[no-any-return]

@@ -17,6 +17,9 @@ is given; it never shows a window and returns the PNG paths it wrote:
 - ``hover_estimates.png``: the navigation filter's errors (position, velocity) with the
   filter's own ±3σ, median + gate pipeline;
 - ``hover_motors.png``: the motor voltages of each pipeline.
+
+:func:`write_mission` draws ``eagle-mission``: the mode timeline with every event, the
+position against its setpoint, the motor voltages, and the top view with the square.
 """
 
 from __future__ import annotations
@@ -29,7 +32,7 @@ import numpy as np
 
 from rotorlab.report.pyplot import agg_pyplot, save_figure
 
-__all__ = ["write", "write_hover"]
+__all__ = ["write", "write_hover", "write_mission"]
 
 
 def _unwrapped_deg(euler: np.ndarray) -> np.ndarray:
@@ -269,4 +272,66 @@ def write_hover(
     last = list(runs)[-1]
     _hover_estimates(runs[last], traces[last], outdir / "hover_estimates.png", written)
     _hover_motors(runs, outdir / "hover_motors.png", written)
+    return written
+
+
+def _mission_timeline(rec: Any, path: Path, written: list[str]) -> None:
+    from rotorlab.laws import FlightEventCode, FlightMode
+
+    plt = agg_pyplot()
+    fig, axes = plt.subplots(3, 1, figsize=(9, 7), sharex=True, height_ratios=[1.2, 1, 1])
+    ax = axes[0]
+    ax.step(rec.t, rec.mode, where="post", color="k", lw=1.2)
+    ax.set_yticks([int(m) for m in FlightMode], [m.name.lower() for m in FlightMode], fontsize=7)
+    skip = (FlightEventCode.MODE_CHANGED,)
+    for i, (t, code, _v) in enumerate(e for e in rec.events if e[1] not in skip):
+        ax.axvline(t, color="tab:red", lw=0.6, alpha=0.6)
+        ax.text(t, 6.4 - 0.9 * (i % 3), FlightEventCode(code).name, fontsize=6, rotation=0)
+    ax.set_ylim(-0.5, 7.0)
+    ax.set_title("flight mode and events")
+    ax.grid(True, alpha=0.3)
+    x = rec.x
+    for j, (name, k) in enumerate((("x", 0), ("y", 1), ("z", 2))):
+        axes[1].plot(rec.t, x[:, k], lw=0.9, color=f"C{j}", label=name)
+        axes[1].plot(rec.t, rec.setpoint[:, k], lw=0.6, ls="--", color=f"C{j}")
+    axes[1].set_ylabel("position [m]\n(dashed: setpoint)", fontsize=8)
+    axes[1].legend(fontsize=7, ncol=3)
+    axes[1].grid(True, alpha=0.3)
+    for i in range(rec.u.shape[1]):
+        axes[2].plot(rec.t, rec.u[:, i], lw=0.5, label=f"v{i + 1}")
+    axes[2].set_ylabel("motor voltage [1]", fontsize=8)
+    axes[2].set_xlabel("t [s]")
+    axes[2].legend(fontsize=7, ncol=4)
+    axes[2].grid(True, alpha=0.3)
+    save_figure(fig, path, written)
+
+
+def _mission_top(rec: Any, path: Path, written: list[str]) -> None:
+    from rotorlab.laws import FlightMode
+
+    plt = agg_pyplot()
+    fig, ax = plt.subplots(figsize=(6, 6))
+    armed = rec.mode != FlightMode.DISARMED
+    ax.plot(rec.x[armed, 0], rec.x[armed, 1], lw=0.8, color="0.5", label="flown")
+    trk = rec.mode == FlightMode.TRACKING
+    ax.plot(rec.x[trk, 0], rec.x[trk, 1], lw=1.2, color="tab:blue", label="flown, tracking")
+    ax.plot(rec.r[trk, 0], rec.r[trk, 1], lw=0.8, ls="--", color="k", label="square reference")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_aspect("equal")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8)
+    ax.set_title("top view")
+    save_figure(fig, path, written)
+
+
+def write_mission(outdir: Path, res: Any, record: Any) -> list[str]:
+    """The mission's figures: ``mission_timeline.png`` (modes with the events, position
+    and setpoint, motor voltages) and ``mission_top.png`` (the path from above with the
+    square); ``record`` is :func:`rotorlab.scenarios.eagle_mission.mission_record`."""
+    del res
+    outdir = Path(outdir)
+    written: list[str] = []
+    _mission_timeline(record, outdir / "mission_timeline.png", written)
+    _mission_top(record, outdir / "mission_top.png", written)
     return written

@@ -6,6 +6,7 @@ the command-line face of the same call. Scenario modules register themselves on 
 
 from rotorlab.scenarios import eagle as _eagle  # noqa: F401  (registers)
 from rotorlab.scenarios import eagle_hover as _eagle_hover  # noqa: F401  (registers)
+from rotorlab.scenarios import eagle_mission as _eagle_mission  # noqa: F401  (registers)
 from rotorlab.scenarios import heli as _heli  # noqa: F401  (registers)
 from rotorlab.scenarios import pendulum as _pendulum  # noqa: F401  (registers)
 from rotorlab.scenarios import pendulum_ident as _pendulum_ident  # noqa: F401  (registers)

@@ -32,8 +32,11 @@ from rotorlab.sim.disturbances import (
     push_002,
     steps_003,
 )
+from rotorlab.sim.ground import GroundContact
 from rotorlab.sim.integrators import RK4, Advance, DormandPrince, Euler, Integrator
 from rotorlab.sim.loop import FullStateOutput, run, run_numpy, simulate
+from rotorlab.sim.outage import SensorOutage
+from rotorlab.sim.pilot import PilotScript
 from rotorlab.sim.protocols import (
     Actuator,
     BoundStopCondition,
@@ -102,6 +105,7 @@ __all__ = [
     "FirstOrderLag",
     "FullStateOutput",
     "FunctionReference",
+    "GroundContact",
     "InputOffset",
     "Integrator",
     "KeyframeProfile",
@@ -110,6 +114,7 @@ __all__ = [
     "NonFinite",
     "Outcome",
     "PayloadChange",
+    "PilotScript",
     "Predicate",
     "PulseDisturbance",
     "QuadraticDrag",
@@ -120,6 +125,7 @@ __all__ = [
     "SeaState",
     "Sensor",
     "SensorLike",
+    "SensorOutage",
     "SignalNames",
     "SimResult",
     "StateBounds",
