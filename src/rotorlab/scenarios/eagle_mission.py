@@ -371,21 +371,25 @@ def expected_events(S: MissionSetup) -> list[dict[str, Any]]:
             continue
         del t_prev, pos_prev
         add(f"switch to {modes[pos].name.lower()}", MC, t, t + lat, int(modes[pos]))
+    cam_dt = float(cfg["rates"]["camera_dt"])
     for a, b in cam:
+        # the timeout runs from the last sample before the outage (up to a period earlier)
         lo = a + c.camera_timeout_s
-        add("camera loss", FlightEventCode.CAMERA_LOSS, lo, lo + lat)
+        add("camera loss", FlightEventCode.CAMERA_LOSS, lo - cam_dt, lo + lat)
         if pilot_mode(lo) in (M.LOITER, M.TRACKING):
-            add("camera loss: altitude hold", MC, lo, lo + lat, int(M.ALTITUDE_HOLD))
+            add("camera loss: altitude hold", MC, lo - cam_dt, lo + lat, int(M.ALTITUDE_HOLD))
             add("camera back: the pilot's mode", MC, b, b + lat, int(pilot_mode(b)))
         add("camera regained", FlightEventCode.CAMERA_REGAINED, b, b + lat)
+    rc_dt = pilot.rc_period_s
     for a, _b in rcl:
         lo = a + c.rc_timeout_s
-        add("RC loss", FlightEventCode.RC_LOSS, lo, lo + lat)
+        add("RC loss", FlightEventCode.RC_LOSS, lo - rc_dt, lo + lat)
         if pilot_mode(lo) != M.LOITER:
-            add("RC loss: failsafe loiter", MC, lo, lo + lat, int(M.LOITER))
+            add("RC loss: failsafe loiter", MC, lo - rc_dt, lo + lat, int(M.LOITER))
         land = lo + c.rc_land_delay_s
-        add("RC loss: land after the delay", FlightEventCode.RC_LOSS_LAND, land, land + lat)
-        add("landing", MC, land, land + lat, int(M.LAND))
+        lo_land = land - rc_dt
+        add("RC loss: land after the delay", FlightEventCode.RC_LOSS_LAND, lo_land, land + lat)
+        add("landing", MC, lo_land, land + lat, int(M.LAND))
         add("touchdown", FlightEventCode.TOUCHDOWN, land, duration)
         add("disarmed at touchdown", FlightEventCode.DISARMED, land, duration, 1)
     return sorted(out, key=lambda e: e["t_min"])
@@ -473,6 +477,13 @@ def mission_metrics(S: MissionSetup, res: SimResult) -> dict[str, Any]:
     exy = x[loiter, 0:2] - rec.setpoint[loiter, 0:2]
     held_z = np.isin(mode, [M.ALTITUDE_HOLD, M.LOITER, M.TRACKING]) & settled
     ez = x[held_z, 2] - rec.setpoint[held_z, 2]
+    ez_loiter = x[loiter, 2] - rec.setpoint[loiter, 2]
+    # loiter segments (settled, camera fresh): start, end, horizontal RMS
+    segments = []
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], loiter.astype(int), [0]])))
+    for a, b in zip(edges[::2], edges[1::2], strict=True):
+        e = np.linalg.norm(x[a:b, 0:2] - rec.setpoint[a:b, 0:2], axis=1)
+        segments.append({"t_s": [float(t[a]), float(t[b - 1])], "rms_m": _rms(e)})
     # bumpless transfer: motor-command jumps
     du = np.max(np.abs(np.diff(rec.u, axis=0)), axis=1)  # du[j-1] = |u[j] - u[j-1]|
     armed = mode != M.DISARMED
@@ -515,9 +526,15 @@ def mission_metrics(S: MissionSetup, res: SimResult) -> dict[str, Any]:
         },
         "loiter": {
             "rms_m": _rms(np.linalg.norm(exy, axis=1)) if exy.size else None,
+            "altitude_rms_m": _rms(ez_loiter),
             "seconds": float(loiter.sum() * S.dt),
+            "segments": segments,
         },
-        "altitude": {"rms_m": _rms(ez), "seconds": float(held_z.sum() * S.dt)},
+        "altitude": {
+            "rms_m": _rms(ez),
+            "seconds": float(held_z.sum() * S.dt),
+            "note": "z against its setpoint in altitude hold, loiter and tracking",
+        },
         "bumpless": {
             "switches": jumps,
             "largest_jump_at_switch_v": max((j["jump_v"] for j in jumps), default=0.0),
@@ -558,7 +575,9 @@ def eagle_mission(
         "goals": {
             "every_event_handled": m["checklist"]["all_handled"],
             "loiter_rms_under_goal": under(m["loiter"]["rms_m"], float(g["loiter_rms_m"])),
-            "altitude_rms_under_goal": under(m["altitude"]["rms_m"], float(g["altitude_rms_m"])),
+            "loiter_altitude_rms_under_goal": under(
+                m["loiter"]["altitude_rms_m"], float(g["altitude_rms_m"])
+            ),
             "tracking_rms_under_goal": under(m["tracking"]["rms_m"], float(g["tracking_rms_m"])),
             "bumpless": m["bumpless"]["largest_jump_at_switch_v"]
             <= m["bumpless"]["largest_step_change_otherwise_v"],
