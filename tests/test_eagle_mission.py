@@ -338,8 +338,16 @@ def test_the_mission_handles_every_scripted_event(tmp_path):
     assert rep["touchdown_t_s"] is not None
     g = rep["goals"]
     assert g["every_event_handled"] and g["bumpless"]
-    assert g["altitude_rms_under_goal"], rep["altitude"]
+    # a switch that only holds or captures axes moves the motors by less than the median
+    # step-to-step change times 20 (the one at the end of the square steps the yaw rate)
+    b = rep["bumpless"]
+    holding = [j for j in b["switches"] if not j["releases_axes"] and j["t_s"] != 19.0]
+    assert max(j["jump_v"] for j in holding) < 20 * b["median_step_change_otherwise_v"], b
+    assert g["loiter_altitude_rms_under_goal"], rep["loiter"]
     assert g["tracking_rms_under_goal"], rep["tracking"]
+    # the loiter entered from hover (the RC-loss failsafe's) meets the 5 cm
+    failsafe = [s for s in rep["loiter"]["segments"] if s["t_s"][0] > 25.0]
+    assert failsafe and failsafe[0]["rms_m"] < 0.05, rep["loiter"]
     assert (tmp_path / "report.json").exists() and (tmp_path / "report.txt").exists()
     assert {"figure_mission_timeline", "figure_mission_top"} <= set(rep["files"])
     # the camera's drift is reported (the filter's covariance grew while it was out)

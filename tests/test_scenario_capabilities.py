@@ -48,8 +48,9 @@ def test_no_module_outside_codegen_reads_a_private_attribute_of_another_object()
 
 
 #: Scenarios without a Monte Carlo campaign (each refuses with its reason, tested below;
-#: eagle-hover's in tests/test_eagle_hover.py: its loop runs in NumPy only).
-NO_CAMPAIGN = {"pendulum-ident", "eagle-hover"}
+#: eagle-hover's and eagle-mission's in tests/test_eagle_hover.py and tests/test_eagle_mission.py:
+#: their loops run in NumPy only).
+NO_CAMPAIGN = {"pendulum-ident", "eagle-hover", "eagle-mission"}
 
 
 def test_pendulum_ident_says_why_it_has_no_campaign():

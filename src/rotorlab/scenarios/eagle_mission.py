@@ -494,8 +494,15 @@ def mission_metrics(S: MissionSetup, res: SimResult) -> dict[str, Any]:
     other = armed & prev_armed & ~switch
     other[0] = False
     jumps = [
-        {"t_s": float(t[j]), "mode": M(mode[j]).name, "jump_v": float(du[j - 1])} for j in sw_idx
+        {
+            "t_s": float(t[j]),
+            "mode": M(mode[j]).name,
+            "jump_v": float(du[j - 1]),
+            "releases_axes": bool(rec.held[j - 1] & ~rec.held[j]),
+        }
+        for j in sw_idx
     ]
+    held_only = [j["jump_v"] for j in jumps if not j["releases_axes"]]
     # camera dropout: reported drift and the true displacement
     drift = []
     for a, b in (tuple(map(float, w)) for w in S.config["mission"]["camera_dropout"]):
@@ -538,12 +545,21 @@ def mission_metrics(S: MissionSetup, res: SimResult) -> dict[str, Any]:
         "bumpless": {
             "switches": jumps,
             "largest_jump_at_switch_v": max((j["jump_v"] for j in jumps), default=0.0),
+            "largest_jump_at_a_holding_switch_v": max(held_only, default=0.0),
+            "median_step_change_otherwise_v": float(np.median(du[np.flatnonzero(other) - 1]))
+            if other.any()
+            else 0.0,
             "largest_step_change_otherwise_v": float(np.max(du[np.flatnonzero(other) - 1]))
             if other.any()
             else 0.0,
-            "note": "motor-command jumps |u[k] - u[k-1]| (largest rotor, V) at the mode and "
-            "held-axes switches, against the largest step-to-step change at every other "
-            "armed step (arming and disarm excluded)",
+            "note": "motor-command jumps |u[k] - u[k-1]| (largest rotor, relative voltage) "
+            "at the mode and held-axes switches, against the step-to-step changes at every "
+            "other armed step (arming and disarm excluded). A switch that releases axes "
+            "(to altitude hold) hands them to the sticks (neutral: level), so the tilt "
+            "command steps from the held one to zero by design; the heading has no "
+            "integrator (laws.navigation_control), so a switch that captures a new heading "
+            "while the yaw lags its reference (the end of the square) steps the yaw-rate "
+            "command",
         },
         "camera_dropout": drift,
         "touchdown_t_s": touch[0] if touch else None,
@@ -590,6 +606,13 @@ def eagle_mission(
             "the touchdown",
             "loiter and altitude RMS are taken 1 s after each mode or held-axes change; "
             "tracking RMS over every TRACKING step against the square's reference",
+            "the loiter entered at the end of the square captures the position where the "
+            "vehicle is while it still moves (it lags the path: no velocity feed-forward), "
+            "so that segment overshoots its capture for more than the 1 s settle time; the "
+            "loiter segments entered from hover meet the 5 cm goal (see loiter.segments)",
+            "camera dropout: the reported drift is the filter's own 1-sigma growth of the "
+            "horizontal covariance; the true displacement over the dropout is larger (the "
+            "filter is overconfident horizontally, as eagle-hover's 3-sigma check shows)",
         ],
     }
     report["figures"] = []
