@@ -353,3 +353,24 @@ def test_the_mission_handles_every_scripted_event(tmp_path):
     # the camera's drift is reported (the filter's covariance grew while it was out)
     assert rep["camera_dropout"][0]["reported_drift_sigma_m"] > 0
     assert math.isfinite(rep["loiter"]["rms_m"])
+
+
+def test_coast_advances_the_estimator_with_the_applied_command_and_keeps_the_controller(
+    stack_parts,
+):
+    _, ap, _ = stack_parts
+    law = ap.attitude
+    s = law.init()
+    y = np.zeros(17)
+    y[3] = 1.0  # level quaternion, gyro at rest
+    u_off = np.zeros(4)
+    c = law.coast(s, y, u_off)
+    ye = y[3:10]
+    ua = u_off if law.u_eq is None else u_off - law.u_eq
+    expect = law.estimator.predict(s.estimator, ye, ua)
+    for a, b in zip(np.atleast_1d(c.estimator), np.atleast_1d(expect), strict=True):
+        np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
+    assert c.controller is s.controller
+    # the applied command is what the estimator predicts with: a yawing mix differs
+    c2 = law.coast(s, y, np.array([1.0, 0.0, 1.0, 0.0]))
+    assert not np.allclose(law.estimate_of(c2), law.estimate_of(c))

@@ -25,12 +25,17 @@ switch against the largest step-to-step change otherwise, arming and disarm excl
 they start and stop the motors); tracking RMS on the square, loiter RMS, altitude RMS;
 the touchdown time.
 
-Limits, said in the report: the model's accelerometer does not see the floor's reaction
-(the simulator's ``h(x, u)`` gets no disturbance), so on the floor the filter's ``a2``
-reads free fall; the vehicle spends two law steps disarmed on the floor before take-off
-and the run ends after the touchdown. No Monte Carlo (the loop is NumPy only) and no C
-emitter for the stack yet (:meth:`EagleMissionScenario.campaign`,
-:meth:`EagleMissionScenario.flight_law`).
+The floor: :class:`~rotorlab.models.EagleOnFloor` (its accelerometer reads the floor's
+reaction; the plain model's would read free fall on the floor) with the contact force
+applied as a disturbance; the flight stack withholds the thrust model ``a1`` from the
+filter while on the ground (:mod:`rotorlab.laws.flight_stack`). Without both, the
+filter's bias states learn the floor's support during the spin-up and the altitude
+estimate leaves the truth after take-off (measured while building this scenario: the
+vehicle climbed to 2.3 m in altitude hold at 1.2 m). The run starts disarmed on the
+landing gear (the arm switch off in the first frames, on at 0.1 s, when the camera has
+delivered: take-off needs it) and ends a few seconds after the touchdown. No Monte Carlo (the
+loop is NumPy only) and no C emitter for the stack yet
+(:meth:`EagleMissionScenario.campaign`, :meth:`EagleMissionScenario.flight_law`).
 """
 
 from __future__ import annotations
@@ -178,8 +183,8 @@ class MissionSetup:
         return np.asarray(self.config["mission"]["start"], dtype=float)
 
     def x0(self) -> np.ndarray:
-        """At rest, level, on the floor at ``[mission].start``, the rotors at the hover
-        trim's speed (module docstring: why)."""
+        """At rest, level, on the floor at ``[mission].start``; the rotors at the hover
+        trim's speed, spinning down while disarmed (the motors are off until arming)."""
         x = np.array(self.hover.trim.x, dtype=float)
         x[0:3] = self.start()
         x[3:6] = 0.0
@@ -240,7 +245,7 @@ class MissionSetup:
         )
 
 
-def _check_mission(cfg: Mapping[str, Any], modes: FlightModeConfig, dt: float) -> None:
+def _check_mission(cfg: Mapping[str, Any], modes: FlightModeConfig) -> None:
     m = cfg["mission"]
     duration = float(m["duration"])
     if not (math.isfinite(duration) and duration > 0):
@@ -270,7 +275,7 @@ def setup(config: Mapping[str, Any] | None = None) -> MissionSetup:
     dt = float(cfg["run"]["dt_law"])
     # the script is checked before the slow part (hover log), then built with the trim
     pilot_script(cfg, dt, 0.0)
-    _check_mission(cfg, modes, dt)
+    _check_mission(cfg, modes)
     S = eagle_hover.setup(cfg)
     return MissionSetup(S, modes, pilot_script(cfg, dt, S.throttle0))
 
@@ -334,6 +339,7 @@ def mission_record(res: SimResult) -> MissionRecord:
 
 
 def _event_name(code: int, value: float) -> str:
+    """``"MODE_CHANGED LOITER"`` for the events whose value is a mode, else the name."""
     name = FlightEventCode(code).name
     if code in (FlightEventCode.MODE_CHANGED, FlightEventCode.ARMED, FlightEventCode.MODE_REFUSED):
         name += f" {FlightMode(round(value)).name}"
@@ -366,10 +372,9 @@ def expected_events(S: MissionSetup) -> list[dict[str, Any]]:
         pos = [p for tk, p in pilot.switch if tk <= t][-1]
         return modes[pos]
 
-    for (t, pos), (t_prev, pos_prev) in zip(pilot.switch[1:], pilot.switch[:-1], strict=True):
-        if any(a <= t < b for a, b in rcl):
+    for t, pos in pilot.switch[1:]:
+        if not pilot.link_up(t):  # a move during the RC loss is not seen
             continue
-        del t_prev, pos_prev
         add(f"switch to {modes[pos].name.lower()}", MC, t, t + lat, int(modes[pos]))
     cam_dt = float(cfg["rates"]["camera_dt"])
     for a, b in cam:
@@ -424,9 +429,9 @@ def checklist(S: MissionSetup, rec: MissionRecord) -> dict[str, Any]:
         items.append(
             {
                 "expected": e["expected"],
-                "event": _event_name(e["code"], e["value"] if e["value"] is not None else 0)
-                if e["code"] in (FlightEventCode.MODE_CHANGED, FlightEventCode.ARMED)
-                else FlightEventCode(e["code"]).name,
+                "event": FlightEventCode(e["code"]).name
+                if e["value"] is None
+                else _event_name(e["code"], e["value"]),
                 "window_s": [e["t_min"], e["t_max"]],
                 "observed_t_s": None if hit is None else hit[0],
                 "handled": hit is not None,
@@ -600,10 +605,9 @@ def eagle_mission(
             "goal_values_m": {k: float(v) for k, v in g.items()},
         },
         "notes": [
-            "the EAGLE model's accelerometer does not see the floor's reaction (the "
-            "simulator's h(x, u) gets no disturbance): on the floor the filter's a2 reads "
-            "free fall, which matters only in the two law steps before take-off and after "
-            "the touchdown",
+            "the floor is a spring-damper (sim.GroundContact) that the accelerometer reads "
+            "(models.EagleOnFloor); the thrust model a1 is withheld from the filter while "
+            "on the ground (laws.FlightStack)",
             "loiter and altitude RMS are taken 1 s after each mode or held-axes change; "
             "tracking RMS over every TRACKING step against the square's reference",
             "the loiter entered at the end of the square captures the position where the "
