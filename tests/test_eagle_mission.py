@@ -348,7 +348,9 @@ def test_the_mission_handles_every_scripted_event(tmp_path):
     # the loiter entered from hover (the RC-loss failsafe's) meets the 5 cm
     failsafe = [s for s in rep["loiter"]["segments"] if s["t_s"][0] > 25.0]
     assert failsafe and failsafe[0]["rms_m"] < 0.05, rep["loiter"]
-    assert (tmp_path / "report.json").exists() and (tmp_path / "report.txt").exists()
+    assert (tmp_path / "report.json").exists()
+    text = (tmp_path / "report.txt").read_text(encoding="utf-8")
+    assert f"{ck['expected']} of {ck['expected']} scripted events handled" in text
     assert {"figure_mission_timeline", "figure_mission_top"} <= set(rep["files"])
     # the camera's drift is reported (the filter's covariance grew while it was out)
     assert rep["camera_dropout"][0]["reported_drift_sigma_m"] > 0

@@ -85,6 +85,7 @@ __all__ = [
     "checklist",
     "load_config",
     "mission_metrics",
+    "mission_text",
     "setup",
 ]
 
@@ -572,6 +573,45 @@ def mission_metrics(S: MissionSetup, res: SimResult) -> dict[str, Any]:
     }
 
 
+def mission_text(report: Mapping[str, Any]) -> str:
+    """The report as text: the timeline, the checklist, the numbers, then the rest."""
+
+    def f(v: Any, unit: str = "m") -> str:
+        return "n/a" if v is None else f"{v:.3f} {unit}"
+
+    ck = report["checklist"]
+    lines = ["eagle-mission (000 section X): scripted mission", "", "mode timeline and events:"]
+    lines += [f"  {e['t_s']:7.3f} s  {e['event']}  ({e['value']:.4g})" for e in report["timeline"]]
+    lines += ["", f"checklist: {ck['handled']} of {ck['expected']} scripted events handled"]
+    for i in ck["items"]:
+        seen = "MISSING" if i["observed_t_s"] is None else f"at {i['observed_t_s']:.3f} s"
+        lo, hi = i["window_s"]
+        lines.append(
+            f"  [{'x' if i['handled'] else ' '}] {i['expected']}: {i['event']} {seen}"
+            f" (window {lo:.3f} .. {hi:.3f} s)"
+        )
+    lines += [f"  unexpected: {u['event']} at {u['t_s']:.3f} s" for u in ck["unexpected"]]
+    b, trk, lo = report["bumpless"], report["tracking"], report["loiter"]
+    lines += [
+        "",
+        f"tracking RMS on the square: {f(trk['rms_m'])} (max {f(trk['max_m'])}, yaw "
+        f"{f(trk['yaw_rms_deg'], 'deg')})",
+        f"loiter RMS: {f(lo['rms_m'])} (altitude {f(lo['altitude_rms_m'])}); segments: "
+        + ", ".join(
+            f"{g['t_s'][0]:.1f}-{g['t_s'][1]:.1f} s {f(g['rms_m'])}" for g in lo["segments"]
+        ),
+        f"altitude RMS (altitude hold, loiter, tracking): {f(report['altitude']['rms_m'])}",
+        f"bumpless: largest motor jump at a switch {b['largest_jump_at_switch_v']:.4f} "
+        f"(holding switches {b['largest_jump_at_a_holding_switch_v']:.4f}), otherwise largest "
+        f"{b['largest_step_change_otherwise_v']:.4f}, median "
+        f"{b['median_step_change_otherwise_v']:.4f} (relative voltage)",
+        f"touchdown at {f(report['touchdown_t_s'], 's')}",
+        "",
+    ]
+    rest = {k: v for k, v in report.items() if k not in ("timeline", "checklist")}
+    return "\n".join(lines) + "\n" + format_report(rest)
+
+
 # ============================================================================ scenario
 def eagle_mission(
     S: MissionSetup,
@@ -637,7 +677,7 @@ def eagle_mission(
     report["files"] = files
     report = jsonable(report)
     write_json(report, out / "report.json")
-    (out / "report.txt").write_text(format_report(report) + "\n", encoding="utf-8")
+    (out / "report.txt").write_text(mission_text(report) + "\n", encoding="utf-8")
     return report  # type: ignore[no-any-return]
 
 
@@ -671,6 +711,10 @@ class EagleMissionScenario:
         if progress is not None:
             progress("eagle-mission: trim, hover log, noise covariances, design")
         return eagle_mission(setup(cfg), outdir=out, plots=plots, progress=progress)
+
+    def text(self, report: Mapping[str, Any]) -> str:
+        """:func:`mission_text`."""
+        return mission_text(report)
 
     def campaign(self, **options: Any) -> Any:
         """Not offered: CapabilityError with the reason."""
