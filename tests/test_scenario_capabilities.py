@@ -48,12 +48,14 @@ def test_no_module_outside_codegen_reads_a_private_attribute_of_another_object()
 
 
 #: Scenarios without a Monte Carlo campaign (each refuses with its reason, tested below;
-#: eagle-hover's in tests/test_eagle_hover.py: its loop runs in NumPy only; the studies
-#: quad-steps, pendulum-delay, pendulum-spectrum, heli-observer-poles: their refusals are
-#: tested in their own test files).
+#: eagle-hover's and eagle-mission's in tests/test_eagle_hover.py and
+#: tests/test_eagle_mission.py: their loops run in NumPy only; the studies quad-steps,
+#: pendulum-delay, pendulum-spectrum, heli-observer-poles: their refusals are tested in
+#: their own test files).
 NO_CAMPAIGN = {
     "pendulum-ident",
     "eagle-hover",
+    "eagle-mission",
     "quad-steps",
     "pendulum-delay",
     "pendulum-spectrum",
