@@ -289,12 +289,14 @@ def test_why_004s_lqi_fails_as_printed_closed_loop_evidence(units, integrator):
 # ---------------------------------------------------------------------------- flights
 def test_004s_literal_lqi_flips_on_the_first_step():
     # "004-literal" (R on motor commands, eq. 13's sum): with the payload, the vehicle
-    # banks past the 80 deg loss guard on the way to checkpoint 1 (0.40 s, 8 samples)
+    # banks toward a flip on the way to checkpoint 1; the loss guard's look-ahead ends it
+    # at 0.30 s (6 samples of 0.05 s: its tilt could pass 90 deg before the next check;
+    # without the look-ahead it passed 80 deg at 0.40 s)
     c = load_config(settings="004-literal")
     run = run_course(c, controller="lqi", reference="steps", payload_kg=0.1)
     assert _reached(run) == 0
     assert run.result.outcome.status == "diverged" and "tilt" in run.result.outcome.reason
-    assert run.result.t[-1] == pytest.approx(0.40, abs=1e-9)
+    assert run.result.t[-1] == pytest.approx(0.30, abs=1e-9)
 
 
 @pytest.fixture(scope="module")
