@@ -23,6 +23,19 @@ from _common import machine
 from rotorlab.scenarios.quad_course import published_comparison
 
 
+def metrics_of(report: dict) -> dict:
+    """Per flight: its average time per checkpoint (s; null if it did not finish), and
+    004's printed average beside it."""
+    out: dict = {}
+    for f in report["flights"]:
+        key = f"{f['controller']} {f['payload_kg']:g} kg {f['settings']}"
+        out[f"{key}: s per checkpoint"] = (
+            f["average_time_s"] if f["checkpoints_reached"] == f["checkpoints_total"] else None
+        )
+        out[f"{key}: 004 s per checkpoint"] = f["published_average_s"]
+    return out
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seed", type=int, default=0, help="measurement-noise seed")
@@ -35,9 +48,14 @@ def main() -> None:
     print(f"wall time {wall:.1f} s")
     out = Path(__file__).parent / "results" / "quad_course_004.json"
     out.parent.mkdir(exist_ok=True)
-    report["machine"] = machine()
-    report["wall_time_s"] = wall
-    out.write_text(json.dumps(report, indent=2) + "\n", encoding="utf-8")
+    result = {
+        "area": "quad_course_004",
+        "machine": machine(f"{wall:.0f} s in all"),
+        "rows": [],  # no peer: 004's printed averages are in the metrics' names
+        "metrics": metrics_of(report),
+        "comparison": report,
+    }
+    out.write_text(json.dumps(result, indent=2) + "\n", encoding="utf-8")
     print(f"wrote {out}")
 
 

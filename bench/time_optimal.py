@@ -3,7 +3,7 @@
 On the default course (the loaded vehicle of the report, 0.6 kg, and the unloaded one
 of a campaign, 0.5 kg) and on generated courses (``quad_course.generated_course``):
 
-- rows "reference, <course>": the wall time of one cold solve of
+- "solves", one per "reference, <course>": the wall time of one cold solve of
   :func:`rotorlab.planning.time_optimal.time_optimal_reference` (its defaults, what the
   report's cached denominator computes once per course), with the certified gap;
 - the convergence table of the default course (0.6 kg): on 4, 8, 16, 32 and 64 thrust
@@ -71,7 +71,7 @@ def main() -> None:
         rows.append(
             {
                 "name": f"reference, {name}",
-                "ours_us": wall * 1e6,
+                "wall_s": wall,
                 "time_s": ref.total_time,
                 "lower_bound_s": ref.lower_bound,
                 "gap_percent": ref.gap_percent,
@@ -116,13 +116,14 @@ def main() -> None:
         "default_gap_percent": refs["default 0.6 kg"].gap_percent,
         "default_drag_free_time_s": free.total_time,
         "default_old_cube_reference_s": float(old.total_time),
-        "median_solve_wall_s": float(np.median([r["ours_us"] for r in rows]) / 1e6),
+        "median_solve_wall_s": float(np.median([r["wall_s"] for r in rows])),
     }
     result = {
         "area": "time_optimal",
         "machine": machine(),
-        "rows": rows,
+        "rows": [],  # no peer measured: the solves are listed under "solves"
         "metrics": metrics,
+        "solves": rows,
         "convergence": table,
     }
     OUT.parent.mkdir(exist_ok=True)

@@ -309,18 +309,20 @@ def test_a_lost_flight_ends_at_the_loss_with_a_sane_report(u, kind):
 # ------------------------------------------------------------------ robust flight
 @pytest.mark.slow
 def test_the_default_flight_on_varied_courses_finishes_or_ends_at_the_guard():
-    # issue 21: 12 seeded courses of the varied generator (bench/courses.py flies many
-    # more) with the default flight (planned, lqg, unknown 0.1 kg payload). Measured: 11 of
-    # 12 reach 7/7 (seed 10, three checkpoints within 0.6 m of a wall and each other, is
-    # lost at its first checkpoint); every run that does not finish must end at the
-    # loss-of-control guard, within one law period of crossing its limit
+    # issue 21: 50 seeded courses of the varied generator (bench/courses.py flies 1000)
+    # with the default flight (planned, lqg, unknown 0.1 kg payload), on the compiled
+    # loop. Measured: 50 of 50 reach 7/7 (seed 10, three checkpoints within 0.6 m of a
+    # wall and each other, was lost at its first checkpoint before lqg flew through the
+    # rotor allocation; the bench's four losses are seeds 251, 326, 734, 788); a run
+    # that does not finish must end at the loss-of-control guard, within one law period of
+    # crossing its limit or when its tilt could pass 90 deg before the next check
     from rotorlab.scenarios.quad_course import LOSS_TILT_DEG, load_config, run_course
 
     config = load_config()
     finished = 0
-    for seed in range(12):
+    for seed in range(50):
         course = varied_course(np.random.default_rng(seed))
-        res = run_course(config.with_course(course)).result
+        res = run_course(config.with_course(course), fast=True).result
         reached = sum(1 for e in res.events if e.kind == "checkpoint reached")
         x = np.asarray(res.x)
         tilt = np.degrees(np.arccos(np.clip(np.cos(x[:, 6]) * np.cos(x[:, 7]), -1, 1)))
@@ -331,6 +333,7 @@ def test_the_default_flight_on_varied_courses_finishes_or_ends_at_the_guard():
         else:
             assert res.outcome.status == "diverged", (seed, res.outcome)
             assert tilt[:-1].max() <= LOSS_TILT_DEG and x[:-1, 2].min() >= 0.0, seed
-            assert tilt[-1] > LOSS_TILT_DEG or x[-1, 2] < 0.0, seed
+            ahead = "could reach" in res.outcome.reason
+            assert tilt[-1] > LOSS_TILT_DEG or x[-1, 2] < 0.0 or ahead, seed
         assert tilt.max() < 90.0, seed
-    assert finished >= 11, finished
+    assert finished == 50, finished
