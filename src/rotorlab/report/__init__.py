@@ -9,6 +9,7 @@ from rotorlab.report.text import (
     number_or_reason,
     to_json,
     write_json,
+    write_report,
 )
 
 __all__ = [
@@ -20,4 +21,5 @@ __all__ = [
     "number_or_reason",
     "to_json",
     "write_json",
+    "write_report",
 ]

@@ -54,7 +54,7 @@ from __future__ import annotations
 
 import json
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -317,3 +317,27 @@ def to_json(report: Mapping[str, Any], *, indent: int | None = 2) -> str:
 def write_json(report: Mapping[str, Any], path: str | Path) -> None:
     """Write the report as indented, strict JSON (UTF-8; :func:`to_json`)."""
     Path(path).write_text(to_json(report) + "\n", encoding="utf-8")
+
+
+def write_report(
+    report: dict[str, Any],
+    out: str | Path,
+    files: Mapping[str, str],
+    text: Callable[[Mapping[str, Any]], str] = format_report,
+) -> dict[str, Any]:
+    """Write ``report.json`` (strict, :func:`write_json`) and ``report.txt`` (``text`` of
+    the report, default :func:`format_report`) into ``out``; return the JSON-able report.
+
+    ``report["files"]`` becomes ``files`` (the figures and trajectories already written)
+    plus ``report_json`` and ``report_text``, so both files list every file of the run.
+    """
+    out = Path(out)
+    report["files"] = {
+        **files,
+        "report_json": str(out / "report.json"),
+        "report_text": str(out / "report.txt"),
+    }
+    done: dict[str, Any] = jsonable(report)
+    write_json(done, out / "report.json")
+    (out / "report.txt").write_text(text(done) + "\n", encoding="utf-8")
+    return done

@@ -54,7 +54,7 @@ from rotorlab.laws import OutputFeedback, QuaternionAttitudeFeedback, Quaternion
 from rotorlab.linear import StateSpace, controllability, observability, with_output_disturbance
 from rotorlab.metrics import rms, step_info
 from rotorlab.models import EagleQuadcopter
-from rotorlab.report import format_report, jsonable, write_json
+from rotorlab.report import jsonable, write_report
 from rotorlab.rotation import qconj, qmul, to_euler
 from rotorlab.scenarios.registry import (
     CampaignPlan,
@@ -642,13 +642,7 @@ def eagle_attitude(
         path = out / f"trajectory_{kind}.csv"
         res.to_csv(path)
         files[f"trajectory_{kind}"] = str(path)
-    files["report_json"] = str(out / "report.json")
-    files["report_text"] = str(out / "report.txt")
-    report["files"] = files
-    report = jsonable(report)
-    write_json(report, out / "report.json")
-    (out / "report.txt").write_text(format_report(report) + "\n", encoding="utf-8")
-    return report  # type: ignore[no-any-return]
+    return write_report(report, out, files)
 
 
 def _fly(S: EagleSetup, law: Any) -> dict[str, float]:

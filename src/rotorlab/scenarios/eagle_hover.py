@@ -68,7 +68,7 @@ from rotorlab.laws.navigation import GROUPS, navigation_measurement
 from rotorlab.linear import observability
 from rotorlab.modeling import OperatingPoint, trim
 from rotorlab.models import EagleWithIMU
-from rotorlab.report import format_report, jsonable, write_json
+from rotorlab.report import jsonable, write_report
 from rotorlab.scenarios import eagle as attitude_scenario
 from rotorlab.scenarios.registry import (
     ScenarioOption,
@@ -548,13 +548,7 @@ def eagle_hover(
         path = out / f"trajectory_{v}.csv"
         res.to_csv(path)
         files[f"trajectory_{v}"] = str(path)
-    files["report_json"] = str(out / "report.json")
-    files["report_text"] = str(out / "report.txt")
-    report["files"] = files
-    report = jsonable(report)
-    write_json(report, out / "report.json")
-    (out / "report.txt").write_text(format_report(report) + "\n", encoding="utf-8")
-    return report  # type: ignore[no-any-return]
+    return write_report(report, out, files)
 
 
 @dataclass(eq=False)

@@ -62,7 +62,7 @@ from rotorlab.laws import (
 from rotorlab.laws.flight_modes import FS_CAMERA, HOLD_X
 from rotorlab.laws.flight_stack import RECORD_EVENTS
 from rotorlab.models import EagleOnFloor
-from rotorlab.report import format_report, jsonable, write_json
+from rotorlab.report import format_report, jsonable, write_report
 from rotorlab.rotation import to_euler
 from rotorlab.scenarios import eagle_hover
 from rotorlab.scenarios.eagle_hover import HoverSetup
@@ -672,13 +672,7 @@ def eagle_mission(
     path = out / "trajectory.csv"
     res.to_csv(path)
     files["trajectory"] = str(path)
-    files["report_json"] = str(out / "report.json")
-    files["report_text"] = str(out / "report.txt")
-    report["files"] = files
-    report = jsonable(report)
-    write_json(report, out / "report.json")
-    (out / "report.txt").write_text(mission_text(report) + "\n", encoding="utf-8")
-    return report  # type: ignore[no-any-return]
+    return write_report(report, out, files, text=mission_text)
 
 
 @dataclass(eq=False)
