@@ -49,7 +49,7 @@ test-compiled: $(VENV)/.installed-test
 	$(BIN)/python -m pytest -q -m compiled
 
 # The long tests (whole-course flights on many courses, every scenario's generated C
-# flown in the loop, heli-all's figures, the examples): about 7 minutes, kept out of
+# flown in the loop, heli-all's figures, the examples, 50 varied courses): about 10 minutes, kept out of
 # make test.
 test-slow: $(VENV)/.installed-test
 	$(BIN)/python -m pytest -q -m slow
