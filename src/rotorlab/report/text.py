@@ -326,7 +326,8 @@ def write_report(
     text: Callable[[Mapping[str, Any]], str] = format_report,
 ) -> dict[str, Any]:
     """Write ``report.json`` (strict, :func:`write_json`) and ``report.txt`` (``text`` of
-    the report, default :func:`format_report`) into ``out``; return the JSON-able report.
+    the report, default :func:`format_report`, ending in one newline) into ``out``;
+    return the JSON-able report.
 
     ``report["files"]`` becomes ``files`` (the figures and trajectories already written)
     plus ``report_json`` and ``report_text``, so both files list every file of the run.
@@ -339,5 +340,6 @@ def write_report(
     }
     done: dict[str, Any] = jsonable(report)
     write_json(done, out / "report.json")
-    (out / "report.txt").write_text(text(done) + "\n", encoding="utf-8")
+    body = text(done)
+    (out / "report.txt").write_text(body if body.endswith("\n") else body + "\n", encoding="utf-8")
     return done

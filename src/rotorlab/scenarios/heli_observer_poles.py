@@ -278,7 +278,7 @@ class HeliObserverPolesScenario:
         """Run the study; files only under ``out``: report.json, report.txt and
         (``plots``) heli_observer_poles.png. The encoder noise is the data's seed's (the
         ``seed`` is recorded; every heli scenario sees the same noise)."""
-        from rotorlab.report import jsonable, write_json
+        from rotorlab.report import jsonable, write_report
 
         opts = check_options(self, options)
         seed, out, plots, progress = check_run(seed=seed, out=out, plots=plots, progress=progress)
@@ -311,11 +311,7 @@ class HeliObserverPolesScenario:
                     title="001 sect. 5.2: pitch rate, true and estimated, per observer",
                 )
                 files["figure"] = str(outp / "heli_observer_poles.png")
-            files["report_json"] = str(outp / "report.json")
-            files["report_text"] = str(outp / "report.txt")
-            report["files"] = files
-            write_json(report, outp / "report.json")
-            (outp / "report.txt").write_text(_text(report), encoding="utf-8")
+            report = write_report(report, outp, files, text=_text)
         return report
 
 

@@ -289,7 +289,7 @@ class PendulumDelayScenario:
     ) -> dict[str, Any]:
         """Run the sweep; files only under ``out``: report.json, report.txt and
         (``plots``) pendulum_delay.png."""
-        from rotorlab.report import jsonable, write_json
+        from rotorlab.report import jsonable, write_report
 
         opts = check_options(self, options)
         seed, out, plots, progress = check_run(seed=seed, out=out, plots=plots, progress=progress)
@@ -318,11 +318,7 @@ class PendulumDelayScenario:
                     title=f"002: computation delay at {opts['equilibrium']} (h = {setup.h:g} s)",
                 )
                 files["figure"] = str(outp / "pendulum_delay.png")
-            files["report_json"] = str(outp / "report.json")
-            files["report_text"] = str(outp / "report.txt")
-            report["files"] = files
-            write_json(report, outp / "report.json")
-            (outp / "report.txt").write_text(_text(report), encoding="utf-8")
+            report = write_report(report, outp, files, text=_text)
         return report
 
 

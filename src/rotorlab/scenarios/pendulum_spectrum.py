@@ -213,7 +213,7 @@ class PendulumSpectrumScenario:
     ) -> dict[str, Any]:
         """Run the study; files only under ``out``: report.json, report.txt and
         (``plots``) pendulum_spectrum.png. ``seed`` draws the encoder noise."""
-        from rotorlab.report import jsonable, write_json
+        from rotorlab.report import jsonable, write_report
 
         check_options(self, options)
         seed, out, plots, progress = check_run(seed=seed, out=out, plots=plots, progress=progress)
@@ -236,11 +236,7 @@ class PendulumSpectrumScenario:
                     title="002 fig. 3.2: spectrum of the estimated alpha_dot, raw and low-passed",
                 )
                 files["figure"] = str(outp / "pendulum_spectrum.png")
-            files["report_json"] = str(outp / "report.json")
-            files["report_text"] = str(outp / "report.txt")
-            report["files"] = files
-            write_json(report, outp / "report.json")
-            (outp / "report.txt").write_text(_text(report), encoding="utf-8")
+            report = write_report(report, outp, files, text=_text)
         return report
 
 

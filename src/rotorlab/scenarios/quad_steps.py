@@ -265,7 +265,7 @@ class QuadStepsScenario:
     ) -> dict[str, Any]:
         """Run every step; files only under ``out``: report.json, report.txt and
         (``plots``) quad_steps_small.png, quad_steps_large.png."""
-        from rotorlab.report import jsonable, write_json
+        from rotorlab.report import jsonable, write_report
 
         check_options(self, options)
         seed, out, plots, progress = check_run(seed=seed, out=out, plots=plots, progress=progress)
@@ -297,11 +297,7 @@ class QuadStepsScenario:
                         "(solid nonlinear, dashed linear)",
                     )
                     files[f"figure_{size}"] = str(path)
-            files["report_json"] = str(outp / "report.json")
-            files["report_text"] = str(outp / "report.txt")
-            report["files"] = files
-            write_json(report, outp / "report.json")
-            (outp / "report.txt").write_text(_text(report), encoding="utf-8")
+            report = write_report(report, outp, files, text=_text)
         return report
 
 
